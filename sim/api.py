@@ -28,26 +28,26 @@ from sim.outputs.files import (
     write_outputs,
 )
 from sim.outputs.recording import read_recording, record_run
-from sim.outputs.sweep_files import run_sweep
+from sim.outputs.sweep_files import SweepDir
 from sim.outputs.tune_files import write_tune
 from sim.run.checks import check_scenario, static_check
-from sim.run.executors import execute, make_executor
 from sim.run.prepare import scene_for_export
 from sim.run.result import RunResult
 from sim.run.runner import run_batch
 from sim.run.scenario import (
     Scenario,
-    deep_merge,
     parse_scenario,
-    standalone_content,
+    with_overrides,
 )
 from sim.run.scenario import load_scenario as _load_scenario_file
-from sim.run.sweep import SweepPlan, plan_sweep
-from sim.run.sweep_spec import load_sweep
-from sim.run.sweep_stats import columns
-from sim.run.tune import TuneResult
-from sim.run.tune import tune as _tune
 from sim.run.warnings import run_warnings
+from sim.study.executors import make_executor
+from sim.study.sweep.drive import run_sweep
+from sim.study.sweep.plan import SweepPlan, plan_sweep
+from sim.study.sweep.spec import load_sweep
+from sim.study.sweep.stats import columns
+from sim.study.tune import TuneResult
+from sim.study.tune import tune as _tune
 from sim.world.scene import scene_xml
 
 pa = lazy_import("pyarrow")  # only a sweep's table needs it
@@ -93,13 +93,6 @@ def load_scenario(path: str | Path) -> Scenario:
         if exc.file == str(real):
             raise InputError(given, exc.key, exc.detail) from None
         raise
-
-
-def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """The scenario with `overrides` merged into its tables as a scenario that `extends` it
-    would merge them (tables key by key; any other value replaced), validated again."""
-    content = deep_merge(standalone_content(scenario), dict(overrides))
-    return parse_scenario(content, scenario.path)
 
 
 def run_scenario(
@@ -198,12 +191,14 @@ def sweep(
         raise InputError(None, "--resume", "needs the output directory (--out) to resume")
     executor = make_executor(workers=workers, dask=dask, dask_timeout_s=dask_timeout_s)
     try:
-        if out is None:
-            table = plan.table(execute(plan, executor, chunk_size=chunk_size, progress=progress))
-        else:
-            table, _ = run_sweep(
-                plan, executor, out, resume=resume, chunk_size=chunk_size, progress=progress
-            )
+        table, _ = run_sweep(
+            plan,
+            executor,
+            store=None if out is None else SweepDir(out),
+            resume=resume,
+            chunk_size=chunk_size,
+            progress=progress,
+        )
     finally:
         executor.close()
     return columns(table) if as_numpy else table
@@ -223,7 +218,7 @@ def tune(
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> TuneResult:
     """Search Q and R (log space, differential evolution) for the largest smallest margin
-    over the scenario's `[[paper_checks]]` (sim/run/tune.py); with `out`, write the weights
+    over the scenario's `[[paper_checks]]` (sim/study/tune.py); with `out`, write the weights
     file, the checks measured with it and the convergence plot there (sim/outputs/tune_files.py)."""
     executor = make_executor(workers=workers)
     try:

@@ -23,10 +23,11 @@ LAYERS = {
     "controllers": 2,
     "sim.world": 2,
     "sim.run": 3,
-    "sim.outputs": 4,
-    "sim.api": 5,
-    "sim.cli": 6,
-    "sim": 7,  # the package's __init__: the lazy re-export of sim.api
+    "sim.study": 4,
+    "sim.outputs": 5,
+    "sim.api": 6,
+    "sim.cli": 7,
+    "sim": 8,  # the package's __init__: the lazy re-export of sim.api
 }
 # Function-level imports of the project's own modules, each with its reason.
 LAZY_ALLOWED = {

@@ -28,7 +28,7 @@ from controllers.reconfigure import (
     with_lost,
 )
 from sim.dynamics.faults import Fault, Health, schedule_from_faults
-from sim.run.fault_study import X0, format_linear, linear_table
+from sim.study.fault_study import X0, format_linear, linear_table
 
 from .conftest import MODELS, ROOT
 

@@ -23,14 +23,15 @@ import pytest
 from sim.api import load_scenario, run_scenario, sweep, sweep_plan
 from sim.cli import main
 from sim.errors import InputError
-from sim.outputs.sweep_files import CHUNKS_DIR, SweepInterrupted
+from sim.outputs.sweep_files import CHUNKS_DIR
 from sim.outputs.toml_text import dumps
 from sim.run.drivers import load_controller_config
 from sim.run.perturbed import design_vehicle, plant_scenario
 from sim.run.prepare import initial_state, load_vehicle_for
-from sim.run.sweep_axes import PMM_SECTIONS
-from sim.run.sweep_runs import run_outputs
-from sim.run.sweep_stats import related_inputs, wilson_interval
+from sim.study.sweep.axes import PMM_SECTIONS
+from sim.study.sweep.chunks import run_outputs
+from sim.study.sweep.drive import SweepInterrupted
+from sim.study.sweep.stats import related_inputs, wilson_interval
 
 from .conftest import ROOT, SCENARIOS
 

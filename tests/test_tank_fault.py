@@ -12,9 +12,9 @@ import pytest
 from sim.api import write_outputs
 from sim.dynamics.kinematics import wrap_angle
 from sim.outputs.recording import RRD_NAME, read_recording
-from sim.run.fault_study import format_measured, measured_table
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
+from sim.study.fault_study import format_measured, measured_table
 from sim.tomlfile import read_toml
 
 from .conftest import ROOT, SCENARIOS

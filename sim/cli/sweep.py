@@ -18,8 +18,9 @@ from types import FrameType
 
 from sim.api import sweep
 from sim.cli.base import EXIT_OK, Command
-from sim.outputs.sweep_files import SUMMARY_NAME, SweepInterrupted
-from sim.run.sweep_spec import load_sweep
+from sim.outputs.sweep_files import SUMMARY_NAME
+from sim.study.sweep.drive import SweepInterrupted
+from sim.study.sweep.spec import load_sweep
 
 EXIT_INTERRUPTED = 130
 

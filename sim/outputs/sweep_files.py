@@ -20,20 +20,16 @@ import math
 import os
 import shlex
 import shutil
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from sim.errors import InputError
 from sim.lazy import lazy_import
 from sim.outputs.atomic import atomic_target
 from sim.outputs.sweep_plots import check_scatter, clearance_histograms
 from sim.outputs.toml_text import dumps
-from sim.run.executors import Executor, execute
-from sim.run.sweep import SweepPlan
-from sim.run.sweep_stats import check_columns, columns, summarize
+from sim.study.sweep.plan import SweepPlan
+from sim.study.sweep.stats import check_columns, columns
 
 # pyarrow takes a while to import: only a sweep's files need it.
 pa = lazy_import("pyarrow")
@@ -45,14 +41,6 @@ SUMMARY_NAME = "summary.json"
 CHUNKS_DIR = "chunks"
 FIGURES_DIR = "figures"
 WORST_DIR = "worst"
-
-
-class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a sweep: `done` of `total` runs are kept in `out`."""
-
-    def __init__(self, out: Path, done: int, total: int) -> None:
-        super().__init__(f"{done} of {total} runs kept in {out}")
-        self.out, self.done, self.total = out, done, total
 
 
 def write_table(table: pa.Table, path: Path) -> Path:
@@ -80,43 +68,17 @@ def write_json(data: Any, path: Path) -> Path:
 
 
 class SweepDir:
-    """The output directory of one sweep, and what is already done in it."""
+    """The output directory of one sweep: what it holds, and the files it is handed
+    (a `sim.study.sweep.drive.SweepStore`)."""
 
-    def __init__(self, out: str | Path, plan: SweepPlan, *, resume: bool) -> None:
+    def __init__(self, out: str | Path) -> None:
         self.out = Path(out)
-        self.plan = plan
-        state = self._read_state()
-        if resume:
-            if state is None:
-                raise InputError(self.out, "--resume", "holds no sweep to resume")
-            if state.get("spec_hash") != plan.spec_hash():
-                raise InputError(
-                    self.out,
-                    "--resume",
-                    "holds another sweep (the sweep file, its base or its axes changed): "
-                    "resume with the same sweep, or give another --out",
-                )
-        else:
-            kept = self._chunk_files()
-            if kept and state is not None:
-                raise InputError(
-                    self.out,
-                    "--resume",
-                    f"holds {len(kept)} finished chunks of an unfinished sweep: add --resume "
-                    f"to finish it, or remove {self.out}",
-                )
-            # A fresh start: nothing of an earlier sweep in this directory may count as done.
-            for name in (CHUNKS_DIR, FIGURES_DIR, WORST_DIR):
-                shutil.rmtree(self.out / name, ignore_errors=True)
-            for name in (RESULTS_NAME, SUMMARY_NAME):
-                (self.out / name).unlink(missing_ok=True)
-            write_json({"schema": "auvsim.sweep-state/1", **plan.describe()}, self.state_path)
 
     @property
     def state_path(self) -> Path:
         return self.out / STATE_NAME
 
-    def _read_state(self) -> dict[str, Any] | None:
+    def state(self) -> dict[str, Any] | None:
         try:
             return json.loads(self.state_path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
@@ -126,44 +88,54 @@ class SweepDir:
         folder = self.out / CHUNKS_DIR
         return sorted(folder.glob("runs-*.parquet")) if folder.is_dir() else []
 
-    def kept_rows(self) -> list[dict[str, Any]]:
-        """The rows already finished: those of results.parquet (a complete sweep resumed)
-        and of every chunk file, each run once."""
+    def begin(self, plan: SweepPlan) -> None:
+        """A fresh start: nothing of an earlier sweep in this directory may count as done."""
+        kept = self._chunk_files()
+        if kept and self.state() is not None:
+            raise InputError(
+                self.out,
+                "--resume",
+                f"holds {len(kept)} finished chunks of an unfinished sweep: add --resume "
+                f"to finish it, or remove {self.out}",
+            )
+        for name in (CHUNKS_DIR, FIGURES_DIR, WORST_DIR):
+            shutil.rmtree(self.out / name, ignore_errors=True)
+        for name in (RESULTS_NAME, SUMMARY_NAME):
+            (self.out / name).unlink(missing_ok=True)
+        write_json({"schema": "auvsim.sweep-state/1", **plan.describe()}, self.state_path)
+
+    def kept_tables(self) -> list[tuple[Path, pa.Table]]:
+        """The tables already finished: results.parquet (a complete sweep resumed) and every
+        chunk file."""
         files = self._chunk_files()
         if (self.out / RESULTS_NAME).is_file():
             files.insert(0, self.out / RESULTS_NAME)
-        rows: dict[int, dict[str, Any]] = {}
-        schema = self.plan.schema()
-        for f in files:
-            table = pq.read_table(f)
-            if table.schema != schema:
-                raise InputError(f, "--resume", "its columns are not this sweep's")
-            for row in table.to_pylist():
-                rows.setdefault(int(row["run"]), row)
-        return list(rows.values())
+        return [(f, pq.read_table(f)) for f in files]
 
-    def keep(self, rows: list[dict[str, Any]]) -> None:
+    def keep(self, plan: SweepPlan, rows: list[dict[str, Any]]) -> None:
         """Write a finished chunk's rows."""
         first = min(r["run"] for r in rows)
         path = self.out / CHUNKS_DIR / f"runs-{first:07d}-{len(rows)}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_table(self.plan.table(rows), path)
+        write_table(plan.table(rows), path)
 
-    def finish(self, table: pa.Table) -> dict[str, Any]:
+    def finish(self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any]) -> dict[str, Any]:
         """results.parquet, the figures, the worst cases and summary.json; the chunks go."""
         write_table(table, self.out / RESULTS_NAME)
-        summary = summarize(self.plan, table)
-        summary["worst"] = self._write_worst(summary, table)
-        summary["figures"] = [str(p) for p in self._figures(table, summary)]
+        summary = dict(summary)
+        summary["worst"] = self._write_worst(plan, summary, table)
+        summary["figures"] = [str(p) for p in self._figures(plan, table, summary)]
         summary["files"] = {"results": str(self.out / RESULTS_NAME)}
         write_json(summary, self.out / SUMMARY_NAME)
         shutil.rmtree(self.out / CHUNKS_DIR, ignore_errors=True)
         return summary
 
-    def _write_worst(self, summary: dict[str, Any], table: pa.Table) -> list[dict[str, Any]]:
+    def _write_worst(
+        self, plan: SweepPlan, summary: dict[str, Any], table: pa.Table
+    ) -> list[dict[str, Any]]:
         """Each check's worst run as a scenario file that extends the base, with its value
         and normalised margin of each check it is the worst of."""
-        checks = {c.id: c for c in check_columns(self.plan, columns(table))}
+        checks = {c.id: c for c in check_columns(plan, columns(table))}
         runs: dict[int, list[str]] = {}
         for chk in summary["checks"]:
             if chk["worst_run"] is not None:
@@ -172,7 +144,7 @@ class SweepDir:
         shutil.rmtree(folder, ignore_errors=True)
         out = []
         for run, ids in sorted(runs.items()):
-            path = write_run_scenario(self.plan, run, folder, note=f"worst run of {', '.join(ids)}")
+            path = write_run_scenario(plan, run, folder, note=f"worst run of {', '.join(ids)}")
             out.append(
                 {
                     "run": run,
@@ -192,8 +164,7 @@ class SweepDir:
             )
         return out
 
-    def _figures(self, table: pa.Table, summary: dict[str, Any]) -> list[Path]:
-        plan = self.plan
+    def _figures(self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any]) -> list[Path]:
         cols = columns(table)
         folder = self.out / FIGURES_DIR
         shutil.rmtree(folder, ignore_errors=True)
@@ -248,35 +219,3 @@ def write_run_scenario(plan: SweepPlan, run: int, folder: Path, *, note: str = "
     with atomic_target(path) as tmp:
         tmp.write_text("\n".join(head) + "\n" + body, encoding="utf-8")
     return path
-
-
-def run_sweep(
-    plan: SweepPlan,
-    executor: Executor,
-    out: str | Path,
-    *,
-    resume: bool = False,
-    chunk_size: int | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> tuple[pa.Table, dict[str, Any]]:
-    """Run a sweep into `out` (resuming what it holds with `resume`); the table and the
-    summary. Ctrl-C raises `SweepInterrupted` once the finished chunks are safe."""
-    folder = SweepDir(out, plan, resume=resume)
-    kept = folder.kept_rows() if resume else []
-    done = frozenset(int(r["run"]) for r in kept)
-    finished = [len(done)]
-
-    def keep(rows: list[dict[str, Any]]) -> None:
-        folder.keep(rows)
-        finished[0] += len(rows)
-
-    try:
-        rows = execute(
-            plan, executor, chunk_size=chunk_size, done=done, on_rows=keep, progress=progress
-        )
-    except KeyboardInterrupt:
-        raise SweepInterrupted(folder.out, finished[0], plan.n) from None
-    table = plan.table(kept + rows)
-    if not np.array_equal(table.column("run").to_numpy(), np.arange(plan.n)):
-        raise RuntimeError(f"{out}: the sweep's rows are not runs 0..{plan.n - 1} once each")
-    return table, folder.finish(table)

@@ -17,10 +17,7 @@ from sim.outputs.sweep_files import write_json
 from sim.outputs.sweep_plots import convergence
 from sim.outputs.toml_text import dumps
 from sim.run.drivers import load_controller_config
-from sim.run.paper_checks import normalised_margin
-from sim.run.runner import run_batch
-from sim.run.scenario import Scenario, parse_scenario, standalone_content
-from sim.run.tune import TuneResult
+from sim.study.tune import TuneResult
 from sim.tomlfile import read_toml
 
 WEIGHTS_NAME = "weights.toml"
@@ -68,27 +65,14 @@ def weights_file_text(result: TuneResult) -> str:
     return head + dumps(tables, inline=_ENTRY)
 
 
-def scenario_with_weights(scenario: Scenario, weights_file: Path) -> Scenario:
-    """The scenario reading its weights from `weights_file` (its own Q and R tables gone)."""
-    content = standalone_content(scenario)
-    controller = {k: v for k, v in content["controller"].items() if k not in ("Q", "R")}
-    content["controller"] = {**controller, "weights": str(Path(weights_file).resolve())}
-    return parse_scenario(content, scenario.path)
-
-
 def write_tune(result: TuneResult, out: str | Path) -> dict[str, Any]:
-    """Write the weights file, run the scenario on it, and write tune.json and the plot."""
+    """Write the weights file, tune.json (with the checks `sim.study.tune.verify` measured
+    with the best weights) and the convergence plot."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     weights_path = out / WEIGHTS_NAME
     with atomic_target(weights_path) as tmp:
         tmp.write_text(weights_file_text(result), encoding="utf-8")
-    check = run_batch([scenario_with_weights(result.scenario, weights_path)])[0]
-    by_id = {c.id: c for c in result.scenario.paper_checks}
-    checks = [
-        {**c, "margin": normalised_margin(by_id[c["id"]], c["measured"])}
-        for c in check.paper_checks or []
-    ]
     history = result.history
     plot = convergence(
         [h["evaluations"] for h in history],
@@ -107,9 +91,9 @@ def write_tune(result: TuneResult, out: str | Path) -> dict[str, Any]:
         "best": result.best,
         "start_margin": result.start_margin,
         "best_margin": result.best_margin,
-        "passed": check.status == "ok" and all(c["pass"] for c in checks),
-        "status": check.status,
-        "checks": checks,
+        "passed": result.passed,
+        "status": result.check_status,
+        "checks": result.checks,
         "budget": result.budget,
         "population": result.population,
         "evaluations": result.evaluations,

@@ -18,6 +18,7 @@ pose against the basin's walls) run when the scenario is built (`sim.run.runner.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -715,6 +716,13 @@ def standalone_content(scenario: Scenario) -> dict[str, Any]:
     data = _absolute_paths(scenario.raw, Path(scenario.path).parent)
     data.pop("extends", None)
     return data
+
+
+def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """The scenario with `overrides` merged into its tables as a scenario that `extends` it
+    would merge them (tables key by key; any other value replaced), validated again."""
+    content = deep_merge(standalone_content(scenario), dict(overrides))
+    return parse_scenario(content, scenario.path)
 
 
 def _with_base(

@@ -24,9 +24,11 @@ from controllers.config import Q_KEYS
 from sim.errors import InputError
 from sim.lazy import lazy_import
 from sim.run.drivers import load_controller_config
-from sim.run.executors import Executor
-from sim.run.scenario import Scenario, standalone_content
-from sim.run.sweep_runs import Chunk, run_chunk
+from sim.run.paper_checks import normalised_margin
+from sim.run.runner import run_batch
+from sim.run.scenario import Scenario, standalone_content, with_overrides
+from sim.study.executors import Executor
+from sim.study.sweep.chunks import Chunk, run_chunk
 
 # scipy.optimize and scipy.stats take most of a second to import: only tuning needs them.
 optimize = lazy_import("scipy.optimize")
@@ -60,12 +62,18 @@ class TuneResult:
     start_margin: float = math.nan
     history: list[dict[str, Any]] = field(default_factory=list)
     message: str = ""
+    # The paper checks measured on a run with the best weights (`verify`), each with its
+    # normalised margin, and that run's status.
+    checks: list[dict[str, Any]] = field(default_factory=list)
+    check_status: str = ""
     # What `sim.outputs.tune_files.write_tune` wrote (tune.json's content), once written.
     summary: dict[str, Any] | None = None
 
     @property
     def passed(self) -> bool:
-        """Every paper check passes with the best weights."""
+        """Every paper check passes on the run with the best weights."""
+        if self.check_status:
+            return self.check_status == "ok" and all(c["pass"] for c in self.checks)
         return self.best_margin >= 0.0 and self.best_outputs.get("status") == "ok"
 
     def weights(self) -> dict[str, dict[str, float]]:
@@ -213,7 +221,27 @@ def tune(
         callback=stop,
     )
     result.message = str(res.message)
+    verify(result)
     return result
+
+
+def weights_overrides(result: TuneResult) -> dict[str, Any]:
+    """The scenario tables that give its controller the best weights: every Q and R weight,
+    the tuned ones and the others as the scenario had them (what the weights file holds)."""
+    return {"controller": result.weights()}
+
+
+def verify(result: TuneResult) -> None:
+    """Run the scenario with the best weights and keep its paper checks with their margins
+    (what tune.json reports; a run of the written weights file measures the same)."""
+    scenario = with_overrides(result.scenario, weights_overrides(result))
+    check = run_batch([scenario])[0]
+    by_id = {c.id: c for c in result.scenario.paper_checks}
+    result.checks = [
+        {**c, "margin": normalised_margin(by_id[c["id"]], c["measured"])}
+        for c in check.paper_checks or []
+    ]
+    result.check_status = check.status
 
 
 def _run_generation(

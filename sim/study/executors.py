@@ -22,8 +22,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Protocol
 
 from sim.errors import InputError, one_line
-from sim.run.sweep import SweepPlan
-from sim.run.sweep_runs import Chunk, run_chunk
+from sim.study.sweep.chunks import Chunk, run_chunk
+from sim.study.sweep.plan import SweepPlan
 from sim.world.plant import BATCH_THREADS_ENV
 
 OnResult = Callable[[int, Any], None]

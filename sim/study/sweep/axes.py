@@ -23,7 +23,7 @@ from sim.run.drivers import load_controller_config
 from sim.run.perturbed import plant_scenario
 from sim.run.prepare import initial_state, load_vehicle_for
 from sim.run.scenario import Scenario
-from sim.run.sweep_spec import Axis, SweepSpec
+from sim.study.sweep.spec import Axis, SweepSpec
 
 # scipy.stats and pyarrow take most of a second to import: only sweeps need them.
 pa = lazy_import("pyarrow")

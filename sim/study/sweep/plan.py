@@ -9,7 +9,7 @@ merged with its overrides exactly as a scenario file that `extends` the base, so
 be written out and rerun alone.
 
 `SweepPlan.chunks` cuts the runs into `Chunk`s, each evaluated as one batch by
-`sim.run.sweep_runs.run_chunk`.
+`sim.study.sweep.chunks.run_chunk`.
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ from sim.run.scenario import (
     load_scenario,
     standalone_content,
 )
-from sim.run.sweep_axes import AxisPlan, resolve_axes
-from sim.run.sweep_runs import Chunk, run_scenario_of
-from sim.run.sweep_spec import MAX_RUNS, SweepSpec
+from sim.study.sweep.axes import AxisPlan, resolve_axes
+from sim.study.sweep.chunks import Chunk, run_scenario_of
+from sim.study.sweep.spec import MAX_RUNS, SweepSpec
 from sim.world.tank import SURFACE, WORLD_GEOMS
 
 # scipy.stats and pyarrow take most of a second to import: only sweeps need them.

@@ -7,7 +7,7 @@ standard deviations, log-uniform, or a list of values) and a mode that says how 
 becomes the run's value from the base's nominal value v: `relative` v (1 + d), `absolute`
 v + d, `scale` v d, `set` d. Unknown keys, wrong types and incomplete axes are `InputError`s
 naming the file and the key; the checks that need the base scenario (coefficient names, a
-spread that makes a mass non-positive) are in `sim.run.sweep`.
+spread that makes a mass non-positive) are in `sim.study.sweep.plan`.
 """
 
 from __future__ import annotations

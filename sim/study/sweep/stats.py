@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from sim.lazy import lazy_import
-from sim.run.sweep import SweepPlan
+from sim.study.sweep.plan import SweepPlan
 
 # scipy.stats and pyarrow take most of a second to import: only sweeps need them.
 pa = lazy_import("pyarrow")

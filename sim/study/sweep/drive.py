@@ -1,0 +1,126 @@
+"""A sweep from start to end: what is already done, the runs still to do, the table and its
+statistics. The study drives the execution and the resume; a `SweepStore` (a sweep's directory,
+sim/outputs/sweep_files.py) only keeps what it is handed and reads back what it kept.
+
+Resume: the store's state says which sweep it holds (the plan's digest, `SweepPlan.spec_hash`);
+a resume with another sweep is refused, and the rows kept are the runs not run again. The table
+a resumed sweep ends with is the one an uninterrupted sweep writes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from sim.errors import InputError
+from sim.lazy import lazy_import
+from sim.study.executors import Executor, execute
+from sim.study.sweep.plan import SweepPlan
+from sim.study.sweep.stats import summarize
+
+pa = lazy_import("pyarrow")
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: `done` of `total` runs are kept in `out`."""
+
+    def __init__(self, out: Path, done: int, total: int) -> None:
+        super().__init__(f"{done} of {total} runs kept in {out}")
+        self.out, self.done, self.total = out, done, total
+
+
+class SweepStore(Protocol):
+    """Where a sweep keeps its finished chunks and, at the end, its results."""
+
+    out: Path
+
+    def state(self) -> dict[str, Any] | None:
+        """The sweep this store holds (its `describe()`), None if none."""
+        ...
+
+    def begin(self, plan: SweepPlan) -> None:
+        """Start a fresh sweep of `plan` here."""
+        ...
+
+    def kept_tables(self) -> Sequence[tuple[Path, pa.Table]]:
+        """Every table of rows kept so far (finished chunks, a complete results table)."""
+        ...
+
+    def keep(self, plan: SweepPlan, rows: list[dict[str, Any]]) -> None:
+        """Keep a finished chunk's rows."""
+        ...
+
+    def finish(self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any]) -> dict[str, Any]:
+        """Write the results, the figures and the worst cases; the summary as written."""
+        ...
+
+
+def kept_rows(plan: SweepPlan, store: SweepStore) -> list[dict[str, Any]]:
+    """The rows the store already holds for `plan`, each run once. A store that holds another
+    sweep, or rows of other columns, is bad input naming `--resume`."""
+    state = store.state()
+    if state is None:
+        raise InputError(store.out, "--resume", "holds no sweep to resume")
+    if state.get("spec_hash") != plan.spec_hash():
+        raise InputError(
+            store.out,
+            "--resume",
+            "holds another sweep (the sweep file, its base or its axes changed): "
+            "resume with the same sweep, or give another --out",
+        )
+    rows: dict[int, dict[str, Any]] = {}
+    schema = plan.schema()
+    for path, table in store.kept_tables():
+        if table.schema != schema:
+            raise InputError(path, "--resume", "its columns are not this sweep's")
+        for row in table.to_pylist():
+            rows.setdefault(int(row["run"]), row)
+    return list(rows.values())
+
+
+def run_sweep(
+    plan: SweepPlan,
+    executor: Executor,
+    *,
+    store: SweepStore | None = None,
+    resume: bool = False,
+    chunk_size: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[pa.Table, dict[str, Any]]:
+    """Run a sweep (keeping each finished chunk in `store`, and resuming what it holds with
+    `resume`); its table, one row per run sorted by run index, and its summary. Ctrl-C with a
+    store raises `SweepInterrupted` once the finished chunks are kept."""
+    if resume and store is None:
+        raise InputError(None, "--resume", "needs the output directory (--out) to resume")
+    kept: list[dict[str, Any]] = []
+    if store is not None:
+        if resume:
+            kept = kept_rows(plan, store)
+        else:
+            store.begin(plan)
+    done = frozenset(int(r["run"]) for r in kept)
+    finished = [len(done)]
+
+    def keep(rows: list[dict[str, Any]]) -> None:
+        if store is not None:
+            store.keep(plan, rows)
+        finished[0] += len(rows)
+
+    try:
+        rows = execute(
+            plan, executor, chunk_size=chunk_size, done=done, on_rows=keep, progress=progress
+        )
+    except KeyboardInterrupt:
+        if store is None:
+            raise
+        raise SweepInterrupted(store.out, finished[0], plan.n) from None
+    table = plan.table(kept + rows)
+    if not np.array_equal(table.column("run").to_numpy(), np.arange(plan.n)):
+        raise RuntimeError(f"the sweep's rows are not runs 0..{plan.n - 1} once each")
+    summary = summarize(plan, table)
+    if store is not None:
+        summary = store.finish(plan, table, summary)
+    return table, summary
