@@ -30,7 +30,7 @@ import numpy as np
 from sim.api import load_scenario, run_scenario
 from sim.dynamics.vehicle import load_vehicle
 from sim.world import frames, plugin
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 ROOT = Path(__file__).resolve().parent.parent
 _ETA0 = np.array([0.0, 0.0, 1.0, 0.1, 0.05, 1.0])

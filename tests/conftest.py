@@ -14,7 +14,7 @@ from sim.dynamics.vehicle import Vehicle, load_vehicle
 from sim.run.scenario import Scenario, parse_scenario
 from sim.tomlfile import dotted, read_toml
 from sim.world import plugin
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 # models/scene.xml carries the native force law: plain MuJoCo needs its library to load it.
 plugin.load_library()

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from sim.world.clearance import rounded
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 from sim.world.tank import BASIN_GEOMS, WORLD_GEOMS
 
 _DISTMAX_M = 1.0e4

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim.dynamics.hydro import Terms
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import VEHICLE_XML
 from .test_hydro import paper_thrust

@@ -149,10 +149,10 @@ def test_no_import_cycles():
 @pytest.mark.parametrize(
     ("module", "dep", "expected"),
     [
-        ("sim.dynamics.hydro", "sim.world.physics", False),
+        ("sim.dynamics.hydro", "sim.world.python_physics", False),
         ("controllers.lq", "sim.run.runner", False),
-        ("sim.world.physics", "controllers.lq", False),
-        ("sim.run.runner", "sim.world.physics", True),
+        ("sim.world.python_physics", "controllers.lq", False),
+        ("sim.run.runner", "sim.world.python_physics", True),
         ("sim.cli.run", "sim.api", True),
     ],
 )

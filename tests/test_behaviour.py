@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sim.dynamics.vehicle import Vehicle, roll_trim_y_G
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import VEHICLE_XML, run_open_loop
 

@@ -36,7 +36,7 @@ from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.tomlfile import read_toml
 from sim.world import plugin
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import SCENARIOS, VEHICLE_XML
 from .test_plugin import Native

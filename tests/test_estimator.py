@@ -29,7 +29,7 @@ from sim.run.instruments import (
     lq_measurement_std,
     truth_channels,
 )
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import MODELS, VEHICLE_XML
 

@@ -17,7 +17,7 @@ from sim.dynamics.faults import (
     schedule_from_faults,
 )
 from sim.dynamics.hydro import ForceLaw, thrust_wrench, thruster_loads
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import SCENARIOS, VEHICLE_XML
 

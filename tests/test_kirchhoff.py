@@ -8,7 +8,7 @@ import pytest
 
 from sim.dynamics.hydro import Terms
 from sim.dynamics.vehicle import Vehicle
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import VEHICLE_XML
 

@@ -9,7 +9,7 @@ from controllers.config import build_controller, design_at, load_lq_config
 from controllers.linear import paper_model
 from controllers.lq import design_lq, gains_at, lq_step
 from sim.dynamics.hydro import ForceLaw, thruster_loads
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import MODELS, VEHICLE_XML
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import VEHICLE_XML
 

@@ -27,8 +27,9 @@ from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
 from sim.tomlfile import read_toml
 from sim.world import frames, plugin
-from sim.world.physics import AUVPhysics, FreeSurface
+from sim.world.python_physics import AUVPhysics
 from sim.world.tank import add_world
+from sim.world.vehicle_model import FreeSurface
 
 from .conftest import SCENARIOS, VEHICLE_TOML, VEHICLE_XML, run_open_loop, table1
 from .test_kirchhoff import IDEAL, symmetric_vehicle

@@ -8,7 +8,7 @@ import pytest
 from sim.dynamics.kinematics import wrap_angle
 from sim.dynamics.reference import simulate_reference
 from sim.dynamics.vehicle import Vehicle
-from sim.world.physics import AUVPhysics
+from sim.world.python_physics import AUVPhysics
 
 from .conftest import VEHICLE_XML, run_open_loop, table1
 

@@ -2,7 +2,7 @@
 
 Everything here is a pure function of plain numbers: the body velocity nu = [u, v, w, p, q, r]
 (body frame x forward, y starboard, z down), the body-to-NED rotation matrix R, and the four
-propeller speeds n. MuJoCo (sim/world/physics.py) and the scipy reference
+propeller speeds n. MuJoCo (sim/world/python_physics.py) and the scipy reference
 (sim/dynamics/reference.py) call the same functions; nothing here imports MuJoCo, so the law
 can move into a native plugin.
 

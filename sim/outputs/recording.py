@@ -31,8 +31,8 @@ from sim.outputs.atomic import atomic_target
 from sim.run.current import current_field, rotations_ned
 from sim.run.paper_checks import saturation_mask
 from sim.run.result import RunResult
-from sim.world.physics import Shape, VehicleGeometry
 from sim.world.tank import is_basin
+from sim.world.vehicle_model import Shape, VehicleGeometry
 
 if TYPE_CHECKING:
     import rerun as rr

@@ -28,7 +28,7 @@ from sim.dynamics.current import (
 from sim.run.result import CURRENT_COLUMNS, RunResult
 from sim.run.scenario import CurrentSection, Scenario
 from sim.world import frames
-from sim.world.physics import Measurement
+from sim.world.vehicle_model import SensorReadings
 
 
 def field_of(section: CurrentSection) -> CurrentField:
@@ -130,7 +130,7 @@ class Currents:
         c = factor[:, None] * b
         return np.einsum("nji,nj->ni", R_ned, c)
 
-    def water_track(self, meas: Measurement, qpos: np.ndarray) -> Measurement:
+    def water_track(self, meas: SensorReadings, qpos: np.ndarray) -> SensorReadings:
         """`meas` with the water-track DVL's reading: `velocity` (bottom-track, over the
         ground) minus the known current at each vehicle's body origin, at the latest sample
         given to `inputs` (its noise is the bottom-track reading's). `qpos` (N, 7): the free

@@ -46,7 +46,7 @@ from sim.run.commands import CommandSchedule
 from sim.run.guidance import LOSGuidance
 from sim.run.scenario import Scenario
 from sim.run.sensing import LQ_COLUMNS, Sensing, build_sensing
-from sim.world.physics import Measurement
+from sim.world.vehicle_model import SensorReadings
 
 # With [[faults]] and a controller: the controller's propeller commands (before the faults
 # act; n1..n4 are what the propellers do), its integrator states after the sample, and the
@@ -64,7 +64,7 @@ class Driver(Protocol):
     # The instruments and estimators between the truth and the controller, or None.
     sensing: Sensing | None
 
-    def __call__(self, t: float, meas: Measurement) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float, meas: SensorReadings) -> tuple[np.ndarray, np.ndarray]:
         """From every vehicle's readings (rows), return (n_cmd (N, 4), values (N, columns))."""
         ...
 
@@ -87,7 +87,7 @@ class OpenLoopDriver:
     guidance: list[LOSGuidance | None] = field(default_factory=list)
     sensing: Sensing | None = None
 
-    def __call__(self, t: float, meas: Measurement) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float, meas: SensorReadings) -> tuple[np.ndarray, np.ndarray]:
         n = np.array(
             [
                 s[int(np.searchsorted(ts, t + 1e-9, side="right")) - 1]
@@ -135,7 +135,7 @@ class LQDriver:
         faults = FAULT_COLUMNS if self.log_faults else ()
         return LQ_COLUMNS + faults + self.sensing.columns
 
-    def commands(self, t: float, meas: Measurement) -> np.ndarray:
+    def commands(self, t: float, meas: SensorReadings) -> np.ndarray:
         """(N, 3) [u_cmd, Z_cmd, psi_cmd] of every vehicle at t."""
         cmd = np.empty((len(self.schedules), 3))
         for idx in self._groups:
@@ -151,7 +151,7 @@ class LQDriver:
                 cmd[i, 1] = depth
         return cmd
 
-    def __call__(self, t: float, meas: Measurement) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float, meas: SensorReadings) -> tuple[np.ndarray, np.ndarray]:
         cmd = self.commands(t, meas)
         surge = meas.velocity[:, 0]  # DVL in bottom-track: over the ground
         if meas.water_track is not None:  # in a current: through the water where chosen

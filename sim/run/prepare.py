@@ -31,10 +31,11 @@ from sim.run.result import STATE_COLUMNS
 from sim.run.scenario import Scenario
 from sim.world import frames, plugin
 from sim.world.clearance import Margins, distances_at
-from sim.world.physics import AUVPhysics, FreeSurface, hull_capsule
 from sim.world.plant import per_simulation_inertia
+from sim.world.python_physics import AUVPhysics
 from sim.world.scene import scene_spec
 from sim.world.tank import BASIN_GEOMS, Tank
+from sim.world.vehicle_model import FreeSurface, hull_capsule
 
 _NS_WALLS = ("basin_wall_south", "basin_wall_north")
 

@@ -16,8 +16,8 @@ import numpy as np
 from sim.dynamics.vehicle import Vehicle
 from sim.run.scenario import Scenario
 from sim.world.clearance import ClearanceReport
-from sim.world.physics import VehicleGeometry
 from sim.world.tank import Tank
+from sim.world.vehicle_model import VehicleGeometry
 
 STATE_COLUMNS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 BASE_COLUMNS = ("t", *STATE_COLUMNS, "n1", "n2", "n3", "n4")

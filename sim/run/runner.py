@@ -39,16 +39,16 @@ from sim.run.result import BASE_COLUMNS, SURFACE_COLUMNS, RunResult
 from sim.run.scenario import Scenario
 from sim.world import frames
 from sim.world.clearance import ClearanceTracker
-from sim.world.physics import (
-    Measurement,
+from sim.world.plant import Plant, PluginPlant, PluginVehicle, PythonPlant, Steps
+from sim.world.vehicle_model import (
+    SensorReadings,
     VehicleGeometry,
     hull_capsule,
-    measurement_from_sensordata,
+    readings_from_sensordata,
     sensor_slices,
     surface_model,
     vehicle_geometry,
 )
-from sim.world.plant import Plant, PluginPlant, PluginVehicle, PythonPlant, Steps
 
 # How many vehicle-samples of physics steps the clearance tracker takes at a time: enough
 # that numpy's per-call cost vanishes, few enough to stay small in memory (about 10 MB).
@@ -152,8 +152,8 @@ def run_batch(
         plant.set_inputs(current=water.inputs(0))
     # --- end currents
 
-    def measure() -> Measurement:
-        meas = measurement_from_sensordata(plant.sensordata(), sensors)
+    def measure() -> SensorReadings:
+        meas = readings_from_sensordata(plant.sensordata(), sensors)
         if water is not None:  # currents: what a water-track DVL reads
             meas = water.water_track(meas, plant.joint_state()[0])
         return meas

@@ -50,7 +50,7 @@ Quad = tuple[Finite, Finite, Finite, Finite]
 Position = Annotated[
     Finite, within(-MAX_EXTENT_M, MAX_EXTENT_M, "m (MAX_EXTENT_M, the farthest a basin reaches)")
 ]
-# Initial velocities no faster than the runner's divergence bounds (sim/world/physics.py: a
+# Initial velocities no faster than the runner's divergence bounds (sim/world/vehicle_model.py: a
 # state beyond them is taken as a diverged integration), so a run does not fail at once.
 MAX_SPEED_MPS = 100.0
 MAX_RATE_RADPS = 100.0

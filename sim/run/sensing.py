@@ -40,7 +40,7 @@ from sim.run.instruments import (
     truth_channels,
 )
 from sim.run.scenario import Scenario
-from sim.world.physics import Measurement
+from sim.world.vehicle_model import SensorReadings
 
 LQ_COLUMNS = ("u_cmd", "z_cmd", "psi_cmd", "uT1", "uT2", "uT3", "uT4")
 # The LQ's states as trajectory columns: estimates, their 1-sigma, and the raw readings.
@@ -89,7 +89,7 @@ class Sensing:
         instruments are not exact."""
         return (HAT_COLUMNS if self.filters else ()) + (() if self.exact else MEAS_COLUMNS)
 
-    def sense(self, meas: Measurement, surge: np.ndarray, t: float) -> tuple[np.ndarray, ...]:
+    def sense(self, meas: SensorReadings, surge: np.ndarray, t: float) -> tuple[np.ndarray, ...]:
         """(y, valid) (N, 6): the readings of the LQ's [u, q, r, Z, theta, psi] at time t and
         whether each is fresh. `surge` (N,) is the DVL's surge truth (over the ground, or
         through the water in a water-track mode)."""

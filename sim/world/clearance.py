@@ -29,8 +29,9 @@ import numpy as np
 
 from sim.dynamics.surface import Capsule
 from sim.world import frames
-from sim.world.physics import BODY, AUVPhysics
+from sim.world.python_physics import AUVPhysics
 from sim.world.tank import BASIN_GEOMS, FLOOR, SURFACE, WALLS, WORLD_GEOMS, Tank
+from sim.world.vehicle_model import BODY
 
 # mj_geomDistance clips at this distance (m): far beyond any basin.
 _DISTMAX_M = 1.0e4

@@ -27,12 +27,12 @@ from sim.dynamics.hydro import Terms
 from sim.dynamics.params import VehicleParams
 from sim.errors import SimulationError
 from sim.world import frames, plugin
-from sim.world.physics import (
+from sim.world.python_physics import AUVPhysics
+from sim.world.vehicle_model import (
     BODY,
     MAX_RATE_RADPS,
     MAX_SPEED_MPS,
     THRUSTERS,
-    AUVPhysics,
     FreeSurface,
     hull_capsule,
 )

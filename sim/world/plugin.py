@@ -1,7 +1,7 @@
 """The native force-law plugin `auvsim.hydrodynamics`: load it, configure a model with it.
 
 The plugin (C, `sim/dynamics/native/`) is a term-by-term mirror of `sim/dynamics/hydro.py`
-and `sim/dynamics/surface.py` with the exact added-mass injection of `sim/world/physics.py`,
+and `sim/dynamics/surface.py` with the exact added-mass injection of `sim/world/python_physics.py`,
 run by MuJoCo at its passive stage, so that plain `mujoco.mj_step` on a configured model
 simulates the full vehicle without any Python callback (and works in `mujoco.batch.Batch`,
 `mujoco.rollout`, the viewer). `add_hydrodynamics` is the one place that writes its
@@ -44,7 +44,8 @@ from sim.dynamics.hydro import Terms
 from sim.dynamics.params import VehicleParams
 from sim.dynamics.surface import Capsule, HullQuadrature, load_surface_params
 from sim.errors import InputError
-from sim.world.physics import (
+from sim.world.tank import make_tank
+from sim.world.vehicle_model import (
     BODY,
     THRUSTERS,
     FreeSurface,
@@ -52,12 +53,11 @@ from sim.world.physics import (
     hull_capsule,
     load_spec,
 )
-from sim.world.tank import make_tank
 
 PLUGIN = "auvsim.hydrodynamics"
 INSTANCE = "auvsim_hydrodynamics"
 PREFIX = "auvsim."
-HULL = "hull"  # the hull capsule geom (sim/world/physics.py::AUVPhysics.hull_capsule)
+HULL = "hull"  # the hull capsule geom (sim/world/python_physics.py::AUVPhysics.hull_capsule)
 # Overrides where the library is looked for (a hand-built `cmake --build`, see CMakeLists.txt).
 LIBRARY_ENV = "AUVSIM_HYDRODYNAMICS_LIBRARY"
 _LIBRARY_FILE = {"darwin": "libauvsim_hydrodynamics.dylib", "win32": "auvsim_hydrodynamics.dll"}

@@ -20,8 +20,8 @@ import numpy as np
 from sim.dynamics.vehicle import Vehicle, load_vehicle
 from sim.paths import MODELS_DIR
 from sim.world import plugin
-from sim.world.physics import apply_vehicle_params, load_spec
 from sim.world.tank import Tank, add_scenery, add_world, make_tank
+from sim.world.vehicle_model import apply_vehicle_params, load_spec
 
 SCENE_XML = MODELS_DIR / "scene.xml"
 _HEADER = """<!--

@@ -18,7 +18,7 @@ import math
 import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import mujoco
@@ -26,17 +26,27 @@ import numpy as np
 
 from sim.dynamics.current import INPUT_SIZE, Profile, water
 from sim.dynamics.hydro import ForceLaw, Terms, body_acceleration, saturate
-from sim.dynamics.params import VehicleParams
-from sim.dynamics.surface import Capsule, SurfaceModel, SurfaceParams
+from sim.dynamics.surface import Capsule
 from sim.dynamics.vehicle import Vehicle
 from sim.errors import InputError, SimulationError, one_line
 from sim.world import frames
-
-BODY = "dusauv"
-THRUSTERS = ("thruster_1", "thruster_2", "thruster_3", "thruster_4")
-# A state this far out means the integration has diverged, not that the vehicle is fast.
-MAX_SPEED_MPS = 100.0
-MAX_RATE_RADPS = 100.0
+from sim.world.vehicle_model import (
+    BODY,
+    MAX_RATE_RADPS,
+    MAX_SPEED_MPS,
+    THRUSTERS,
+    FreeSurface,
+    SensorReadings,
+    VehicleGeometry,
+    apply_vehicle_params,
+    hull_capsule,
+    load_spec,
+    readings_from_sensordata,
+    sensor_slices,
+    surface_model,
+    thruster_sites,
+    vehicle_geometry,
+)
 
 # --- the control-callback dispatcher -------------------------------------------------------
 # MuJoCo's callbacks are process-global; each physics registers its handler by model. The
@@ -59,238 +69,6 @@ def _injecting() -> Iterator[None]:
         yield
     finally:
         mujoco.set_mjcb_control(previous)
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """What the vehicle's sensors report, in the paper's frames (SI units, rad).
-
-    gyro: body rates [p, q, r]; accel: specific force (body FRD); depth: Z of the depth
-    sensor in its datum (positive down); velocity: DVL body velocity [u, v, w];
-    attitude: compass/AHRS [phi, theta, psi]; position: NED [x, y, z] of the depth sensor,
-    an ideal navigation fix (the basin's tracking, or DVL/INS dead reckoning taken as
-    exact) that waypoint guidance uses; None where no fix is modelled. `velocity` is a DVL
-    in bottom-track: the velocity over the ground (MuJoCo's velocimeter, absolute).
-    water_track: the DVL in water-track, the velocity relative to the water [u_r, v_r, w_r]
-    (body FRD), which the runner computes from `velocity` and the known current; None in
-    still water (where it equals `velocity`). Each field may hold one vehicle's reading or
-    many vehicles' (a leading axis)."""
-
-    gyro: np.ndarray
-    accel: np.ndarray
-    depth: float | np.ndarray
-    velocity: np.ndarray
-    attitude: np.ndarray
-    position: np.ndarray | None = None
-    water_track: np.ndarray | None = None
-
-
-def measurement_from_sensordata(sensordata: np.ndarray, sensors: dict[str, slice]) -> Measurement:
-    """The sensors' readings in the paper's frames from MuJoCo's `sensordata` (..., n), one
-    vehicle or many (rows): `sensors` gives each named sensor's slice."""
-    s = np.asarray(sensordata, dtype=float)
-    depth = s[..., sensors["depth_pressure"]]
-    return Measurement(
-        gyro=frames.FLIP * s[..., sensors["imu_gyro"]],
-        accel=frames.FLIP * s[..., sensors["imu_accel"]],
-        depth=-depth[..., 2],
-        velocity=frames.FLIP * s[..., sensors["dvl_velocity"]],
-        attitude=frames.euler_from_quat(s[..., sensors["compass_quat"]]),
-        position=frames.FLIP * depth,
-    )
-
-
-@dataclass(frozen=True)
-class FreeSurface:
-    """Where the free surface is (Z in the depth datum, m) and the surface laws' parameters:
-    what `AUVPhysics` needs to build its surface hook when `terms` switch an effect on."""
-
-    surface_z_m: float
-    params: SurfaceParams
-
-
-@dataclass(frozen=True)
-class Shape:
-    """One geom of the vehicle in the body frame (FRD): its type, size and placement."""
-
-    name: str
-    kind: str  # "capsule" or "cylinder"
-    radius: float
-    half_length: float
-    center: np.ndarray
-    axis: np.ndarray  # unit vector of the geom's length (its MJCF z axis)
-
-
-@dataclass(frozen=True)
-class VehicleGeometry:
-    """The vehicle's shapes and thrusters, read once from the compiled MJCF (what the
-    recording draws)."""
-
-    hull: Shape
-    shrouds: tuple[Shape, ...]
-    thruster_positions: np.ndarray  # (4, 3) FRD, m
-    thruster_axes: np.ndarray  # (4, 3) unit thrust axes, FRD
-
-
-def load_spec(xml_path: str | Path) -> mujoco.MjSpec:
-    """An MJCF file as an editable spec; a missing or malformed file is an `InputError`."""
-    xml_path = Path(xml_path)
-    if not xml_path.is_file():
-        raise InputError(xml_path, None, "model file not found")
-    try:
-        return mujoco.MjSpec.from_file(str(xml_path))
-    except Exception as exc:  # MuJoCo raises ValueError with its parser's message
-        raise InputError(xml_path, None, f"cannot load MJCF: {one_line(exc)}") from None
-
-
-def hull_capsule(model: mujoco.MjModel) -> Capsule:
-    """The `hull` geom of a compiled model as a capsule (centre, unit axis, cylinder
-    half-length, radius) in the body frame (FRD, m)."""
-    g = model.geom("hull").id
-    if int(model.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_CAPSULE):
-        raise InputError(None, "hull", "the hull geom must be a capsule")
-    if int(model.geom_bodyid[g]) != model.body(BODY).id:
-        raise InputError(None, "hull", "the hull geom must belong to the vehicle body")
-    R = np.empty(9)
-    mujoco.mju_quat2Mat(R, model.geom_quat[g])
-    centre = frames.FLIP * model.geom_pos[g]
-    axis = frames.FLIP * R.reshape(3, 3)[:, 2]
-    return Capsule(centre, axis, float(model.geom_size[g, 1]), float(model.geom_size[g, 0]))
-
-
-@dataclass(frozen=True)
-class ThrusterSites:
-    """The four thruster sites of a compiled model, body FRD: where each thruster is (m), its
-    unit thrust axis (the site's z axis) and its propeller radius (the site's size, m)."""
-
-    positions: np.ndarray  # (4, 3)
-    axes: np.ndarray  # (4, 3)
-    radii: np.ndarray  # (4,)
-
-
-def thruster_sites(model: mujoco.MjModel) -> ThrusterSites:
-    """The thruster sites `thruster_1` ... `thruster_4` of a compiled model."""
-    ids = np.array([model.site(n).id for n in THRUSTERS])
-    axes = np.empty((4, 3))
-    for i, sid in enumerate(ids):
-        R_site = np.empty(9)
-        mujoco.mju_quat2Mat(R_site, model.site_quat[sid])
-        axes[i] = frames.FLIP * R_site.reshape(3, 3)[:, 2]
-    return ThrusterSites(
-        positions=frames.FLIP * model.site_pos[ids], axes=axes, radii=model.site_size[ids, 0].copy()
-    )
-
-
-# The vehicle's sensors by name, with the size of each reading.
-SENSORS = {"imu_gyro": 3, "imu_accel": 3, "depth_pressure": 3, "dvl_velocity": 3, "compass_quat": 4}
-
-
-def sensor_slices(model: mujoco.MjModel) -> dict[str, slice]:
-    """Each named sensor's slice of `mjData.sensordata`."""
-    return {
-        name: slice(int(model.sensor(name).adr[0]), int(model.sensor(name).adr[0]) + dim)
-        for name, dim in SENSORS.items()
-    }
-
-
-def vehicle_geometry(model: mujoco.MjModel) -> VehicleGeometry:
-    """The hull (geom `hull`), the shroud cylinders and the thruster sites of a model."""
-    kinds = {
-        int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
-        int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
-    }
-    body = model.body(BODY).id
-    shapes = []
-    for g in range(model.ngeom):
-        kind = kinds.get(int(model.geom_type[g]))
-        if int(model.geom_bodyid[g]) != body or kind is None:
-            continue
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, model.geom_quat[g])
-        shapes.append(
-            Shape(
-                name=model.geom(g).name,
-                kind=kind,
-                radius=float(model.geom_size[g, 0]),
-                half_length=float(model.geom_size[g, 1]),
-                center=frames.FLIP * model.geom_pos[g],
-                axis=frames.FLIP * R.reshape(3, 3)[:, 2],
-            )
-        )
-    hull = next(s for s in shapes if s.name == "hull")
-    sites = thruster_sites(model)
-    return VehicleGeometry(
-        hull=hull,
-        shrouds=tuple(s for s in shapes if s is not hull and s.kind == "cylinder"),
-        thruster_positions=sites.positions,
-        thruster_axes=sites.axes,
-    )
-
-
-def surface_model(
-    model: mujoco.MjModel, params: VehicleParams, terms: Terms, surface: FreeSurface | None
-) -> SurfaceModel | None:
-    """The surface-effects hook of a vehicle in `model` (its thrusters and hull), or None when
-    `terms` switch every effect off. `surface` says where the free surface is."""
-    if not terms.surface_effects:
-        return None
-    if surface is None:
-        raise ValueError("surface effects are on: `surface` must say where the surface is")
-    sites = thruster_sites(model)
-    rb, c = params.rigid_body, params.constants
-    W = rb.m * c.g
-    return SurfaceModel(
-        terms=terms,
-        params=surface.params,
-        surface_z_m=surface.surface_z_m,
-        thruster_positions=sites.positions,
-        propeller_radii=sites.radii,
-        capsule=hull_capsule(model),
-        B=W * rb.B_over_W,
-        r_B=np.array([rb.x_B, rb.y_B, rb.z_B]),
-        rho=c.rho,
-        g=c.g,
-    )
-
-
-def apply_vehicle_params(spec: mujoco.MjSpec, params: VehicleParams) -> None:
-    """Write mass, inertia (about the centre of gravity), CG position and propeller limits
-    from the coefficient file into the MJCF spec: the TOML file is the single source."""
-    rb, t = params.rigid_body, params.thrust
-    body = spec.body(BODY)
-    if body is None:
-        raise InputError(None, BODY, "the MJCF has no body named 'dusauv'")
-    r_G = np.array([rb.x_G, rb.y_G, rb.z_G])
-    I_o = rb.inertia_tensor()
-    # Parallel-axis theorem: MuJoCo wants the inertia about the centre of mass.
-    I_G = I_o - rb.m * (float(r_G @ r_G) * np.eye(3) - np.outer(r_G, r_G))
-    I_G_mj = frames.rotation_mj_from_ned(I_G)
-    body.explicitinertial = True
-    body.mass = rb.m
-    body.ipos = frames.FLIP * r_G
-    body.iquat = [1.0, 0.0, 0.0, 0.0]
-    body.inertia = [0.0, 0.0, 0.0]  # unset the diagonal form: fullinertia is the one given
-    body.fullinertia = [
-        I_G_mj[0, 0],
-        I_G_mj[1, 1],
-        I_G_mj[2, 2],
-        I_G_mj[0, 1],
-        I_G_mj[0, 2],
-        I_G_mj[1, 2],
-    ]
-    for name in THRUSTERS:
-        act = spec.actuator(name)
-        if act is None:
-            raise InputError(None, name, "the MJCF has no actuator of this name")
-        act.ctrlrange = [t.n_min, t.n_max]
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        if t.rotor_tau > 0.0:
-            # The actuator's activation is the propeller speed: dn/dt = (n_cmd - n) / tau.
-            act.dyntype = mujoco.mjtDyn.mjDYN_FILTER
-            act.dynprm[0] = t.rotor_tau
-        else:
-            act.dyntype = mujoco.mjtDyn.mjDYN_NONE
-    spec.option.gravity = [0.0, 0.0, -params.constants.g]
 
 
 class AUVPhysics:
@@ -487,14 +265,14 @@ class AUVPhysics:
         qacc = self.data.qacc[self.dof_adr : self.dof_adr + 6]
         return frames.nu_dot_from_qacc(qacc, self.nu(), self._R_mj())
 
-    def measure(self) -> Measurement:
+    def measure(self) -> SensorReadings:
         """Read the sensors (by name) at the current state, in the paper's frames.
 
         MuJoCo computes sensors at the start of a step, so after `step` they describe the state
         one physics step ago; a forward pass (with the force law, for the accelerometer) makes
         them current. It changes no state."""
         self.forward()
-        return measurement_from_sensordata(self.data.sensordata, self.sensors)
+        return readings_from_sensordata(self.data.sensordata, self.sensors)
 
     def hull_capsule(self) -> Capsule:
         """The hull geom as a capsule (centre, unit axis, cylinder half-length, radius), body
