@@ -1,4 +1,5 @@
-# The native hydrodynamics plugin (sim/dynamics/native), built by scikit-build-core for
+# The native hydrodynamics plugin: the force law in C (sim/dynamics/native, no MuJoCo in it)
+# and the MuJoCo engine plugin that runs it (sim/world/native), built by scikit-build-core for
 # `pip install .` and `pip install -e .`, or by hand:
 #
 #   cmake -S . -B build/native -G Ninja && cmake --build build/native
@@ -38,14 +39,15 @@ if(NOT EXISTS "${MUJOCO_INCLUDE_DIR}/mujoco/mjplugin.h" OR NOT EXISTS "${MUJOCO_
 endif()
 message(STATUS "auvsim: building against mujoco ${MUJOCO_VERSION} (${MUJOCO_LIBRARY})")
 
-set(_native sim/dynamics/native)
+set(_law sim/dynamics/native)
+set(_plugin sim/world/native)
 add_library(auvsim_hydrodynamics MODULE
-  ${_native}/hydrodynamics.c
-  ${_native}/config.c
-  ${_native}/hydro.c
-  ${_native}/current.c
-  ${_native}/surface.c)
-target_include_directories(auvsim_hydrodynamics PRIVATE "${MUJOCO_INCLUDE_DIR}")
+  ${_plugin}/plugin.c
+  ${_plugin}/config.c
+  ${_law}/hydro.c
+  ${_law}/current.c
+  ${_law}/surface.c)
+target_include_directories(auvsim_hydrodynamics PRIVATE "${MUJOCO_INCLUDE_DIR}" ${_law})
 target_link_libraries(auvsim_hydrodynamics PRIVATE "${MUJOCO_LIBRARY}" m)
 set_target_properties(auvsim_hydrodynamics PROPERTIES
   C_STANDARD 11
@@ -53,7 +55,7 @@ set_target_properties(auvsim_hydrodynamics PROPERTIES
   C_EXTENSIONS OFF
   PREFIX "lib"
   C_VISIBILITY_PRESET hidden
-  # Installed next to mujoco's own package: site-packages/sim/dynamics/native -> mujoco.
+  # Installed next to mujoco's own package: site-packages/sim/world/native -> mujoco.
   # (MuJoCo is always loaded first anyway: the library is opened by mj_loadPluginLibrary.)
   INSTALL_RPATH "$ORIGIN/../../../mujoco")
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
@@ -63,4 +65,4 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_link_options(auvsim_hydrodynamics PRIVATE -Wl,--no-undefined)
 endif()
 
-install(TARGETS auvsim_hydrodynamics LIBRARY DESTINATION sim/dynamics/native)
+install(TARGETS auvsim_hydrodynamics LIBRARY DESTINATION sim/world/native)

@@ -69,7 +69,7 @@ class RunResult:
     steps: int
     wall_time_s: float
     clearance: ClearanceReport
-    # Which force-law path ran: "plugin" (native, sim/dynamics/native) or "python".
+    # Which force-law path ran: "plugin" (native: sim/world/native running the law of sim/dynamics/native) or "python".
     physics: str = "plugin"
     status: str = "ok"  # "ok" or "diverged"
     message: str = ""

@@ -1,6 +1,7 @@
 """The native force-law plugin `auvsim.hydrodynamics`: load it, configure a model with it.
 
-The plugin (C, `sim/dynamics/native/`) is a term-by-term mirror of `sim/dynamics/hydro.py`
+The plugin (C: the law in `sim/dynamics/native/`, the MuJoCo glue in `sim/world/native/`)
+is a term-by-term mirror of `sim/dynamics/hydro.py`
 and `sim/dynamics/surface.py` with the exact added-mass injection of `sim/world/python_physics.py`,
 run by MuJoCo at its passive stage, so that plain `mujoco.mj_step` on a configured model
 simulates the full vehicle without any Python callback (and works in `mujoco.batch.Batch`,
@@ -33,6 +34,7 @@ import importlib
 import os
 import re
 import sys
+import textwrap
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -63,23 +65,46 @@ LIBRARY_ENV = "AUVSIM_HYDRODYNAMICS_LIBRARY"
 _LIBRARY_FILE = {"darwin": "libauvsim_hydrodynamics.dylib", "win32": "auvsim_hydrodynamics.dll"}
 LIBRARY_FILE = _LIBRARY_FILE.get(sys.platform, "libauvsim_hydrodynamics.so")
 
-# The plugin's input block in mjData.userdata, relative to its first slot
-# (`userdata_layout(model)` gives the absolute slices):
-#   wrench: body-frame wrench [X, Y, Z, K, M, N] (FRD, N and N m, about the body origin),
-#       added to F before M^-1, so it sees the added mass;
-#   thrust_factor: a factor on each thruster's (X_Ti, M_Ti, N_Ti), 1 after every reset
-#       (the plugin's reset writes it; mj_resetData zeroes userdata before);
-#   current: the current's per-sample inputs (sim/dynamics/current.py::sample_inputs): its
-#       base velocity b at the control sample's start (3, NED, m/s), b's rate over the sample
-#       (3, m/s^2) and the sample's start time (s). The plugin evaluates c = f(z) b(t) with
-#       b(t) = b0 + rate (t - t0) at every RK4 stage's time and depth, f from the numerics
-#       `auvsim.current.*`; six zeros (the reset value) is still water.
-USERDATA: dict[str, slice] = {
-    "wrench": slice(0, 6),
-    "thrust_factor": slice(6, 10),
-    "current": slice(10, 10 + INPUT_SIZE),
-}
-USERDATA_SIZE = 10 + INPUT_SIZE
+# The plugin's input block in mjData.userdata, relative to its first slot: each slot's name,
+# size and meaning (`userdata_layout(model)` gives the absolute slices). This table is the one
+# source of the layout: `python -m sim.world.plugin` writes it into the C header
+# sim/world/native/userdata.h, and a test holds the header to it.
+USERDATA_SLOTS: tuple[tuple[str, int, str], ...] = (
+    (
+        "wrench",
+        6,
+        "body-frame wrench [X, Y, Z, K, M, N] (FRD, N and N m, about the body origin), added "
+        "to F before M^-1, so it sees the added mass",
+    ),
+    (
+        "thrust_factor",
+        4,
+        "a factor on each thruster's (X_Ti, M_Ti, N_Ti), 1 after every reset (the plugin's "
+        "reset writes it; mj_resetData zeroes userdata before)",
+    ),
+    (
+        "current",
+        INPUT_SIZE,
+        "the current's per-sample inputs (sim/dynamics/current.py::sample_inputs): its base "
+        "velocity b at the control sample's start (3, NED, m/s), b's rate over the sample "
+        "(3, m/s^2) and the sample's start time (s); the plugin evaluates c = f(z) b(t) with "
+        "b(t) = b0 + rate (t - t0) at every RK4 stage's time and depth, f from the numerics "
+        "`auvsim.current.*`; six zeros (the reset value) is still water",
+    ),
+)
+
+
+def _userdata_slices() -> dict[str, slice]:
+    out, start = {}, 0
+    for name, size, _ in USERDATA_SLOTS:
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+USERDATA: dict[str, slice] = _userdata_slices()
+USERDATA_SIZE = sum(size for _, size, _ in USERDATA_SLOTS)
+USERDATA_HEADER = Path(__file__).resolve().parent / "native" / "userdata.h"
 
 _LAW_TEXT = "auvsim.surface.emergence.law"
 _VEHICLE_SECTIONS = ("constants", "rigid_body", "added_mass", "damping", "thrust")
@@ -109,7 +134,7 @@ _LAW_TERMS = ("coriolis", "damping", "restoring", "thrust", "added_mass_coriolis
 # --- the library --------------------------------------------------------------------------
 def library_path() -> Path:
     """Where the built plugin library is: `$AUVSIM_HYDRODYNAMICS_LIBRARY` if set, else next to
-    the `sim.dynamics.native` package (where `pip install` puts it, editable or not)."""
+    the `sim.world.native` package (where `pip install` puts it, editable or not)."""
     override = os.environ.get(LIBRARY_ENV)
     if override:
         path = Path(override)
@@ -117,7 +142,7 @@ def library_path() -> Path:
             raise FileNotFoundError(f"`{LIBRARY_ENV}` = {override}: no such file")
         return path
     searched = []
-    for base in _package_dirs("sim.dynamics.native"):
+    for base in _package_dirs("sim.world.native"):
         candidate = base / LIBRARY_FILE
         if candidate.is_file():
             return candidate
@@ -295,6 +320,26 @@ def _instance_config(model: mujoco.MjModel) -> dict[str, str]:
     raise InputError(None, PLUGIN, "the model has no hydrodynamics plugin instance")
 
 
+def userdata_header() -> str:
+    """The C header of the userdata layout (`USERDATA_SLOTS`): the content of
+    sim/world/native/userdata.h."""
+    lines = [
+        "// The plugin's input block in mjData.userdata, relative to the instance's `userdata`",
+        "// attribute. Generated from sim/world/plugin.py::USERDATA_SLOTS by",
+        "// `python -m sim.world.plugin`: do not edit (a test holds it to the Python table).",
+        "",
+        "#ifndef AUVSIM_USERDATA_H_",
+        "#define AUVSIM_USERDATA_H_",
+        "",
+    ]
+    for name, size, meaning in USERDATA_SLOTS:
+        macro = f"AUVSIM_USERDATA_{name.upper()}"
+        lines += [f"// {line}" for line in textwrap.wrap(f"{name}: {meaning}.", 92)]
+        lines += [f"#define {macro} {USERDATA[name].start}", f"#define {macro}_SIZE {size}", ""]
+    lines += [f"#define AUVSIM_USERDATA_SIZE {USERDATA_SIZE}", "", "#endif  // AUVSIM_USERDATA_H_"]
+    return "\n".join(lines) + "\n"
+
+
 def to_xml(spec: mujoco.MjSpec) -> str:
     """`spec.to_xml()` with the plugin's numerics at full precision.
 
@@ -335,3 +380,8 @@ def build_model(
     if plugin:
         add_hydrodynamics(spec, params, terms=terms, surface=surface, current=current)
     return spec.compile()
+
+
+if __name__ == "__main__":
+    USERDATA_HEADER.write_text(userdata_header(), encoding="utf-8")
+    print(USERDATA_HEADER)

@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "hydrodynamics.h"
+#include "plugin.h"
 
 // Every fixed-size numeric: S(path) is one mjtNum at Numbers.path, named "auvsim." #path;
 // V(path, n) is n of them.
@@ -89,7 +89,7 @@ static const struct {
 static const char* const kTableNumerics[2] = {"auvsim.current.depths_m",
                                               "auvsim.current.factors"};
 
-// The one text field: which emergence law (sim/surface.py::EmergenceParams.law).
+// The one text field: which emergence law (sim/dynamics/surface.py::EmergenceParams.law).
 static const char kLawText[] = "auvsim.surface.emergence.law";
 static const char kDiscArea[] = "disc_area";
 
@@ -209,8 +209,8 @@ static int check_numerics(const mjModel* m, Instance* inst, char* error, int err
   return 1;
 }
 
-// Values that would make the law divide by zero or mean nothing (sim/params.py and
-// sim/surface.py validate the full ranges before Python writes the model).
+// Values that would make the law divide by zero or mean nothing (sim/dynamics/params.py and
+// sim/dynamics/surface.py validate the full ranges before Python writes the model).
 static int check_values(const mjModel* m, const Instance* inst, char* error, int error_sz) {
   Numbers c;
   auvsim_read_numbers(m, inst, &c);
@@ -291,7 +291,7 @@ static int check_values(const mjModel* m, const Instance* inst, char* error, int
   for (int i = 0; i < AUVSIM_NTHRUSTER; i++) {
     if ((c.thrust.rotor_tau > 0.0) != (inst->actadr[i] >= 0)) {
       FAIL("numeric 'auvsim.thrust.rotor_tau' = %g, but thruster actuator %d %s activation "
-           "(apply the vehicle parameters to the spec: sim/physics.py::apply_vehicle_params)",
+           "(apply the vehicle parameters to the spec: sim/world/vehicle_model.py::apply_vehicle_params)",
            c.thrust.rotor_tau, i, inst->actadr[i] >= 0 ? "has" : "has no");
     }
   }

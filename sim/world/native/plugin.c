@@ -1,8 +1,8 @@
 // The MuJoCo engine plugin `auvsim.hydrodynamics` (mjPLUGIN_PASSIVE): the DUSAUV force law
-// of eq. (1) with exact added mass, run inside MuJoCo's smooth dynamics so that plain
+// of eq. (1) (sim/dynamics/native/law.h) with exact added mass, run inside MuJoCo's smooth dynamics so that plain
 // mj_step on a configured model simulates the full vehicle, with no Python callback.
 //
-// The injection mirrors sim/physics.py::AUVPhysics._inject. MuJoCo's body mass is a scalar
+// The injection mirrors sim/world/python_physics.py::AUVPhysics._inject. MuJoCo's body mass is a scalar
 // and cannot hold M = M_RB + M_A, so at the passive stage (every RK4 stage) the plugin
 // computes nu_dot = M^-1 F from the law, maps it onto the free joint's desired qacc, and adds
 // to qfrc_passive the amount that makes MuJoCo's smooth dynamics produce exactly that qacc:
@@ -15,15 +15,10 @@
 // the interactive viewer's mouse perturbation works), actuator forces, and contacts. A force
 // meant to see the added mass goes in through the userdata wrench instead.
 //
-// Inputs in mjData.userdata, from the instance's `userdata` attribute on (AUVSIM_USERDATA_*):
-//   [0, 6)   wrench: body-frame wrench (FRD, N and N m, about the body origin), added to F
-//            before M^-1 so it sees the added mass;
-//   [6, 10)  thrust_factor: factor on each thruster's (X_Ti, M_Ti, N_Ti); set to 1 when the
-//            mjData is reset (mj_resetData zeroes userdata first);
-//   [10, 17) current: the current's base velocity b at the control sample's start (3, NED,
-//            m/s), its rate over the sample (3, m/s^2) and the sample's start time (s);
-//            all six velocities and rates 0 is still water. At each stage the plugin
-//            evaluates c = f(z) b(t) at the stage's time and depth (current.c).
+// Inputs in mjData.userdata, from the instance's `userdata` attribute on: the slots of
+// userdata.h (generated from sim/world/plugin.py::USERDATA_SLOTS): a body-frame wrench that
+// sees the added mass, a factor on each thruster's loads (1 after a reset) and the current's
+// per-sample input block, evaluated at each stage's time and depth (current.c).
 //
 // Thread safety: no globals and no static mutable buffers. plugin_data holds only model
 // structure found at init (addresses, ids) and a pointer to its own mjData; coefficients are
@@ -33,9 +28,9 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#include "hydrodynamics.h"
+#include "plugin.h"
 
-// frames.py::FLIP, the diagonal of T: MuJoCo's NWU/FLU are the paper's NED/FRD turned by
+// sim/world/frames.py::FLIP, the diagonal of T: MuJoCo's NWU/FLU are the paper's NED/FRD turned by
 // 180 deg about x.
 static const mjtNum kFlip[3] = {1.0, -1.0, -1.0};
 
@@ -83,7 +78,7 @@ static void reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int
   for (int i = 0; i < AUVSIM_NTHRUSTER; i++) factor[i] = 1.0;
 }
 
-// The thruster geometry from the sites, as sim/physics.py::AUVPhysics.__init__ reads it:
+// The thruster geometry from the sites, as sim/world/python_physics.py::AUVPhysics.__init__ reads it:
 // axis = T (site z axis), position = T site_pos, propeller radius = the site's size.
 static void thruster_axes(ForceLaw* law, const mjModel* m, const Instance* inst) {
   for (int i = 0; i < AUVSIM_NTHRUSTER; i++) {
@@ -93,7 +88,7 @@ static void thruster_axes(ForceLaw* law, const mjModel* m, const Instance* inst)
   }
 }
 
-// sim/runner.py::surface_model: the SurfaceModel of the numerics and the sites.
+// sim/world/vehicle_model.py::surface_model: the SurfaceModel of the numerics and the sites.
 static void surface_model(SurfaceModel* sm, const mjModel* m, const Instance* inst,
                           const Numbers* c, const ForceLaw* law) {
   const SurfaceConfig* s = &c->surface;
@@ -119,7 +114,7 @@ static void surface_model(SurfaceModel* sm, const mjModel* m, const Instance* in
   sm->tau_rho_g = s->damping.time_constant_s * c->constants.rho * c->constants.g;
 }
 
-// sim/physics.py::AUVPhysics._propeller_speed: the rotor-lag state when there is one, else
+// sim/world/python_physics.py::AUVPhysics._propeller_speed: the rotor-lag state when there is one, else
 // the command (the force law saturates it).
 static void propeller_speed(mjtNum n[AUVSIM_NTHRUSTER], const mjData* d, const Instance* inst) {
   for (int i = 0; i < AUVSIM_NTHRUSTER; i++) {
@@ -127,7 +122,7 @@ static void propeller_speed(mjtNum n[AUVSIM_NTHRUSTER], const mjData* d, const I
   }
 }
 
-// sim/physics.py::AUVPhysics._inject, at the passive stage.
+// sim/world/python_physics.py::AUVPhysics._inject, at the passive stage.
 static void compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
   (void)capability_bit;
   const Instance* inst = (const Instance*)d->plugin_data[instance];
