@@ -9,7 +9,7 @@ commanded speed like the gains:
     y[k]   = x[k] + v[k],                      v ~ N(0, R)
 
 Every state is measured (C = I): DVL u, gyro q and r, depth, compass pitch and heading. R is
-diagonal, from the instruments' grade (`sim.instruments.lq_measurement_std`). Q_d comes from
+diagonal, from the instruments' grade (`sim.run.instruments.lq_measurement_std`). Q_d comes from
 the LQ weights file's `[kalman]` table: white noise on each state derivative, held over each
 sample like the input and discretised with the same ZOH (`discrete_process_noise`); it is
 the error of the linear model the filter allows for. u_T is the input actually applied: the

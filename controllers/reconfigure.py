@@ -1,7 +1,7 @@
 """The LQ servo redesigned for a detected thruster fault, and the bumpless switch to it.
 
 Design (`design_for_health`): the linear model of `controllers.config.model_at` with B
-changed for what the controller knows (`sim.faults.Health`): the column of a lost or stuck
+changed for what the controller knows (`sim.dynamics.faults.Health`): the column of a lost or stuck
 thruster removed (it is no longer an input; its force is a disturbance for the integrators),
 the column of a degraded thruster scaled by its thrust factor. Augmented and discretised as
 the nominal design (`controllers.lq.augmented_discrete`), solved with python-control's

@@ -57,7 +57,7 @@ def _imports(path: Path, modules: dict[str, Path]) -> list[tuple[str, bool]]:
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            # `from sim.x import y`: y is a module if it is one, else a name in sim.x.
+            # `from package.module import y`: y is a module if it is one, else a name in the module.
             names = [
                 f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in modules else node.module
                 for a in node.names

@@ -1,4 +1,4 @@
-"""Thruster faults as data (sim/faults.py), the per-thruster thrust factor of the physics,
+"""Thruster faults as data (sim/dynamics/faults.py), the per-thruster thrust factor of the physics,
 and bad `[[faults]]` input."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The instrument models (sim/instruments.py): statistics against their parameters, update
+"""The instrument models (sim/run/instruments.py): statistics against their parameters, update
 rates, dropouts, determinism and batch equality, and bad input."""
 
 from __future__ import annotations

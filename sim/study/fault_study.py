@@ -5,7 +5,7 @@ For each case (a thruster lost, or stuck), `scenarios/tank_fault.toml` is run wi
 LQ keeps commanding the dead thruster) and once with `true`; each run gives the integrated
 absolute depth and heading errors over the 20 s after the fault. The linear table compares
 the reconfigured design's Riccati cost with the nominal gain's cost on each faulty linear
-plant. `python -m sim.fault_study` prints both tables as docs/faults.md shows them.
+plant. `python -m sim.study.fault_study` prints both tables as docs/faults.md shows them.
 """
 
 from __future__ import annotations
