@@ -249,3 +249,59 @@ def prediction_residuals(
         "kij,kj->ki", Gamma, np.asarray(u_applied, dtype=float)[:-1]
     )
     return estimation_error(x[1:], pred)
+
+
+# --- a bank of filters for a batch ---------------------------------------------------------
+@dataclass
+class FilterGroup:
+    """The vehicles `idx` that share one Kalman filter: its estimate x_hat (n, 6), covariance
+    P (n, 6, 6) and the u_T applied over the last sample (n, 4); `grade` names the sensors
+    grade the filter's measurement noise is designed for."""
+
+    idx: np.ndarray
+    filter: KalmanFilter
+    grade: str
+    x_hat: np.ndarray | None = None
+    P: np.ndarray | None = None
+    u_applied: np.ndarray | None = None
+
+
+@dataclass
+class FilterBank:
+    """The Kalman filters of N vehicles, vehicles that share a filter stepped together."""
+
+    n_vehicles: int
+    groups: list[FilterGroup]
+
+    def estimate(self, y: np.ndarray, valid: np.ndarray, speed_cmd: np.ndarray) -> np.ndarray:
+        """(N, 6) the estimate at this sample from the readings y (N, 6) and whether each is
+        fresh: the first sample initialises from the readings, then predict with the
+        applied input and update."""
+        out = y.copy()
+        for f in self.groups:
+            i = f.idx
+            if f.x_hat is None:
+                f.x_hat, f.P = kalman_init(f.filter, y[i])
+            else:
+                f.x_hat, f.P = kalman_step(
+                    f.filter, f.x_hat, f.P, y[i], valid[i], f.u_applied, speed_cmd[i]
+                )
+            out[i] = f.x_hat
+        return out
+
+    def remember(self, ctrl: LQController, n_cmd: np.ndarray, speed_used: np.ndarray) -> None:
+        """The u_T the saturated propeller commands apply, for each filter's next prediction."""
+        u_T = applied_input(ctrl, n_cmd, speed_used)
+        for f in self.groups:
+            f.u_applied = u_T[f.idx]
+
+    def values(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x_hat (N, 6), its 1-sigma (N, 6)) of every vehicle."""
+        x_hat, sd = np.empty((self.n_vehicles, 6)), np.empty((self.n_vehicles, 6))
+        for f in self.groups:
+            x_hat[f.idx] = f.x_hat
+            sd[f.idx] = np.sqrt(np.diagonal(f.P, axis1=-2, axis2=-1))
+        return x_hat, sd
+
+    def group_of(self, i: int) -> FilterGroup:
+        return next(f for f in self.groups if i in f.idx)

@@ -31,7 +31,6 @@ from sim.outputs.recording import read_recording, record_run
 from sim.outputs.sweep_files import SweepDir
 from sim.outputs.tune_files import write_tune
 from sim.run.checks import check_scenario, static_check
-from sim.run.prepare import scene_for_export
 from sim.run.result import RunResult
 from sim.run.runner import run_batch
 from sim.run.scenario import (
@@ -40,6 +39,7 @@ from sim.run.scenario import (
     with_overrides,
 )
 from sim.run.scenario import load_scenario as _load_scenario_file
+from sim.run.setup import scene_for_export
 from sim.run.warnings import run_warnings
 from sim.study.executors import make_executor
 from sim.study.sweep.drive import run_sweep

@@ -30,7 +30,7 @@ from sim.errors import InputError
 from sim.outputs.files import read_trajectory, write_outputs
 from sim.outputs.recording import current_arrow_metres_per_mps, read_recording, record_run
 from sim.run.current import current_field, rotations_ned
-from sim.run.prepare import prepare, setup
+from sim.run.setup import prepare, setup
 from sim.run.result import COLUMN_UNITS, CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import load_scenario, parse_scenario

@@ -14,7 +14,7 @@ import pytest
 
 from sim.api import export_mjcf
 from sim.dynamics.kinematics import wrap_angle
-from sim.run.prepare import prepare
+from sim.run.setup import prepare
 from sim.run.result import STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import parse_scenario

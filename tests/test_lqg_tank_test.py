@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from controllers.estimator import applied_input, prediction_residuals
-from sim.run.prepare import prepare
+from sim.run.setup import prepare
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.tomlfile import read_toml

@@ -22,7 +22,7 @@ from sim.dynamics.hydro import ForceLaw, Terms
 from sim.dynamics.kinematics import wrap_angle
 from sim.dynamics.reference import simulate_reference
 from sim.dynamics.vehicle import Vehicle
-from sim.run.prepare import prepare
+from sim.run.setup import prepare
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
 from sim.tomlfile import read_toml

@@ -29,8 +29,8 @@ from controllers.config import LQConfig
 from sim.dynamics.params import VehicleParams
 from sim.dynamics.surface import SurfaceParams
 from sim.errors import InputError
-from sim.run.drivers import load_controller_config
-from sim.run.prepare import load_surface_for, load_vehicle_for, prepare
+from sim.run.control import load_controller_config
+from sim.run.setup import load_surface_for, load_vehicle_for, prepare
 from sim.run.scenario import (
     ChecksSection,
     CommandEntry,

@@ -20,7 +20,7 @@ from sim.dynamics.surface import (
     waterline_depth_level,
 )
 from sim.errors import InputError
-from sim.run.prepare import prepare
+from sim.run.setup import prepare
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.tomlfile import read_toml

@@ -25,9 +25,9 @@ from sim.cli import main
 from sim.errors import InputError
 from sim.outputs.sweep_files import CHUNKS_DIR
 from sim.outputs.toml_text import dumps
-from sim.run.drivers import load_controller_config
+from sim.run.control import load_controller_config
 from sim.run.perturbed import design_vehicle, plant_scenario
-from sim.run.prepare import initial_state, load_vehicle_for
+from sim.run.setup import initial_state, load_vehicle_for
 from sim.study.sweep.axes import PMM_SECTIONS
 from sim.study.sweep.chunks import run_outputs
 from sim.study.sweep.drive import SweepInterrupted

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sim.errors import InputError
-from sim.run.prepare import build_physics, prepare
+from sim.run.setup import build_physics, prepare
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
 from sim.tomlfile import read_toml

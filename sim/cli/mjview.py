@@ -9,7 +9,7 @@ from pathlib import Path
 
 from sim.api import load_scenario
 from sim.cli.base import EXIT_OK, Command
-from sim.run.prepare import scene_for_export
+from sim.run.setup import scene_for_export
 
 
 def _args(p: argparse.ArgumentParser) -> None:

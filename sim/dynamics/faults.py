@@ -23,9 +23,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+
+from sim.events import FaultDetected, FaultOnset
 
 N_THRUSTERS = 4
 KINDS = ("none", "lost", "stuck", "degraded", "limited")
@@ -80,6 +81,12 @@ class FaultSchedule:
     @property
     def any(self) -> bool:
         return bool((self.kind != NONE).any())
+
+    def vehicles(self, idx: slice | Sequence[int]) -> FaultSchedule:
+        """The schedule of the vehicles `idx` alone (a slice keeps the vehicle axis)."""
+        return FaultSchedule(
+            **{name: getattr(self, name)[idx] for name in self.__dataclass_fields__}
+        )
 
 
 @dataclass(frozen=True)
@@ -226,38 +233,45 @@ def change_times(schedule: FaultSchedule, vehicle: int) -> list[float]:
 
 def failed_mask(schedule: FaultSchedule, t: np.ndarray) -> np.ndarray:
     """(T, N, 4) bool over the sample times `t` (T,): the thruster is lost or stuck (its
-    propeller no longer follows the command). For the recording's grey arrows."""
+    propeller no longer follows the command): the recording's grey thrusters."""
     t = np.asarray(t, dtype=float)[:, None, None]
     k = schedule.kind[None]
     return (schedule.onset_s[None] <= t + _TIME_SLACK_S) & ((k == LOST) | (k == STUCK))
 
 
-def fault_events(schedule: FaultSchedule, vehicle: int = 0) -> list[dict[str, Any]]:
-    """The `fault` (onset) and `fault_detected` events of one vehicle, for summary.json."""
-    out: list[dict[str, Any]] = []
+def thrust_factors(schedule: FaultSchedule, t: np.ndarray) -> np.ndarray:
+    """(T, N, 4) the thrust factor of each thruster at the times `t` (T,): a degraded
+    thruster's factor once its fault has begun, 1 otherwise (as `apply_faults` gives it)."""
+    t = np.asarray(t, dtype=float)[:, None, None]
+    on = schedule.onset_s[None] <= t + _TIME_SLACK_S
+    return np.where(on & (schedule.kind[None] == DEGRADED), schedule.factor[None], 1.0)
+
+
+def fault_events(schedule: FaultSchedule, vehicle: int = 0) -> list[FaultOnset]:
+    """The onset and the detection of each fault of one vehicle."""
+    out: list[FaultOnset] = []
     for j in range(N_THRUSTERS):
         code = int(schedule.kind[vehicle, j])
         if code == NONE:
             continue
         kind = KINDS[code]
-        detail: dict[str, Any] = {"thruster": j + 1, "fault": kind}
+        values: tuple[tuple[str, float], ...]
         if code in (LOST, STUCK):
-            detail["n_rps"] = float(schedule.fixed_rps[vehicle, j])
+            values = (("n_rps", float(schedule.fixed_rps[vehicle, j])),)
         elif code == DEGRADED:
-            detail["thrust_factor"] = float(schedule.factor[vehicle, j])
+            values = (("thrust_factor", float(schedule.factor[vehicle, j])),)
         else:
-            detail["n_min_rps"] = float(schedule.n_lo[vehicle, j])
-            detail["n_max_rps"] = float(schedule.n_hi[vehicle, j])
+            values = (
+                ("n_min_rps", float(schedule.n_lo[vehicle, j])),
+                ("n_max_rps", float(schedule.n_hi[vehicle, j])),
+            )
         onset = float(schedule.onset_s[vehicle, j])
         det = float(schedule.detect_s[vehicle, j])
-        out.append({"t_s": onset, "kind": "fault", "what": f"thruster {j + 1} {kind}", **detail})
+        common = {"thruster": j + 1, "fault": kind, "values": values}
+        out.append(FaultOnset(t_s=onset, what=f"thruster {j + 1} {kind}", **common))
         out.append(
-            {
-                "t_s": det,
-                "kind": "fault_detected",
-                "what": f"thruster {j + 1} {kind} detected",
-                "delay_s": det - onset,
-                **detail,
-            }
+            FaultDetected(
+                t_s=det, what=f"thruster {j + 1} {kind} detected", delay_s=det - onset, **common
+            )
         )
     return out

@@ -189,22 +189,22 @@ def summary(result: RunResult) -> dict[str, Any]:
         "steps": result.steps,
         "rows": int(result.table.shape[0]),
         "warnings": run_warnings(result),
-        "events": with_units(result.events),
+        "events": with_units([e.as_json() for e in result.events]),
     }
     if result.paper_checks is not None:
         out["paper_checks"] = result.paper_checks
     out["clearance"] = with_units(result.clearance.as_dict())
     out["tank"] = result.tank.model_dump(mode="json")
     if result.surface_effects is not None:
-        effects = dict(result.surface_effects)
+        effects = result.surface_effects.as_json()
         effects["units"] = entry_units(effects["parameters_file"])
         out["surface_effects"] = effects
     if result.guidance is not None:
-        out["guidance"] = result.guidance
+        out["guidance"] = result.guidance.as_json()
     if result.faults is not None:
-        out["faults"] = result.faults
+        out["faults"] = result.faults.as_json()
     if result.sensors is not None:
-        sensors = dict(result.sensors)
+        sensors = result.sensors.as_json()
         sensors["units"] = entry_units(sensors["parameters_file"])
         out["sensors"] = sensors
     # No wall time: it would change the bytes of every run (`auvsim run` prints it).

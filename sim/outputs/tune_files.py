@@ -16,7 +16,7 @@ from sim.outputs.atomic import atomic_target
 from sim.outputs.sweep_files import write_json
 from sim.outputs.sweep_plots import convergence
 from sim.outputs.toml_text import dumps
-from sim.run.drivers import load_controller_config
+from sim.run.control import load_controller_config
 from sim.study.tune import TuneResult
 from sim.tomlfile import read_toml
 

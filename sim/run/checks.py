@@ -1,6 +1,6 @@
 """What `auvsim check` does: a scenario's clearances from the basin against its `[checks]`
 margins, over a run (`check_scenario`) or without one (`static_check`: the poses the scenario
-implies). The initial pose is checked by every run (`sim.run.prepare.check_initial_pose`).
+implies). The initial pose is checked by every run (`sim.run.setup.check_initial_pose`).
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from sim.run.prepare import margins_of, prepare
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario
+from sim.run.setup import margins_of, prepare
 from sim.world.clearance import ClearanceReport, StaticItem, distances_at, rounded
 from sim.world.tank import SURFACE, WALLS, WORLD_GEOMS
 

@@ -1,7 +1,7 @@
 """Commands the vehicle can follow: the checks of a scenario that need its vehicle.
 
 A scenario parses without its vehicle (`sim.run.scenario`); once the coefficients are loaded
-(`sim.run.prepare.prepare`), `check_commands` refuses what the vehicle cannot do, naming the
+(`sim.run.setup.prepare`), `check_commands` refuses what the vehicle cannot do, naming the
 key, before anything runs:
 
 - a speed command above the top speed. Eq. (10) gives zero net surge force at

@@ -19,6 +19,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from sim.events import WaypointReached
+from sim.run.records import GuidanceRecord, WaypointStatus
+
 
 @dataclass
 class LOSGuidance:
@@ -31,23 +34,23 @@ class LOSGuidance:
     leg: int = 0
     start: tuple[float, float] | None = None
     heading: float | None = None
-    events: list[dict] = field(default_factory=list)
+    events: list[WaypointReached] = field(default_factory=list)
 
     @property
     def finished(self) -> bool:
         return self.leg >= len(self.waypoints)
 
-    def report(self) -> dict:
+    def report(self) -> GuidanceRecord:
         """Each waypoint with the time it was reached (None if it was not), and whether the
         last one was: the run's guidance summary."""
-        reached = {e["index"]: e["t_s"] for e in self.events}
-        return {
-            "waypoints": [
-                {"index": i, "x_m": x, "y_m": y, "depth_m": z, "reached_s": reached.get(i)}
+        reached = {e.index: e.t_s for e in self.events}
+        return GuidanceRecord(
+            waypoints=tuple(
+                WaypointStatus(index=i, x_m=x, y_m=y, depth_m=z, reached_s=reached.get(i))
                 for i, (x, y, z) in enumerate(self.waypoints)
-            ],
-            "finished": self.finished,
-        }
+            ),
+            finished=self.finished,
+        )
 
     def update(
         self, t: float, x: float, y: float, z: float = 0.0
@@ -66,13 +69,14 @@ class LOSGuidance:
             if math.hypot(tx - x, ty - y) <= self.acceptance_radius_m or along >= leg_len:
                 if leg_len > 0:
                     self.heading = math.atan2(ty - sy, tx - sx)  # held after the last one
+                px, py, pz = (round(float(v), 9) for v in (x, y, z))
                 self.events.append(
-                    {
-                        "t_s": round(float(t), 9),
-                        "kind": "waypoint_reached",
-                        "index": self.leg,
-                        "position": [round(float(v), 9) for v in (x, y, z)],
-                    }
+                    WaypointReached(
+                        t_s=round(float(t), 9),
+                        what=f"waypoint {self.leg} reached",
+                        index=self.leg,
+                        position=(px, py, pz),
+                    )
                 )
                 self.start = (tx, ty)
                 self.leg += 1

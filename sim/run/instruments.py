@@ -370,6 +370,9 @@ class InstrumentState:
     draws: np.ndarray  # (N, chunk, _DRAWS) random numbers of the current chunk
     cursor: int  # the next row of `draws`
     rng_states: tuple[dict, ...]  # one PCG64 state per vehicle, after its last chunk
+    # (N, 3) the DVL's last water-track reading (held between pings and in dropouts, as the
+    # bottom-track one), when `instruments_step` is given the velocity through the water.
+    held_water: np.ndarray | None = None
 
     @property
     def n_vehicles(self) -> int:
@@ -422,15 +425,24 @@ def _quantise(x: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def instruments_step(
-    model: InstrumentModel, truth: np.ndarray, state: InstrumentState, t: float
+    model: InstrumentModel,
+    truth: np.ndarray,
+    state: InstrumentState,
+    t: float,
+    *,
+    water: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, InstrumentState]:
-    """instruments_step(model, truth, state, t) -> (readings, valid, new_state)
+    """instruments_step(model, truth, state, t, *, water=None) -> (readings, valid, new_state)
 
     Parameters
     ----------
     truth : (N, N_CHANNELS) the true values at the sensors at time `t` (see `CHANNELS`).
     state : the `InstrumentState` after the previous sample (or `instruments_init`).
     t : the sample time (s), on the control grid k * model.dt, called once per sample in order.
+    water : (N, 3) the true velocity through the water at the DVL (body FRD, m/s), or None.
+        The DVL's water-track reading is that velocity with the bottom-track reading's noise,
+        quantisation, pings and dropouts (one instrument, two references): `new_state.
+        held_water` holds it.
 
     Returns
     -------
@@ -462,6 +474,16 @@ def instruments_step(
     valid = np.broadcast_to(new, (n, N_CHANNELS)).copy()
     valid[:, _DVL] &= (~lost & (not forced))[:, None]
     readings = np.where(valid, value, state.held)
+    held_water = state.held_water
+    if water is not None:
+        water_value = _quantise(
+            np.asarray(water, dtype=float)
+            + state.bias[:, _DVL]
+            + model.noise_std[_DVL] * noise[:, _DVL],
+            model.quantum[_DVL],
+        )
+        before = np.zeros((n, 3)) if held_water is None else held_water
+        held_water = np.where(valid[:, _DVL], water_value, before)
     new_state = InstrumentState(
         bias=state.bias + model.bias_step_std * walk,
         held=readings,
@@ -469,6 +491,7 @@ def instruments_step(
         draws=draws,
         cursor=cursor + 1,
         rng_states=rng_states,
+        held_water=held_water,
     )
     return readings, valid, new_state
 

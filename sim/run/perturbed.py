@@ -14,8 +14,8 @@ designs each controller for `design_vehicle`: every run honours the table.
 from __future__ import annotations
 
 from sim.dynamics.vehicle import Vehicle, load_vehicle
-from sim.run.prepare import load_vehicle_for
 from sim.run.scenario import Scenario, deep_merge
+from sim.run.setup import load_vehicle_for
 
 
 def plant_scenario(scenario: Scenario) -> Scenario:

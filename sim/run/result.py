@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 
 from sim.dynamics.vehicle import Vehicle
+from sim.events import Event
+from sim.run.records import FaultsRecord, GuidanceRecord, SensingRecord, SurfaceRecord
 from sim.run.scenario import Scenario
 from sim.world.clearance import ClearanceReport
 from sim.world.tank import Tank
@@ -69,23 +71,26 @@ class RunResult:
     steps: int
     wall_time_s: float
     clearance: ClearanceReport
-    # Which force-law path ran: "plugin" (native: sim/world/native running the law of sim/dynamics/native) or "python".
+    # Which force-law path ran: "plugin" (sim/world/native running the law of
+    # sim/dynamics/native) or "python".
     physics: str = "plugin"
-    status: str = "ok"  # "ok" or "diverged"
+    # "ok", "diverged" (the physics), or "failed" (the controller raised or returned what is
+    # not propeller speeds): the run stopped early and the table is its partial log.
+    status: str = "ok"
     message: str = ""
-    # Contacts, waypoints reached, ... each {t_s, kind, ...}, sorted by time.
-    events: list[dict[str, Any]] = field(default_factory=list)
+    # Contacts, waypoints reached, faults, ... (sim/events.py), sorted by time.
+    events: list[Event] = field(default_factory=list)
     # The scenario's [[paper_checks]] evaluated (sim.run.paper_checks); None without any.
     paper_checks: list[dict[str, Any]] | None = None
     # Waypoint guidance's progress (sim.run.guidance.LOSGuidance.report); None without it.
-    guidance: dict[str, Any] | None = None
+    guidance: GuidanceRecord | None = None
     # The surface effects switched on, their parameters and provenance; None when all off.
-    surface_effects: dict[str, Any] | None = None
-    # The instruments' grade and values and the estimator (sim/run/sensing.py); None with the
-    # ideal instruments and no filter.
-    sensors: dict[str, Any] | None = None
+    surface_effects: SurfaceRecord | None = None
+    # The instruments' grade and values and the estimator (sim/run/parts/sensing.py); None
+    # with the ideal instruments and no filter.
+    sensors: SensingRecord | None = None
     # The scenario's thruster faults and the controller's designs for them; None without.
-    faults: dict[str, Any] | None = None
+    faults: FaultsRecord | None = None
 
     @property
     def partial(self) -> bool:

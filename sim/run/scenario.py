@@ -301,11 +301,17 @@ class OpenLoopSection(_Table):
 
 
 class ControllerSection(_Table):
-    """The LQ servo: its weights file plus per-scenario overrides of its tables. With
-    `reconfigure`, the LQ is redesigned for each fault when it is detected
-    (controllers/reconfigure.py); without, the nominal LQ keeps commanding all four."""
+    """What drives the vehicle: the LQ servo (`type = "lq"`: its weights file plus
+    per-scenario overrides of its tables; with `reconfigure`, the LQ is redesigned for each
+    fault when it is detected, controllers/reconfigure.py), or a user's own controller
+    (`type = "python"`: `entry` names it, `params` is handed to it; sim/run/user_controller.py,
+    docs/controllers.md)."""
 
-    type: Literal["lq"] = "lq"
+    type: Literal["lq", "python"] = "lq"
+    # type = "python": "FILE.py:NAME" (the file relative to the scenario) or
+    # "package.module:NAME"; NAME(spec) returns the controller.
+    entry: str | None = Field(default=None, min_length=3, max_length=4096)
+    params: dict[str, Any] = {}
     weights: str = str(MODELS_DIR / "dusauv_lq.toml")
     # Which surge speed the speed loop holds (and eq. (10)'s inversion uses): through the
     # water (the paper's u: a water-track DVL) or over the ground (a bottom-track DVL).
@@ -526,6 +532,8 @@ def _cross_checks(sc: Scenario, path: Path) -> None:
     else:
         _check_commands(sc, path, tank)
         c = sc.controller
+        if c is not None:
+            _check_controller_keys(c, path)
         if c is not None and c.estimator == "none":
             for key in ("estimator_grade", "kalman"):
                 if getattr(c, key):
@@ -543,10 +551,35 @@ def _cross_checks(sc: Scenario, path: Path) -> None:
             raise InputError(path, f"paper_checks[{i}]", "refers to a time after the run ends")
 
 
+# The [controller] keys of each type (besides `type`); the others are errors.
+_PYTHON_KEYS = ("entry", "params")
+
+
+def _check_controller_keys(c: ControllerSection, path: Path) -> None:
+    given = c.model_fields_set - {"type"}
+    if c.type == "python":
+        if c.entry is None:
+            raise InputError(path, "controller.entry", 'missing: type = "python" needs it')
+        where, sep, name = c.entry.rpartition(":")
+        if not sep or not where or not name.isidentifier():
+            raise InputError(
+                path,
+                "controller.entry",
+                f"{c.entry!r} is not 'FILE.py:NAME' (a file relative to the scenario) or "
+                "'package.module:NAME'",
+            )
+        for key in sorted(given - set(_PYTHON_KEYS)):
+            raise InputError(path, f"controller.{key}", 'applies to type = "lq" only')
+    else:
+        for key in _PYTHON_KEYS:
+            if key in given:
+                raise InputError(path, f"controller.{key}", 'applies to type = "python" only')
+
+
 def _check_faults(sc: Scenario, path: Path) -> None:
     """Fault and detection times on the control grid and within the run; one fault per
     thruster. (Speeds against the vehicle's propeller range:
-    `sim.run.drivers.fault_schedule_for`.)"""
+    `sim.run.parts.faults.fault_schedule_for`.)"""
     seen: dict[int, int] = {}
     for i, f in enumerate(sc.faults):
         key = f"faults[{i}]"
@@ -706,6 +739,12 @@ def _absolute_paths(data: dict[str, Any], folder: Path) -> dict[str, Any]:
             p = Path(table[key])
             if not p.is_absolute():
                 out[section] = {**table, key: str(folder / p)}
+    # A Python controller's "FILE.py:NAME": the file part is a path too.
+    table = out.get("controller")
+    if isinstance(table, dict) and isinstance(table.get("entry"), str):
+        where, sep, name = table["entry"].rpartition(":")
+        if sep and where.endswith(".py") and not Path(where).is_absolute():
+            out["controller"] = {**table, "entry": f"{folder / where}:{name}"}
     return out
 
 

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from sim.events import Contact, ContactEnd
 from sim.run.paper_checks import describe, longest_run, saturation_mask
 from sim.run.result import RunResult
 from sim.world.tank import BASIN_GEOMS
@@ -64,33 +65,30 @@ def contact_episodes(result: RunResult) -> list[dict[str, Any]]:
     touching: set[str] = set()
     last_end = -math.inf
     for e in result.events:
-        kind = e.get("kind")
-        if kind == "contact":
-            t = float(e["t_s"])
+        if isinstance(e, Contact):
+            t = float(e.t_s)
             if current is None or (not touching and t - last_end > CONTACT_EPISODE_GAP_S):
                 current = {
                     "start": t,
                     "end": None,
-                    "position": e.get("position"),
-                    "vehicle_position": e.get("vehicle_position"),
+                    "position": list(e.position),
+                    "vehicle_position": list(e.vehicle_position),
                     "geoms": [],
                     "count": 0,
                     "speed": 0.0,
                     "penetration": 0.0,
                 }
                 episodes.append(current)
-            touching.add(e["geom"])
-            if e["geom"] not in current["geoms"]:
-                current["geoms"].append(e["geom"])
+            touching.add(e.geom)
+            if e.geom not in current["geoms"]:
+                current["geoms"].append(e.geom)
             current["count"] += 1
-            current["speed"] = max(current["speed"], float(e.get("approach_speed_mps", 0.0)))
-        elif kind == "contact_end" and current is not None:
-            touching.discard(e["geom"])
-            last_end = float(e["t_s"])
+            current["speed"] = max(current["speed"], float(e.approach_speed_mps))
+        elif isinstance(e, ContactEnd) and current is not None:
+            touching.discard(e.geom)
+            last_end = float(e.t_s)
             current["end"] = last_end
-            current["penetration"] = max(
-                current["penetration"], float(e.get("max_penetration_m", 0.0))
-            )
+            current["penetration"] = max(current["penetration"], float(e.max_penetration_m))
     out = []
     for i, ep in enumerate(episodes):
         still = i == len(episodes) - 1 and bool(touching)
@@ -207,14 +205,14 @@ def waypoints_missed(result: RunResult) -> list[dict[str, Any]]:
     x, y, z = (result.column(c) for c in ("x", "y", "z"))
     radius = result.scenario.guidance.acceptance_radius_m if result.scenario.guidance else None
     out = []
-    for wp in result.guidance["waypoints"]:
-        if wp["reached_s"] is not None:
+    for wp in result.guidance.waypoints:
+        if wp.reached_s is not None:
             continue
-        dist = np.hypot(x - wp["x_m"], y - wp["y_m"])
+        dist = np.hypot(x - wp.x_m, y - wp.y_m)
         k = int(np.argmin(dist))
-        place = f"(x {wp['x_m']:.2f}, y {wp['y_m']:.2f}) m"
+        place = f"(x {wp.x_m:.2f}, y {wp.y_m:.2f}) m"
         message = (
-            f"waypoint: waypoint {wp['index']} at {place} not reached; closest "
+            f"waypoint: waypoint {wp.index} at {place} not reached; closest "
             f"{dist[k]:.2f} m at t = {t[k]:.2f} s (acceptance radius {radius:g} m)"
         )
         out.append(
@@ -222,8 +220,8 @@ def waypoints_missed(result: RunResult) -> list[dict[str, Any]]:
                 "waypoint",
                 message,
                 None,
-                [wp["x_m"], wp["y_m"], wp["depth_m"] if wp["depth_m"] is not None else z[k]],
-                index=wp["index"],
+                [wp.x_m, wp.y_m, wp.depth_m if wp.depth_m is not None else z[k]],
+                index=wp.index,
                 closest_m=_r(dist[k]),
                 closest_t_s=_r(t[k]),
                 acceptance_radius_m=radius,

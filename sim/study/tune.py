@@ -23,7 +23,7 @@ import numpy as np
 from controllers.config import Q_KEYS
 from sim.errors import InputError
 from sim.lazy import lazy_import
-from sim.run.drivers import load_controller_config
+from sim.run.control import load_controller_config
 from sim.run.paper_checks import normalised_margin
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario, standalone_content, with_overrides

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from sim.dynamics.surface import Capsule
+from sim.events import Contact, ContactEnd, Event
 from sim.world import frames
 from sim.world.python_physics import AUVPhysics
 from sim.world.tank import BASIN_GEOMS, FLOOR, SURFACE, WALLS, WORLD_GEOMS, Tank
@@ -42,6 +43,11 @@ _DIGITS = 9
 def rounded(x: float) -> float:
     """A length or time to the digits kept in reports."""
     return round(float(x), _DIGITS)
+
+
+def _triple(v: Sequence[float]) -> tuple[float, float, float]:
+    x, y, z = (rounded(float(c)) for c in v)
+    return (x, y, z)
 
 
 def _ned(p_mj: Sequence[float]) -> list[float]:
@@ -131,7 +137,7 @@ class ClearanceTracker:
         self._contact = np.zeros((nsim, G), dtype=bool)
         self._contact_start = np.zeros((nsim, G))
         self._depth = np.zeros((nsim, G))
-        self.events: list[list[dict[str, Any]]] = [[] for _ in range(nsim)]
+        self.events: list[list[Contact | ContactEnd]] = [[] for _ in range(nsim)]
         self._series: list[tuple[np.ndarray, np.ndarray]] | None = [] if keep_series else None
 
     def update(self, t: np.ndarray, pos: np.ndarray, R: np.ndarray, valid: np.ndarray) -> None:
@@ -204,15 +210,14 @@ class ClearanceTracker:
             face_point = end - (end @ normal + self._offsets[g]) * normal
             name = self.names[g]
             self.events[n].append(
-                {
-                    "t_s": rounded(t_hit),
-                    "kind": "contact",
-                    "geom": name,
-                    "what": f"hull hits the {BASIN_GEOMS[name]}",
-                    "position": [rounded(v) for v in 0.5 * (hull_point + face_point)],
-                    "vehicle_position": [rounded(v) for v in pos[n]],
-                    "approach_speed_mps": rounded(speed),
-                }
+                Contact(
+                    t_s=rounded(t_hit),
+                    what=f"hull hits the {BASIN_GEOMS[name]}",
+                    geom=name,
+                    position=_triple(0.5 * (hull_point + face_point)),
+                    vehicle_position=_triple(pos[n]),
+                    approach_speed_mps=rounded(speed),
+                )
             )
         inside = self._contact & ~starts
         self._depth = np.where(inside, np.maximum(self._depth, -np.nan_to_num(d)), self._depth)
@@ -221,14 +226,13 @@ class ClearanceTracker:
             self._contact[n, g] = False
             name = self.names[g]
             self.events[n].append(
-                {
-                    "t_s": rounded(t),
-                    "kind": "contact_end",
-                    "geom": name,
-                    "what": f"hull leaves the {BASIN_GEOMS[name]}",
-                    "duration_s": rounded(t - self._contact_start[n, g]),
-                    "max_penetration_m": rounded(self._depth[n, g]),
-                }
+                ContactEnd(
+                    t_s=rounded(t),
+                    what=f"hull leaves the {BASIN_GEOMS[name]}",
+                    geom=name,
+                    duration_s=rounded(t - self._contact_start[n, g]),
+                    max_penetration_m=rounded(self._depth[n, g]),
+                )
             )
 
     def series(self, name: str, sim: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -365,7 +369,7 @@ class ClearanceReport:
     tank: str
     clearances: list[Clearance] = field(default_factory=list)
     static: list[StaticItem] = field(default_factory=list)
-    events: list[dict[str, Any]] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
     status: str = "ok"
     message: str = ""
     sample: str = ""
@@ -403,7 +407,7 @@ class ClearanceReport:
             "status": self.status,
             "clearances": [c.as_dict() for c in self.clearances],
             "static": [s.as_dict() for s in self.static],
-            "contacts": [e for e in self.events if e.get("kind", "").startswith("contact")],
+            "contacts": [e.as_json() for e in self.events if isinstance(e, Contact | ContactEnd)],
         }
 
     def lines(self) -> list[str]:
@@ -427,13 +431,13 @@ class ClearanceReport:
                 f"{s.clearance_m:+.3f} m, margin {s.margin_m:g} m (vehicle at x {x:.2f}, "
                 f"y {y:.2f}, Z {z:.2f} m)"
             )
-        contacts = [e for e in self.events if e.get("kind") == "contact"]
+        contacts = [e for e in self.events if isinstance(e, Contact)]
         for e in contacts:
-            x, y, z = e["position"]
+            x, y, z = e.position
             out.append(
-                f"  contact: hull hits the {BASIN_GEOMS.get(e['geom'], e['geom'])} "
-                f"({e['geom']}) at t = {e['t_s']:.2f} s at (x {x:.2f}, y {y:.2f}, Z {z:.2f}) m, "
-                f"approach speed {e['approach_speed_mps']:.3f} m/s"
+                f"  contact: hull hits the {BASIN_GEOMS.get(e.geom, e.geom)} "
+                f"({e.geom}) at t = {e.t_s:.2f} s at (x {x:.2f}, y {y:.2f}, Z {z:.2f}) m, "
+                f"approach speed {e.approach_speed_mps:.3f} m/s"
             )
         if self.mode == "run" and not contacts:
             out.append("  contacts: none")

@@ -19,10 +19,10 @@ import numpy as np
 from controllers.config import Q_KEYS
 from sim.errors import InputError
 from sim.lazy import lazy_import
-from sim.run.drivers import load_controller_config
+from sim.run.control import load_controller_config
 from sim.run.perturbed import plant_scenario
-from sim.run.prepare import initial_state, load_vehicle_for
 from sim.run.scenario import Scenario
+from sim.run.setup import initial_state, load_vehicle_for
 from sim.study.sweep.spec import Axis, SweepSpec
 
 # scipy.stats and pyarrow take most of a second to import: only sweeps need them.

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from sim.errors import InputError
+from sim.events import Contact
 from sim.run.paper_checks import normalised_margin, saturation_mask
 from sim.run.result import RunResult
 from sim.run.runner import run_batch
@@ -89,7 +90,7 @@ def run_outputs(result: RunResult) -> dict[str, Any]:
         except KeyError:  # a window that began after the run stopped
             row[f"clearance.{g}.min_m"] = math.nan
     row["clearance.passed"] = bool(report.passed)
-    row["contacts"] = sum(1 for e in result.events if e.get("kind") == "contact")
+    row["contacts"] = sum(1 for e in result.events if isinstance(e, Contact))
     # A row's propeller speeds hold until the next row: each saturated row but the last is
     # one control sample long.
     sat = saturation_mask(result)[:-1]

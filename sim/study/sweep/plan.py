@@ -27,13 +27,13 @@ import numpy as np
 
 from sim.errors import InputError
 from sim.lazy import lazy_import
-from sim.run.prepare import margins_of
 from sim.run.scenario import (
     PaperCheck,
     Scenario,
     load_scenario,
     standalone_content,
 )
+from sim.run.setup import margins_of
 from sim.study.sweep.axes import AxisPlan, resolve_axes
 from sim.study.sweep.chunks import Chunk, run_scenario_of
 from sim.study.sweep.spec import MAX_RUNS, SweepSpec

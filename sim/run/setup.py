@@ -1,8 +1,12 @@
-"""Everything a run needs, built once and checked: `prepare(scenario)`.
+"""What a run needs before its loop, built once and checked.
 
-The vehicle's coefficients with the scenario's overrides, the physics switches, the MuJoCo
-model with the scenario's basin written into it and the surface hook given to it, the driver,
-and the initial pose, checked against the basin (bad input naming the key) and set once.
+`setup(scenario)`: the vehicle's coefficients with the scenario's overrides, the commands it
+can follow, the physics switches, the surface laws, the initial state (no MuJoCo yet). The
+MuJoCo models: `build_plugin_model` (the native path, one model for a batch) and
+`build_physics` (the Python path's `AUVPhysics`), with the scenario's basin written into them;
+`check_initial_pose` holds the initial pose against the basin (bad input naming the key).
+`prepare(scenario)` is the Python path's physics placed at the initial pose, for the static
+check and for tests that step the vehicle by hand.
 """
 
 from __future__ import annotations
@@ -24,9 +28,8 @@ from sim.dynamics.surface import (
 )
 from sim.dynamics.vehicle import Vehicle, load_vehicle, roll_trim_y_G
 from sim.errors import InputError, one_line
-from sim.run.current import current_profile
-from sim.run.drivers import Driver, fault_schedule_for, make_driver
 from sim.run.feasibility import check_commands
+from sim.run.parts.water import current_profile
 from sim.run.result import STATE_COLUMNS
 from sim.run.scenario import Scenario
 from sim.world import frames, plugin
@@ -316,13 +319,12 @@ def setup(scenario: Scenario) -> Setup:
 
 @dataclass
 class Prepared:
-    """A scenario ready to run on the Python path, its vehicle placed (`prepare`)."""
+    """A scenario's vehicle on the Python path, placed at its initial state (`prepare`)."""
 
     scenario: Scenario
     vehicle: Vehicle
     tank: Tank
     physics: AUVPhysics
-    driver: Driver
     eta0: np.ndarray
     nu0: np.ndarray
     surface_params: LoadedSurfaceParams
@@ -334,15 +336,12 @@ class Prepared:
 
 
 def prepare(scenario: Scenario) -> Prepared:
-    """Build the scenario's vehicle, basin, surface effects and driver on the Python path,
-    check the initial pose against the basin (an `InputError` naming the key) and place the
-    vehicle there."""
+    """Build the scenario's vehicle, basin and surface effects on the Python path, check the
+    initial pose against the basin (an `InputError` naming the key) and place the vehicle
+    there."""
     s = setup(scenario)
     physics = build_physics(scenario, s.vehicle, surface=s.surface_params)
-    driver = make_driver([scenario], [s.vehicle], fault_schedule_for([scenario], [s.vehicle]))
     check_initial_pose(scenario, physics.model, scenario.basin, s.eta0)
     n0 = scenario.initial.n_rps
     physics.set_state(s.eta0, s.nu0, n=None if n0 is None else np.asarray(n0, dtype=float))
-    return Prepared(
-        scenario, s.vehicle, scenario.basin, physics, driver, s.eta0, s.nu0, s.surface_params
-    )
+    return Prepared(scenario, s.vehicle, scenario.basin, physics, s.eta0, s.nu0, s.surface_params)

@@ -1,22 +1,21 @@
-"""Currents in a run: each vehicle's water field (scenario `[current]`; the field itself is
-sim/dynamics/current.py), evaluated once per control sample for N vehicles.
+"""The current as a part of the loop: each vehicle's water field (scenario `[current]`; the
+field itself is sim/dynamics/current.py), evaluated once per control sample for N vehicles.
 
-The runner calls three things (its block marked "currents"): `Currents.inputs(k)` at the
-start of every sample k, which the plant takes (`set_inputs(current=...)`, evaluated by both
-physics paths at every RK4 stage); `Currents.water_track(meas, qpos)` in the measurement,
-which adds the water-track DVL's reading (the velocity relative to the water); and
-`Currents.with_columns(result, i)` at the end, which gives a vehicle with a current the
-trajectory columns u_r, v_r, w_r.
+Its stages: `begin` gives the plant the sample's input block (`set_inputs(current=...)`,
+evaluated by both physics paths at every RK4 stage); `sense` makes the truth of the DVL's
+water-track reading (the velocity relative to the water at the body origin); `finish` gives a
+vehicle with a current the trajectory columns u_r, v_r, w_r.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
+from controllers.protocol import MEASURED, Measurement
 from sim.dynamics.current import (
     BaseProcess,
     CurrentField,
@@ -25,10 +24,13 @@ from sim.dynamics.current import (
     polar_velocity,
     sample_inputs,
 )
+from sim.run.parts.base import Part
 from sim.run.result import CURRENT_COLUMNS, RunResult
 from sim.run.scenario import CurrentSection, Scenario
 from sim.world import frames
-from sim.world.vehicle_model import SensorReadings
+from sim.world.plant import Plant
+
+_WATER_ROWS = [MEASURED.index(n) for n in ("u_r", "v_r", "w_r")]
 
 
 def field_of(section: CurrentSection) -> CurrentField:
@@ -71,30 +73,28 @@ def current_profile(scenario: Scenario) -> Profile | None:
     return None if f is None else f.profile
 
 
-@dataclass
-class Currents:
+class WaterPart(Part):
     """The currents of a batch's N vehicles (None where a vehicle has none), on the control
-    grid of period `sample_s`. Each vehicle's base velocity comes from its own
-    `BaseProcess` (its own seed), so a batch equals its single runs."""
+    grid of period `sample_s`, given to `plant`. Each vehicle's base velocity comes from its
+    own `BaseProcess` (its own seed), so a batch equals its single runs."""
 
-    fields: list[CurrentField | None]
-    sample_s: float
-    _processes: list[BaseProcess | None] = field(init=False)
-    _knots: list[np.ndarray] = field(init=False, default_factory=list)  # b_k, each (N, 3)
-    _k: int = field(init=False, default=0)
-
-    def __post_init__(self) -> None:
-        self._processes = [
-            None if f is None else BaseProcess(f, self.sample_s) for f in self.fields
-        ]
+    def __init__(self, fields: list[CurrentField | None], sample_s: float, plant: Plant) -> None:
+        self.fields = fields
+        self.sample_s = sample_s
+        self.plant = plant
+        self._processes = [None if f is None else BaseProcess(f, sample_s) for f in fields]
+        self._knots: list[np.ndarray] = []  # b_k, each (N, 3)
+        self._k = 0
 
     @classmethod
-    def build(cls, scenarios: Sequence[Scenario], sample_s: float) -> Currents | None:
+    def build(
+        cls, scenarios: Sequence[Scenario], sample_s: float, plant: Plant
+    ) -> WaterPart | None:
         """The batch's currents, or None when no vehicle has a `[current]`."""
         fields = [current_field(sc) for sc in scenarios]
         if all(f is None for f in fields):
             return None
-        return cls(fields, sample_s)
+        return cls(fields, sample_s, plant)
 
     def has(self, i: int) -> bool:
         return self.fields[i] is not None
@@ -109,13 +109,16 @@ class Currents:
     def inputs(self, k: int) -> np.ndarray:
         """(N, 7) the input block of sample k for every vehicle: b_k, (b_k+1 - b_k)/h and
         t_k = k h (zeros for a vehicle without a current: still water). The measurement that
-        follows (`water_track`) is at t_k."""
+        follows is at t_k."""
         self._k = k
         t_k = k * self.sample_s
         start, end = self._knot(k), self._knot(k + 1)
         return np.array(
             [sample_inputs(a, b, t_k, self.sample_s) for a, b in zip(start, end, strict=True)]
         )
+
+    def begin(self, k: int, t: float) -> None:
+        self.plant.set_inputs(current=self.inputs(k))
 
     def velocity_in_body(self, k: int, z: np.ndarray, R_ned: np.ndarray) -> np.ndarray:
         """(N, 3) v_c = R^T f(z) b_k for every vehicle at sample k (body FRD, m/s), for the
@@ -130,17 +133,17 @@ class Currents:
         c = factor[:, None] * b
         return np.einsum("nji,nj->ni", R_ned, c)
 
-    def water_track(self, meas: SensorReadings, qpos: np.ndarray) -> SensorReadings:
-        """`meas` with the water-track DVL's reading: `velocity` (bottom-track, over the
-        ground) minus the known current at each vehicle's body origin, at the latest sample
-        given to `inputs` (its noise is the bottom-track reading's). `qpos` (N, 7): the free
-        joints' state now."""
+    def sense(self, k: int, t: float, meas: Measurement) -> None:
+        """The truth of the DVL's water-track reading: the bottom-track velocity minus the
+        current at each vehicle's body origin, at the latest sample given to `inputs`."""
+        qpos, _ = self.plant.joint_state()
         R_ned = frames.rotation_ned_from_mj(frames.rotation_mj_from_quat(qpos[:, 3:7]))
         z = -qpos[:, 2]  # NED depth of the body origin (MuJoCo's world z is up)
         water = self.velocity_in_body(self._k, z, R_ned)
-        return replace(meas, water_track=np.asarray(meas.velocity) - water)
+        velocity = meas.rows(("u", "v", "w"))
+        meas.values[_WATER_ROWS] = (velocity - water).T
 
-    def with_columns(self, result: RunResult, i: int) -> RunResult:
+    def finish(self, i: int, result: RunResult) -> RunResult:
         """Vehicle i's result with the relative-velocity columns u_r, v_r, w_r (body FRD,
         m/s: the velocity through the water at each row), if it has a current."""
         if not self.has(i):

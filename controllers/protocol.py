@@ -1,0 +1,275 @@
+"""The controller protocol: what a controller of a run sees, and what it returns.
+
+Every control sample (0.1 s) the runner calls
+
+    n_cmd = controller(measurement, command)
+
+for all N vehicles of a batch at once, and holds the four propeller-speed commands n_cmd,
+shape (N, 4) in rev/s, over the sample's physics steps (zero-order hold); the simulator clips
+them to each vehicle's [n_min, n_max]. The built-in controllers (the open-loop schedule, the
+LQ, the LQG, the reconfigurable LQ, the PID autopilot) implement it, and so can a user's own
+code (docs/controllers.md).
+
+A controller sees only what the vehicle's instruments report and what it is told to do,
+never the simulator: `Measurement` has attributes named like trajectory.csv's columns, each
+an array of shape (N,), in SI units and radians, in the paper's frames (NED earth, depth
+positive down; FRD body):
+
+    t                  the sample time (s)
+    x, y               the position fix (NED, m): whatever the scenario models
+    z                  the depth sensor (m, positive down)
+    phi, theta, psi    the compass / attitude reference (rad)
+    u, v, w            the DVL in bottom-track: the velocity over the ground (m/s, body FRD)
+    u_r, v_r, w_r      the DVL in water-track: the velocity through the water (m/s); in still
+                       water the same readings as u, v, w
+    p, q, r            the gyros (rad/s, body FRD)
+    ax, ay, az         the accelerometers: specific force (m/s^2, body FRD)
+
+and `fresh[name]`, (N,) bool, True where that reading is a new update at this sample (a
+slower sensor between updates, or a DVL that lost bottom lock, repeats its last reading).
+`Command` has `u_cmd` (m/s), `z_cmd` (m) and `psi_cmd` (rad), each (N,): the scenario's
+command schedule and waypoint guidance (NaN where nothing is commanded, as in an open-loop
+scenario).
+
+The arrays are the runner's own buffers, overwritten at the next sample: a controller that
+keeps a value between samples keeps a copy (`np.copy(measurement.z)`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+# The measured signals, in the order of the runner's buffer.
+MEASURED = (
+    "t",
+    "x",
+    "y",
+    "z",
+    "phi",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "u_r",
+    "v_r",
+    "w_r",
+    "ax",
+    "ay",
+    "az",
+)
+COMMANDED = ("u_cmd", "z_cmd", "psi_cmd")
+_INDEX = {name: i for i, name in enumerate(MEASURED)}
+
+
+@dataclass(frozen=True, eq=False)
+class Measurement:
+    """What the instruments report at one control sample, for N vehicles: one (N,) array per
+    name of `MEASURED` (rows of `values`, shape (len(MEASURED), N)) and whether each reading
+    is fresh (`valid`, the same shape, bool)."""
+
+    values: np.ndarray
+    valid: np.ndarray
+
+    @classmethod
+    def empty(cls, n_vehicles: int) -> Measurement:
+        return cls(
+            np.zeros((len(MEASURED), n_vehicles)),
+            np.ones((len(MEASURED), n_vehicles), dtype=bool),
+        )
+
+    @property
+    def n_vehicles(self) -> int:
+        return int(self.values.shape[1])
+
+    @property
+    def t(self) -> np.ndarray:
+        """(N,) sample time (s)."""
+        return self.values[0]
+
+    @property
+    def x(self) -> np.ndarray:
+        """(N,) position fix, north (m)."""
+        return self.values[1]
+
+    @property
+    def y(self) -> np.ndarray:
+        """(N,) position fix, east (m)."""
+        return self.values[2]
+
+    @property
+    def z(self) -> np.ndarray:
+        """(N,) depth sensor (m, positive down)."""
+        return self.values[3]
+
+    @property
+    def phi(self) -> np.ndarray:
+        """(N,) roll (rad)."""
+        return self.values[4]
+
+    @property
+    def theta(self) -> np.ndarray:
+        """(N,) pitch (rad)."""
+        return self.values[5]
+
+    @property
+    def psi(self) -> np.ndarray:
+        """(N,) heading (rad)."""
+        return self.values[6]
+
+    @property
+    def u(self) -> np.ndarray:
+        """(N,) DVL bottom-track surge, over the ground (m/s)."""
+        return self.values[7]
+
+    @property
+    def v(self) -> np.ndarray:
+        """(N,) DVL bottom-track sway (m/s)."""
+        return self.values[8]
+
+    @property
+    def w(self) -> np.ndarray:
+        """(N,) DVL bottom-track heave (m/s)."""
+        return self.values[9]
+
+    @property
+    def p(self) -> np.ndarray:
+        """(N,) roll rate (rad/s)."""
+        return self.values[10]
+
+    @property
+    def q(self) -> np.ndarray:
+        """(N,) pitch rate (rad/s)."""
+        return self.values[11]
+
+    @property
+    def r(self) -> np.ndarray:
+        """(N,) yaw rate (rad/s)."""
+        return self.values[12]
+
+    @property
+    def u_r(self) -> np.ndarray:
+        """(N,) DVL water-track surge, through the water (m/s)."""
+        return self.values[13]
+
+    @property
+    def v_r(self) -> np.ndarray:
+        """(N,) DVL water-track sway (m/s)."""
+        return self.values[14]
+
+    @property
+    def w_r(self) -> np.ndarray:
+        """(N,) DVL water-track heave (m/s)."""
+        return self.values[15]
+
+    @property
+    def ax(self) -> np.ndarray:
+        """(N,) specific force along x (m/s^2)."""
+        return self.values[16]
+
+    @property
+    def ay(self) -> np.ndarray:
+        """(N,) specific force along y (m/s^2)."""
+        return self.values[17]
+
+    @property
+    def az(self) -> np.ndarray:
+        """(N,) specific force along z (m/s^2)."""
+        return self.values[18]
+
+    @property
+    def fresh(self) -> Mapping[str, np.ndarray]:
+        """name -> (N,) bool: the reading is a new update at this sample."""
+        return _Fresh(self.valid)
+
+    def rows(self, names: tuple[str, ...]) -> np.ndarray:
+        """(N, len(names)) the readings of `names`, one column each (a copy)."""
+        return self.values[[_INDEX[n] for n in names]].T
+
+    def fresh_rows(self, names: tuple[str, ...]) -> np.ndarray:
+        """(N, len(names)) bool: whether each of those readings is fresh (a copy)."""
+        return self.valid[[_INDEX[n] for n in names]].T
+
+
+@dataclass(frozen=True)
+class _Fresh(Mapping[str, np.ndarray]):
+    valid: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.valid[_INDEX[name]]
+
+    def __iter__(self):
+        return iter(MEASURED)
+
+    def __len__(self) -> int:
+        return len(MEASURED)
+
+
+@dataclass(frozen=True, eq=False)
+class Command:
+    """What the vehicles are told to hold at one sample: `u_cmd` (m/s), `z_cmd` (m, depth)
+    and `psi_cmd` (rad), rows of `values` (3, N)."""
+
+    values: np.ndarray
+
+    @classmethod
+    def empty(cls, n_vehicles: int) -> Command:
+        return cls(np.full((len(COMMANDED), n_vehicles), np.nan))
+
+    @property
+    def u_cmd(self) -> np.ndarray:
+        return self.values[0]
+
+    @property
+    def z_cmd(self) -> np.ndarray:
+        return self.values[1]
+
+    @property
+    def psi_cmd(self) -> np.ndarray:
+        return self.values[2]
+
+    def rows(self) -> np.ndarray:
+        """(N, 3) [u_cmd, z_cmd, psi_cmd] per vehicle (a copy)."""
+        return self.values.T.copy()
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """What a controller is built for: `n_vehicles` vehicles sampled every `control_dt_s`,
+    each with its propeller range [n_min_rps[i], n_max_rps[i]] (rev/s) and its run seed, and
+    the scenario's `[controller.params]` table."""
+
+    n_vehicles: int
+    control_dt_s: float
+    n_min_rps: np.ndarray
+    n_max_rps: np.ndarray
+    seeds: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+
+class Controller(Protocol):
+    """Sets the propeller commands each control sample, for N vehicles at once."""
+
+    def __call__(self, measurement: Measurement, command: Command) -> np.ndarray:
+        """(N, 4) propeller-speed commands, rev/s."""
+        ...
+
+
+@runtime_checkable
+class LoggingController(Protocol):
+    """A controller that logs values of its own each sample: `columns` names them (new
+    trajectory columns, after the commands), `logged()` gives their values (N, len(columns))
+    after each call."""
+
+    columns: tuple[str, ...]
+
+    def __call__(self, measurement: Measurement, command: Command) -> np.ndarray: ...
+
+    def logged(self) -> np.ndarray: ...

@@ -1,0 +1,581 @@
+"""Writing a run as a Rerun recording (`.rrd`, rerun-sdk 0.41): `record_run(result, path)`.
+
+One row per control sample on the `sim_time` timeline. Whole series go in with `send_columns`
+(one call per entity), about 50x faster than logging sample by sample. What is drawn where
+is the layout of sim/outputs/recording/layout.py; everything drawn is read from the
+`RunResult` (its table and its typed records), nothing recomputed from the simulator.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sim.dynamics.hydro import ForceLaw, thruster_loads
+from sim.errors import InputError
+from sim.outputs.angles import heading_deg
+from sim.outputs.atomic import atomic_target
+from sim.outputs.recording.layout import (
+    ARROW_DIAMETERS_AT_BOLLARD,
+    ARROW_RADIUS_FRACTION,
+    AXES_HULL_LENGTHS,
+    BASIN,
+    BASIN_RGBA,
+    COMMAND_RGBA,
+    CURRENT,
+    CURRENT_ABOVE_HULL_DIAMETERS,
+    CURRENT_HULL_LENGTHS_PER_MPS,
+    CURRENT_RGBA,
+    DEAD_RGBA,
+    ESTIMATE_RGBA,
+    EVENT_LEVEL,
+    EVENT_RGBA,
+    EVENTS,
+    HEADINGS,
+    HULL,
+    HULL_RGBA,
+    LIMIT_RGBA,
+    LIMIT_SERIES,
+    MARKER_RADIUS_FRACTION,
+    NEGATED,
+    OPEN_WATER_MARGIN_HULL_LENGTHS,
+    OTHER_EVENT_RGBA,
+    PITCH_RGBA,
+    SATURATED_RGBA,
+    SATURATION_SERIES,
+    SERIES_IN_DEGREES,
+    SHROUD_RGBA,
+    SHROUDS,
+    SIGNAL_RGBA,
+    SIGNAL_SERIES,
+    SURFACE,
+    THROUGH_WATER_RGBA,
+    THRUSTER_RGBA,
+    THRUSTERS,
+    TIMELINE,
+    TRAIL,
+    TRAIL_RADIUS_FRACTION,
+    TRAIL_RGBA,
+    VEHICLE,
+    VIOLATION_RGBA,
+    WATER_RGBA,
+    WORLD,
+    WORLD_EVENTS,
+    default_blueprint,
+    recording_ids,
+)
+from sim.outputs.recording.read import is_recording_file
+from sim.run.paper_checks import saturation_mask
+from sim.run.parts.water import current_field, rotations_ned
+from sim.run.result import RunResult
+from sim.world.tank import is_basin
+from sim.world.vehicle_model import VehicleGeometry
+
+if TYPE_CHECKING:
+    import rerun as rr
+
+
+@dataclass(frozen=True)
+class SaturationInterval:
+    """A stretch where one propeller sits at a limit; each sample holds for one period."""
+
+    thruster: int  # 1..4
+    limit: str  # "n_min" or "n_max"
+    start_s: float
+    end_s: float
+
+
+def saturation_intervals(
+    t: np.ndarray, n: np.ndarray, *, n_min: float, n_max: float, mask: np.ndarray | None = None
+) -> list[SaturationInterval]:
+    """Intervals where `mask` (rows, 4) holds, split by limit; by default the mask is
+    `n` at `n_min` or `n_max` to within 1e-9 rev/s. Sorted by start time, then thruster."""
+    t = np.asarray(t, dtype=float)
+    n = np.asarray(n, dtype=float)
+    at_max = np.abs(n - n_max) < 1e-9
+    at_min = np.abs(n - n_min) < 1e-9
+    if mask is not None:
+        at_max &= mask
+        at_min &= mask
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    out = []
+    for i in range(n.shape[1]):
+        for limit, hit in (("n_max", at_max[:, i]), ("n_min", at_min[:, i])):
+            edges = np.diff(np.concatenate([[0], hit.astype(np.int8), [0]]))
+            for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+                out.append(SaturationInterval(i + 1, limit, float(t[a]), float(t[b - 1]) + dt))
+    out.sort(key=lambda s: (s.start_s, s.thruster))
+    return out
+
+
+@dataclass
+class _Event:
+    t_s: float
+    kind: str
+    text: str
+    position: np.ndarray
+
+
+def collect_events(result: RunResult) -> list[_Event]:
+    """The run's events (contacts, violations, ...) and its saturation intervals, by time."""
+    t = result.column("t")
+    pos = np.stack([result.column(c) for c in ("x", "y", "z")], axis=1)
+    out = []
+    for ev in result.events:
+        details = ev.details()
+        text = f"{ev.kind}: {ev.what}" + (f" {json.dumps(details, default=str)}" if details else "")
+        where = ev.position_m
+        if where is None:  # where the vehicle was then
+            where = tuple(float(np.interp(ev.t_s, t, pos[:, j])) for j in range(3))
+        out.append(_Event(float(ev.t_s), ev.kind, text, np.asarray(where, dtype=float)))
+    thrust = result.vehicle.params.thrust
+    n = np.stack([result.column(f"n{i}") for i in range(1, 5)], axis=1)
+    for s in saturation_intervals(
+        t, n, n_min=thrust.n_min, n_max=thrust.n_max, mask=saturation_mask(result)
+    ):
+        value = thrust.n_max if s.limit == "n_max" else thrust.n_min
+        text = (
+            f"saturation: thruster {s.thruster} at {s.limit} = {value:g} rev/s for "
+            f"{s.end_s - s.start_s:.1f} s ({s.start_s:.1f}-{s.end_s:.1f} s)"
+        )
+        p = np.array([np.interp(s.start_s, t, pos[:, j]) for j in range(3)])
+        out.append(_Event(s.start_s, "saturation", text, p))
+    out.sort(key=lambda e: (e.t_s, e.kind, e.text))
+    return out
+
+
+def _quaternions_xyzw(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """Body-to-NED rotations of zyx Euler angles as Rerun's (x, y, z, w) quaternions."""
+    # q = q_z(psi) q_y(theta) q_x(phi), the quaternion of J1 = R_z R_y R_x (eq. 2).
+    cr, sr = np.cos(0.5 * phi), np.sin(0.5 * phi)
+    cp, sp = np.cos(0.5 * theta), np.sin(0.5 * theta)
+    cy, sy = np.cos(0.5 * psi), np.sin(0.5 * psi)
+    return np.column_stack(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
+
+
+def _z_to(axis: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) quaternion turning +z onto `axis` (Rerun capsules and cylinders run
+    along their +z)."""
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(axis @ z)
+    if c < -1.0 + 1e-12:  # antiparallel: any half turn about an axis normal to z
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    rotvec = np.cross(z, axis)
+    s = float(np.linalg.norm(rotvec))
+    if s < 1e-15:
+        return np.array([0.0, 0.0, 0.0, 1.0])
+    half = 0.5 * math.atan2(s, c)
+    return np.array([*(rotvec / s * math.sin(half)), math.cos(half)])
+
+
+def thruster_forces(result: RunResult, geometry: VehicleGeometry) -> np.ndarray:
+    """(rows, 4, 3): each thruster's surge force X_Ti (N, eq. 10) along its axis, FRD, times
+    the emergence factor kT_i the run recorded (1 without surface effects)."""
+    law = ForceLaw.from_params(result.vehicle.params)
+    u = result.column("u")
+    n = np.stack([result.column(f"n{i}") for i in range(1, 5)], axis=1)
+    X = np.array([thruster_loads(law, uk, nk)[0] for uk, nk in zip(u, n, strict=True)])
+    if "kT1" in result.columns:
+        X = X * np.stack([result.column(f"kT{i}") for i in range(1, 5)], axis=1)
+    if result.faults is not None:
+        X = X * result.faults.thrust_factor(result.column("t"))
+    return X[:, :, None] * geometry.thruster_axes[None, :, :]
+
+
+def arrow_metres_per_newton(result: RunResult, geometry: VehicleGeometry) -> float:
+    """The arrow scale: one hull diameter at the bollard pull (n_max, u = 0)."""
+    thrust = result.vehicle.params.thrust
+    law = ForceLaw.from_params(result.vehicle.params)
+    bollard = float(np.max(np.abs(thruster_loads(law, 0.0, np.full(4, thrust.n_max))[0])))
+    return ARROW_DIAMETERS_AT_BOLLARD * 2.0 * geometry.hull.radius / bollard
+
+
+def record_run(
+    result: RunResult,
+    path: str | Path,
+    *,
+    application_id: str | None = None,
+    recording_id: str | None = None,
+) -> Path:
+    """Write the run as an `.rrd` file at `path` (atomically: a finished file or none; an
+    existing file there is replaced only if it is a recording).
+
+    The ids default to `recording_ids(result)`. Returns the path."""
+    path = Path(path)
+    if path.suffix != ".rrd":
+        raise InputError(path, None, "a Rerun recording must end in .rrd")
+    with atomic_target(path, replaceable=is_recording_file, what="Rerun recording") as tmp:
+        write_recording(result, tmp, application_id=application_id, recording_id=recording_id)
+    return path
+
+
+def write_recording(
+    result: RunResult,
+    path: Path,
+    *,
+    application_id: str | None = None,
+    recording_id: str | None = None,
+) -> None:
+    """Write the run's recording to `path` as it is (`record_run` makes it atomic)."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    app_id, rec_id = recording_ids(result)
+    app_id = application_id or app_id
+    rec_id = recording_id or rec_id
+    events = collect_events(result)
+    geometry = result.geometry
+    blueprint = default_blueprint(result, geometry=geometry, event_kinds=(e.kind for e in events))
+    # No automatic properties: they hold the wall-clock start time.
+    rec = rr.RecordingStream(app_id, recording_id=rec_id, send_properties=False)
+    rec.save(path, default_blueprint=blueprint)
+    _log_run(rec, result, geometry, events)
+    rec.flush()
+    rec.disconnect()
+
+
+def _log_run(
+    rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeometry, events: list[_Event]
+) -> None:
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    sc = result.scenario
+    rec.send_recording_name(sc.name)
+    rec.send_property(
+        "scenario",
+        rr.AnyValues(
+            name=sc.name,
+            file=str(sc.path),
+            description=sc.description,
+            status=result.status,
+            message=result.message,
+            rows=int(result.table.shape[0]),
+        ),
+    )
+    t = result.column("t")
+    times = [rr.TimeColumn(TIMELINE, duration=t)]
+    _log_scene(rec, result, geometry)
+    pos = np.stack([result.column(c) for c in ("x", "y", "z")], axis=1)
+    quat = _quaternions_xyzw(result.column("phi"), result.column("theta"), result.column("psi"))
+    rec.send_columns(
+        VEHICLE, indexes=times, columns=rr.Transform3D.columns(translation=pos, quaternion=quat)
+    )
+    if len(t) > 1:
+        segments = np.stack([pos[:-1], pos[1:]], axis=1)
+        rec.send_columns(
+            TRAIL,
+            indexes=[rr.TimeColumn(TIMELINE, duration=t[1:])],
+            columns=rr.LineStrips3D.columns(
+                strips=segments,
+                colors=[TRAIL_RGBA] * len(segments),
+                radii=[TRAIL_RADIUS_FRACTION * geometry.hull.radius] * len(segments),
+            ),
+        )
+    _log_thrusters(rec, result, geometry, times)
+    _log_current(rec, result, geometry, times)
+    _log_series(rec, result, times)
+    _log_events(rec, events, geometry)
+
+
+def _log_scene(rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeometry) -> None:
+    """Static: frame convention, basin, water surface, hull and shrouds."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    rec.log(WORLD, rr.ViewCoordinates.FRD, static=True)
+    tank = result.tank
+    if is_basin(tank):
+        lo = np.array([tank.north_min_m, tank.east_min_m, tank.surface_z_m])
+        hi = np.array([tank.north_max_m, tank.east_max_m, tank.floor_z_m])
+        rec.log(
+            BASIN,
+            rr.Boxes3D(
+                centers=[(lo + hi) / 2.0],
+                half_sizes=[(hi - lo) / 2.0],
+                colors=[BASIN_RGBA],
+                fill_mode=rr.components.FillMode.MajorWireframe,
+                labels=[f"basin {hi[0] - lo[0]:g} x {hi[1] - lo[1]:g} x {hi[2] - lo[2]:g} m"],
+            ),
+            static=True,
+        )
+    if tank is not None:
+        if is_basin(tank):
+            (n0, e0), (n1, e1) = lo[:2], hi[:2]
+        else:
+            # Open water: a patch of surface around the path, a few hull lengths beyond it.
+            pos = np.stack([result.column(c) for c in ("x", "y")], axis=1)
+            margin = (
+                OPEN_WATER_MARGIN_HULL_LENGTHS
+                * 2.0
+                * (geometry.hull.half_length + geometry.hull.radius)
+            )
+            (n0, e0), (n1, e1) = pos.min(axis=0) - margin, pos.max(axis=0) + margin
+        z = tank.surface_z_m
+        rec.log(
+            SURFACE,
+            rr.Mesh3D(
+                vertex_positions=[(n0, e0, z), (n1, e0, z), (n1, e1, z), (n0, e1, z)],
+                triangle_indices=[(0, 1, 2), (0, 2, 3)],
+                albedo_factor=WATER_RGBA,
+            ),
+            static=True,
+        )
+    h = geometry.hull
+    rec.log(
+        HULL,
+        rr.Capsules3D(
+            lengths=[2.0 * h.half_length],
+            radii=[h.radius],
+            translations=[h.center - h.half_length * h.axis],
+            quaternions=[_z_to(h.axis)],
+            colors=[HULL_RGBA],
+            fill_mode=rr.components.FillMode.Solid,
+        ),
+        static=True,
+    )
+    if geometry.shrouds:
+        s = geometry.shrouds
+        rec.log(
+            SHROUDS,
+            rr.Cylinders3D(
+                lengths=[2.0 * c.half_length for c in s],
+                radii=[c.radius for c in s],
+                centers=[c.center for c in s],
+                quaternions=[_z_to(c.axis) for c in s],
+                colors=[SHROUD_RGBA] * len(s),
+                fill_mode=rr.components.FillMode.Solid,
+            ),
+            static=True,
+        )
+    # Body axes (FRD) a little longer than the half hull, so x pokes out of the nose.
+    rec.log(
+        VEHICLE,
+        rr.TransformAxes3D(AXES_HULL_LENGTHS * 2.0 * (h.half_length + h.radius)),
+        static=True,
+    )
+
+
+def _log_thrusters(
+    rec: rr.RecordingStream,
+    result: RunResult,
+    geometry: VehicleGeometry,
+    times: list[rr.TimeColumn],
+) -> None:
+    """Four arrows at the sites, X_Ti along each axis, red while the propeller is saturated.
+
+    Each arrow lies aft of its site, where the hull cannot hide it: forward thrust ends at
+    the site (it pushes the thruster), reverse thrust starts there (it pulls it aft)."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    rows = result.table.shape[0]
+    vectors = thruster_forces(result, geometry) * arrow_metres_per_newton(result, geometry)
+    forward = np.einsum("kij,ij->ki", vectors, geometry.thruster_axes) > 0.0
+    origins = geometry.thruster_positions[None, :, :] - np.where(forward[:, :, None], vectors, 0.0)
+    colors = np.where(
+        saturation_mask(result)[:, :, None],
+        np.array(SATURATED_RGBA)[None, None, :],
+        np.array(THRUSTER_RGBA)[None, :, :],
+    )
+    # A lost or stuck thruster no longer follows its command: its arrow turns grey.
+    colors = np.where(dead_thrusters(result)[:, :, None], np.array(DEAD_RGBA), colors)
+    colors = colors.astype(np.uint8)
+    radius = ARROW_RADIUS_FRACTION * geometry.hull.radius
+    rec.log(
+        THRUSTERS,
+        rr.Arrows3D.from_fields(
+            labels=[f"T{i}" for i in range(1, 5)], show_labels=False, radii=[radius] * 4
+        ),
+        static=True,
+    )
+    rec.send_columns(
+        THRUSTERS,
+        indexes=times,
+        columns=rr.Arrows3D.columns(
+            vectors=vectors.reshape(-1, 3),
+            origins=origins.reshape(-1, 3),
+            colors=colors.reshape(-1, 4),
+        ).partition([4] * rows),
+    )
+
+
+def dead_thrusters(result: RunResult) -> np.ndarray:
+    """(rows, 4) bool: the thruster is lost or stuck at that sample (its fault has begun)."""
+    if result.faults is None:
+        return np.zeros((result.table.shape[0], 4), dtype=bool)
+    return result.faults.failed(result.column("t"))
+
+
+def current_at_vehicle(result: RunResult) -> np.ndarray | None:
+    """(rows, 3) the current at the body origin, NED (m/s), from the trajectory's absolute and
+    relative velocities: c = R (v - v_r); None without a current."""
+    if "u_r" not in result.columns:
+        return None
+    R = rotations_ned(result.column("phi"), result.column("theta"), result.column("psi"))
+    v = np.column_stack([result.column(c) for c in ("u", "v", "w")])
+    v_r = np.column_stack([result.column(c) for c in ("u_r", "v_r", "w_r")])
+    return np.einsum("nij,nj->ni", R, v - v_r)
+
+
+def current_arrow_metres_per_mps(geometry: VehicleGeometry) -> float:
+    """The current arrow's scale: one hull length per m/s."""
+    h = geometry.hull
+    return CURRENT_HULL_LENGTHS_PER_MPS * 2.0 * (h.half_length + h.radius)
+
+
+def _log_current(
+    rec: rr.RecordingStream,
+    result: RunResult,
+    geometry: VehicleGeometry,
+    times: list[rr.TimeColumn],
+) -> None:
+    """The current at the vehicle as an arrow (NED, one hull length per m/s) above the hull:
+    its entity follows the vehicle's position; the arrow is static when the current is the
+    same everywhere and always (no depth profile, no variation), else one per sample."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    c = current_at_vehicle(result)
+    field = current_field(result.scenario)
+    if c is None or field is None:
+        return
+    scale = current_arrow_metres_per_mps(geometry)
+    pos = np.stack([result.column(k) for k in ("x", "y", "z")], axis=1)
+    lift = np.array([0.0, 0.0, -CURRENT_ABOVE_HULL_DIAMETERS * 2.0 * geometry.hull.radius])
+    rec.send_columns(CURRENT, indexes=times, columns=rr.Transform3D.columns(translation=pos + lift))
+    style = {"colors": [CURRENT_RGBA], "radii": [ARROW_RADIUS_FRACTION * geometry.hull.radius]}
+    if field.steady and field.uniform:
+        vector = np.asarray(field.velocity_ned, dtype=float) * scale
+        rec.log(
+            CURRENT,
+            rr.Arrows3D(vectors=[vector], origins=[(0.0, 0.0, 0.0)], labels=["current"], **style),
+            static=True,
+        )
+        return
+    rec.log(CURRENT, rr.Arrows3D.from_fields(labels=["current"], **style), static=True)
+    rec.send_columns(
+        CURRENT,
+        indexes=times,
+        columns=rr.Arrows3D.columns(vectors=c * scale, origins=np.zeros_like(c)),
+    )
+
+
+def series_values(result: RunResult, column: str) -> np.ndarray:
+    """A trajectory column as its time series shows it: angles in degrees, heading from north
+    in [0, 360); depth as -z (deeper is lower); everything else as in trajectory.csv."""
+    values = result.column(column)
+    if column in NEGATED:
+        return -values
+    if column in HEADINGS:
+        return heading_deg(values)
+    if column in SERIES_IN_DEGREES:
+        return np.degrees(values)
+    return values
+
+
+def _log_series(rec: rr.RecordingStream, result: RunResult, times: list[rr.TimeColumn]) -> None:
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    for entity, column, name in SIGNAL_SERIES:
+        if column not in result.columns:
+            continue
+        if column.startswith("n") and column[1:].isdigit():
+            color = THRUSTER_RGBA[int(column[1:]) - 1]
+        elif column.startswith("uT"):
+            color = THRUSTER_RGBA[int(column[2:]) - 1]
+        elif column == "theta":
+            color = PITCH_RGBA
+        elif column == "u_r":
+            color = THROUGH_WATER_RGBA
+        elif column.endswith("_hat"):
+            color = ESTIMATE_RGBA
+        else:
+            color = COMMAND_RGBA if column.endswith("_cmd") else SIGNAL_RGBA
+        rec.log(entity, rr.SeriesLines(colors=[color], names=[name]), static=True)
+        rec.send_columns(
+            entity, indexes=times, columns=rr.Scalars.columns(scalars=series_values(result, column))
+        )
+    t = result.column("t")
+    thrust = result.vehicle.params.thrust
+    ends = [rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])]
+    for entity, value, label in zip(
+        LIMIT_SERIES, (thrust.n_min, thrust.n_max), ("n_min", "n_max"), strict=True
+    ):
+        rec.log(
+            entity,
+            rr.SeriesLines(colors=[LIMIT_RGBA], names=[label]),
+            static=True,
+        )
+        rec.send_columns(entity, indexes=ends, columns=rr.Scalars.columns(scalars=[value, value]))
+    mask = saturation_mask(result)
+    for i, entity in enumerate(SATURATION_SERIES):
+        rows = np.flatnonzero(mask[:, i])
+        if rows.size == 0:
+            continue
+        rec.log(
+            entity,
+            rr.SeriesPoints(colors=[SATURATED_RGBA], names=[f"n{i + 1} sat."]),
+            static=True,
+        )
+        rec.send_columns(
+            entity,
+            indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
+            columns=rr.Scalars.columns(scalars=result.column(f"n{i + 1}")[rows]),
+        )
+
+
+def _event_level(kind: str) -> str:
+    if "violation" in kind:
+        return "ERROR"
+    return EVENT_LEVEL.get(kind, "INFO")
+
+
+def _event_rgba(kind: str) -> tuple[int, int, int, int]:
+    if "violation" in kind:
+        return VIOLATION_RGBA
+    return EVENT_RGBA.get(kind, OTHER_EVENT_RGBA)
+
+
+def _log_events(rec: rr.RecordingStream, events: list[_Event], geometry: VehicleGeometry) -> None:
+    """Text entries on /events and a marker per event in the 3-D scene."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    if not events:
+        return
+    rec.send_columns(
+        EVENTS,
+        indexes=[rr.TimeColumn(TIMELINE, duration=[e.t_s for e in events])],
+        columns=rr.TextLog.columns(
+            text=[e.text for e in events],
+            level=[_event_level(e.kind) for e in events],
+        ),
+    )
+    radius = MARKER_RADIUS_FRACTION * geometry.hull.radius
+    for kind in sorted({e.kind for e in events}):
+        sel = [e for e in events if e.kind == kind]
+        rec.send_columns(
+            f"{WORLD_EVENTS}/{kind}",
+            indexes=[rr.TimeColumn(TIMELINE, duration=[e.t_s for e in sel])],
+            columns=rr.Points3D.columns(
+                positions=np.array([e.position for e in sel]),
+                colors=[_event_rgba(kind)] * len(sel),
+                radii=[radius] * len(sel),
+                labels=[kind] * len(sel),
+            ),
+        )

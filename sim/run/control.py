@@ -1,0 +1,302 @@
+"""The controller of a run, built for its N vehicles before the loop starts.
+
+`build_control(...)` reads the scenarios' `[open_loop]` or `[controller]`: the open-loop
+schedule (controllers/open_loop.py), the LQ servo (controllers/servo.py) with its gain tables
+designed for each vehicle's controller model (cached: controllers/design_cache.py), its
+Kalman filters when `estimator = "kalman"` and its fault designs when `reconfigure = true`
+(given to it here, when it is built), or a user's own controller (`type = "python"`,
+sim/run/user_controller.py). A controller object passed by the caller replaces the
+scenario's. What the loop gets is a `Control`: the controller, the columns it logs, and what
+it did (its events, its filters' and designs' records).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from controllers.config import (
+    LoadedLQConfig,
+    build_controller,
+    check_design_speeds,
+    load_lq_config,
+)
+from controllers.design_cache import cached_controller, cached_designs, design_key
+from controllers.estimator import FilterBank, FilterGroup, KalmanFilter, design_kalman
+from controllers.lq import LQController, LQDesign, stack_controllers
+from controllers.open_loop import OpenLoop
+from controllers.protocol import Controller, ControllerSpec, LoggingController
+from controllers.reconfigure import build_reconfigurable, plan_designs
+from controllers.servo import LQ_STATES, LQServo, Reconfiguration
+from sim.dynamics.faults import FaultSchedule
+from sim.dynamics.vehicle import Vehicle
+from sim.errors import InputError, one_line
+from sim.events import Event
+from sim.run.instruments import LoadedSensors, instrument_model, load_sensors, lq_measurement_std
+from sim.run.parts.sensing import groups, instrument_models
+from sim.run.records import KalmanRecord
+from sim.run.scenario import Scenario
+from sim.run.user_controller import UserController, load_entry
+
+
+@dataclass
+class Control:
+    """The controller of a batch as the loop sees it: `controller(meas, cmd)`, the columns it
+    logs (after the commands') and their values after each call (`logged`), what it did per
+    vehicle (`events(i)`), its filters' records (`kalman[i]`) and what each of its fault
+    designs knows of the thrusters (`designs`, None without reconfiguration)."""
+
+    controller: Controller
+    columns: tuple[str, ...] = ()
+    logged: Callable[[], np.ndarray] | None = None
+    events: Callable[[int], list[Event]] = lambda i: []
+    kalman: list[KalmanRecord | None] = field(default_factory=list)
+    designs: list[str] | None = None
+
+
+def load_controller_config(scenario: Scenario) -> LoadedLQConfig:
+    """The scenario's LQ weights file with its `[controller]` overrides."""
+    c = scenario.controller
+    if c is None:
+        raise ValueError("the scenario has no [controller]")
+    sections = (
+        ("design", c.design),
+        ("Q", c.Q),
+        ("R", c.R),
+        ("kalman", c.kalman),
+        ("reconfigured_Q", c.reconfigured_Q),
+        ("reconfigured_R", c.reconfigured_R),
+        ("reconfiguration", c.reconfiguration),
+    )
+    overrides: dict[str, Any] = {k: v for k, v in sections if v}
+    return load_lq_config(
+        scenario.resolve(c.weights),
+        overrides=overrides,
+        overrides_source=scenario.path,
+        overrides_prefix="controller",
+    )
+
+
+def _design_error(
+    scenario: Scenario, loaded: LoadedLQConfig, vehicle: Vehicle, exc: ValueError
+) -> InputError:
+    """The LQ design failed: blame the scenario's [controller] overrides if the weights file
+    alone designs a stable servo for this vehicle, else the weights file's Q."""
+    message = one_line(exc)
+    c = scenario.controller
+    given = [k for k, v in (("Q", c.Q), ("R", c.R), ("design", c.design)) if v] if c else []
+    if given:
+        try:
+            build_controller(load_lq_config(loaded.path).config, vehicle.params)
+        except (ValueError, InputError):
+            pass
+        else:
+            return InputError(scenario.path, f"controller.{given[0]}", message)
+    return InputError(loaded.path, "Q", message)
+
+
+def controller_for(scenario: Scenario, vehicle: Vehicle) -> LQController:
+    """The gain-scheduled LQ controller of a scenario for a vehicle (memoised, and cached on
+    disk). Its design speeds must be ones the vehicle can reach, and its sample period the
+    scenario's control period."""
+    loaded = load_controller_config(scenario)
+    check_design_speeds(loaded, vehicle.params)
+    sample_s, control_dt_s = loaded.config.design.sample_s, scenario.run.control_dt_s
+    if abs(sample_s - control_dt_s) > 1e-9 * control_dt_s:
+        raise InputError(
+            scenario.path,
+            "run.control_dt_s",
+            f"{control_dt_s:g} s is not the LQ design's sample period design.sample_s = "
+            f"{sample_s:g} s ({loaded.path.name}): the discrete gains hold only at that period",
+        )
+    try:
+        return cached_controller(loaded.config, vehicle.params)
+    except ValueError as exc:
+        raise _design_error(scenario, loaded, vehicle, exc) from None
+
+
+def designs_for(scenario: Scenario, vehicle: Vehicle) -> tuple[str, list[LQDesign]]:
+    """(the design's key, the LQ designs of its gain table) of a scenario's controller."""
+    loaded = load_controller_config(scenario)
+    try:
+        return cached_designs(loaded.config, vehicle.params)
+    except ValueError as exc:
+        raise _design_error(scenario, loaded, vehicle, exc) from None
+
+
+def _filter(
+    scenario: Scenario,
+    loaded_lq: LoadedLQConfig,
+    designs: list[LQDesign],
+    run: LoadedSensors,
+    dt: float,
+) -> tuple[KalmanFilter, str]:
+    """The Kalman filter on the LQ's designs: R from the sensors grade it is designed for,
+    process noise from the weights file's [kalman] table."""
+    c = scenario.controller
+    assert c is not None
+    noise = loaded_lq.config.kalman
+    if noise is None:
+        raise InputError(loaded_lq.path, "kalman", 'missing: estimator = "kalman" needs it')
+    key = "controller.estimator_grade" if c.estimator_grade else "sensors.grade"
+    params = run.params
+    grade = c.estimator_grade or scenario.sensors.grade
+    if c.estimator_grade is not None:
+        params = load_sensors(
+            scenario.resolve(scenario.sensors.parameters),
+            c.estimator_grade,
+            overrides_source=scenario.path,
+            grade_key=key,
+        ).params
+    std = lq_measurement_std(instrument_model(params, dt_s=dt))
+    if not np.all(std > 0):
+        zero = ", ".join(n for n, v in zip(LQ_STATES, std, strict=True) if v <= 0)
+        raise InputError(
+            scenario.path, key, f"the Kalman filter needs noisy readings; none on {zero}"
+        )
+    return design_kalman(designs, process_std=noise.vector, measurement_std=std), grade
+
+
+def _filters(scenarios: list[Scenario], vehicles: list[Vehicle]) -> FilterBank:
+    """The LQG's filters: vehicles whose filters are the same share one."""
+    dt = scenarios[0].run.control_dt_s
+    loaded, _ = instrument_models(scenarios)
+    made, keys = [], []
+    for sc, v, ls in zip(scenarios, vehicles, loaded, strict=True):
+        lq = load_controller_config(sc)
+        key, designs = designs_for(sc, v)
+        f, grade = _filter(sc, lq, designs, ls, dt)
+        made.append((f, grade))
+        keys.append(json.dumps([key, f.R.tolist(), f.process_std.tolist()]))
+    bank = []
+    for idx in groups(keys):
+        f, grade = made[idx[0]]
+        bank.append(FilterGroup(idx, f, grade))
+    return FilterBank(len(scenarios), bank)
+
+
+def _reconfiguration(
+    scenarios: list[Scenario], vehicles: list[Vehicle], faults: FaultSchedule
+) -> Reconfiguration:
+    """The design table for the faults the vehicles will detect. The vehicles of a
+    reconfiguring batch share their controller's design."""
+    keys = {
+        design_key(load_controller_config(sc).config, v.params)
+        for sc, v in zip(scenarios, vehicles, strict=True)
+    }
+    if len(keys) > 1:
+        raise ValueError("a reconfiguring batch's vehicles must share the controller's design")
+    loaded, vehicle = load_controller_config(scenarios[0]), vehicles[0]
+    t = vehicle.params.thrust
+    plan = plan_designs(faults, n_min=t.n_min, n_max=t.n_max)
+    try:
+        table, _ = build_reconfigurable(loaded.config, vehicle.params, plan.healths)
+    except ValueError as exc:
+        raise InputError(scenarios[0].path, "faults", one_line(exc)) from None
+    return Reconfiguration(table=table, plan=plan)
+
+
+def _lq(
+    scenarios: list[Scenario], vehicles: list[Vehicle], faults: FaultSchedule | None
+) -> Control:
+    ctrls = [controller_for(sc, v) for sc, v in zip(scenarios, vehicles, strict=True)]
+    kalman = {sc.controller is not None and sc.controller.estimator == "kalman" for sc in scenarios}
+    if len(kalman) > 1:
+        raise ValueError("a batch's vehicles must agree on the estimator")
+    bank = _filters(scenarios, vehicles) if kalman.pop() else None
+    reconfigure = {bool(sc.controller and sc.controller.reconfigure) for sc in scenarios}
+    reconfiguration = None
+    if faults is not None and True in reconfigure:
+        if len(reconfigure) > 1:
+            raise ValueError("a batch mixes reconfiguring and nominal controllers")
+        reconfiguration = _reconfiguration(scenarios, vehicles, faults)
+    servo = LQServo(
+        controller=stack_controllers(ctrls),
+        through_water=np.array(
+            [sc.controller is None or sc.controller.speed_reference == "water" for sc in scenarios]
+        ),
+        estimator=bank,
+        reconfiguration=reconfiguration,
+        log_faults=faults is not None,
+    )
+    records: list[KalmanRecord | None] = [None] * len(scenarios)
+    if bank is not None:
+        for i in range(len(scenarios)):
+            g = bank.group_of(i)
+            records[i] = KalmanRecord(
+                designed_for_grade=g.grade,
+                measurement_std=tuple(np.sqrt(np.diagonal(g.filter.R)).tolist()),
+                states=LQ_STATES,
+            )
+    return Control(
+        controller=servo,
+        columns=servo.columns,
+        logged=servo.logged,
+        events=lambda i: list(servo.events[i]),
+        kalman=records,
+        designs=None if reconfiguration is None else reconfiguration.designs(),
+    )
+
+
+def controller_spec(scenarios: list[Scenario], vehicles: list[Vehicle]) -> ControllerSpec:
+    """What a user's controller is built for: the vehicles' count, sample period, propeller
+    ranges, seeds and the `[controller.params]` table (which the batch's vehicles share)."""
+    params = [dict(sc.controller.params) if sc.controller else {} for sc in scenarios]
+    if any(p != params[0] for p in params[1:]):
+        raise ValueError("a batch's vehicles must share [controller.params]")
+    return ControllerSpec(
+        n_vehicles=len(scenarios),
+        control_dt_s=scenarios[0].run.control_dt_s,
+        n_min_rps=np.array([v.params.thrust.n_min for v in vehicles]),
+        n_max_rps=np.array([v.params.thrust.n_max for v in vehicles]),
+        seeds=np.array([sc.run.seed for sc in scenarios], dtype=np.int64),
+        params=params[0],
+    )
+
+
+def _user(controller: Controller, name: str, spec: ControllerSpec) -> Control:
+    user = UserController(controller, name=name, n_vehicles=spec.n_vehicles)
+    if isinstance(controller, LoggingController):
+        return Control(user, columns=tuple(controller.columns), logged=user.logged)
+    return Control(user)
+
+
+def build_control(
+    scenarios: list[Scenario],
+    vehicles: list[Vehicle],
+    faults: FaultSchedule | None,
+    *,
+    controller: Controller | None = None,
+) -> Control:
+    """The controller of every vehicle, as its scenario says (or `controller`, the caller's
+    own, for all of them); all scenarios must use the same kind. `vehicles[i]` is what
+    vehicle i's controller is designed for; with `faults`, the LQ logs what it commands and,
+    where `[controller] reconfigure = true`, is given a design for each fault it will
+    detect."""
+    if controller is not None:
+        return _user(controller, "the controller given", controller_spec(scenarios, vehicles))
+    kinds = {"open_loop" if sc.open_loop is not None else sc.controller.type for sc in scenarios}
+    if len(kinds) > 1:
+        raise ValueError(f"a batch mixes controllers ({', '.join(sorted(kinds))})")
+    kind = kinds.pop()
+    if kind == "open_loop":
+        steps = [sc.open_loop.steps for sc in scenarios if sc.open_loop is not None]
+        return Control(
+            OpenLoop(
+                times=[np.array([s.t_s for s in st]) for st in steps],
+                speeds=[np.array([s.n_rps for s in st], dtype=float) for st in steps],
+            )
+        )
+    if kind == "lq":
+        return _lq(scenarios, vehicles, faults)
+    entries = {sc.controller.entry for sc in scenarios}
+    if len(entries) > 1:
+        raise ValueError("a batch's vehicles must share [controller] entry")
+    first = scenarios[0]
+    spec = controller_spec(scenarios, vehicles)
+    built = load_entry(first, spec)
+    return _user(built, f"the controller {first.controller.entry!r}", spec)

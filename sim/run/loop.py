@@ -1,0 +1,338 @@
+"""The paper's loop for N vehicles at once, one control sample at a time.
+
+Every control sample (0.1 s) the vehicles' instruments are read, the controller sets the four
+propeller commands, and the commands hold (zero-order hold) over the sample's physics steps.
+`Loop` is that and nothing else: the features of a run are parts (sim/run/parts/) with named
+stages, built before the loop starts, and the controller is one object behind the protocol of
+controllers/protocol.py. The runner (sim/run/runner.py) drives a `Loop` with the scenario's
+controller; a caller can drive it with its own commands (`observe`, then `act`).
+
+    loop = Loop(scenarios)
+    while not loop.done:
+        measurement, command = loop.observe()
+        loop.act(controller(measurement, command))
+    results = loop.finish()
+
+The plant (sim/world/plant.py) advances all vehicles by a whole sample in one call and
+returns every step's state; the clearances, contacts and the divergence check come from those
+records, vectorised. One trajectory row per sample, in the paper's frames and SI units.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.protocol import MEASURED, Command, Controller, Measurement
+from sim.dynamics.vehicle import Vehicle
+from sim.events import sorted_events
+from sim.run.control import Control, build_control
+from sim.run.paper_checks import evaluate_all
+from sim.run.parts.base import Part
+from sim.run.parts.clearance import ClearancePart
+from sim.run.parts.commands import CommandsPart
+from sim.run.parts.faults import FaultPart, fault_schedule_for
+from sim.run.parts.sensing import SensingPart
+from sim.run.parts.surface import SurfacePart
+from sim.run.parts.water import WaterPart
+from sim.run.perturbed import design_vehicle, plant_scenario
+from sim.run.result import BASE_COLUMNS, RunResult
+from sim.run.scenario import Scenario
+from sim.run.setup import (
+    Setup,
+    build_physics,
+    build_plugin_model,
+    check_initial_pose,
+    load_vehicle_for,
+    setup,
+)
+from sim.world import frames
+from sim.world.plant import Plant, PluginPlant, PluginVehicle, PythonPlant
+from sim.world.vehicle_model import (
+    hull_capsule,
+    readings_from_sensordata,
+    sensor_slices,
+    surface_model,
+    vehicle_geometry,
+)
+
+# Where each truth of the sensors goes in the measurement buffer (controllers/protocol.py).
+_ROW = {name: i for i, name in enumerate(MEASURED)}
+_POSITION_ROWS = [_ROW["x"], _ROW["y"]]
+_VELOCITY_ROWS = [_ROW[n] for n in ("u", "v", "w")]
+_WATER_ROWS = [_ROW[n] for n in ("u_r", "v_r", "w_r")]
+_GYRO_ROWS = [_ROW[n] for n in ("p", "q", "r")]
+_ACCEL_ROWS = [_ROW[n] for n in ("ax", "ay", "az")]
+_ATTITUDE_ROWS = [_ROW[n] for n in ("phi", "theta", "psi")]
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The time grid every vehicle of a batch shares."""
+
+    dt_s: float
+    control_dt_s: float
+    samples: int
+    substeps: int
+
+
+def grid_of(scenarios: Sequence[Scenario]) -> Grid:
+    grids = {
+        (sc.run.dt_s, sc.run.control_dt_s, sc.run.samples, sc.run.substeps) for sc in scenarios
+    }
+    if len(grids) != 1:
+        raise ValueError("a batch's scenarios must share dt_s, control_dt_s and duration_s")
+    return Grid(*grids.pop())
+
+
+def build_plant(kind: str, setups: list[Setup]) -> tuple[Plant, mujoco.MjModel]:
+    """The plant of a batch, its vehicles placed: one plugin model for all of them (their
+    coefficients are per-simulation fields), or one Python-path physics each."""
+    first = setups[0]
+    if kind == "python":
+        physics = []
+        for s in setups:
+            ph = build_physics(s.scenario, s.vehicle, surface=s.surface_params)
+            check_initial_pose(s.scenario, ph.model, s.tank, s.eta0)
+            n0 = s.scenario.initial.n_rps
+            ph.set_state(s.eta0, s.nu0, n=None if n0 is None else np.asarray(n0, dtype=float))
+            physics.append(ph)
+        return PythonPlant(physics), physics[0].model
+    lag = {s.vehicle.params.thrust.rotor_tau > 0.0 for s in setups}
+    xml = {str(s.scenario.resolve(s.scenario.vehicle.model)) for s in setups}
+    if len(lag) != 1 or len(xml) != 1:
+        raise ValueError("a batch's vehicles must share the MJCF and rotor lag on or off")
+    model = build_plugin_model(first.scenario, first.vehicle, first.surface_params)
+    scratch = mujoco.MjData(model)
+    for s in setups:
+        check_initial_pose(s.scenario, model, s.tank, s.eta0, scratch=scratch)
+    plant = PluginPlant(
+        model,
+        [PluginVehicle(s.vehicle.params, s.terms, s.free_surface, s.current) for s in setups],
+    )
+    qpos = np.array([frames.qpos_from_eta(s.eta0) for s in setups])
+    R_mj = frames.rotation_mj_from_quat(qpos[:, 3:7])
+    qvel = np.array([frames.qvel_from_nu(s.nu0, R) for s, R in zip(setups, R_mj, strict=True)])
+    plant.set_joint_state(qpos, qvel)
+    given = np.array([s.scenario.initial.n_rps is not None for s in setups])
+    if given.any():
+        n0 = np.array([s.scenario.initial.n_rps or [0.0] * 4 for s in setups], dtype=float)
+        plant.set_propellers(n0, given)
+    return plant, model
+
+
+class Loop:
+    """N scenarios side by side, one vehicle each, sample by sample.
+
+    They must share the time grid, the basin, the physics path and the kind of controller;
+    anything else may differ (initial state, coefficients, weights, surface effects, sensors
+    and seeds, commands). `controller_vehicles[i]` is the vehicle vehicle i's controller is
+    designed for (default: as `[controller] design_vehicle` says). `controller` replaces the
+    scenarios' own (controllers/protocol.py). A vehicle that diverges stops there; the others
+    go on."""
+
+    def __init__(
+        self,
+        scenarios: Sequence[Scenario],
+        *,
+        controller_vehicles: Sequence[Vehicle] | None = None,
+        controller: Controller | None = None,
+    ) -> None:
+        self.wall0 = time.perf_counter()
+        self.given = list(scenarios)
+        # [vehicle.perturbations] change the simulated vehicle only (sim/run/perturbed.py).
+        self.scenarios = scenarios = [plant_scenario(sc) for sc in self.given]
+        if controller_vehicles is None:
+            designs = [design_vehicle(sc) for sc in self.given]
+            if any(d is not None for d in designs):
+                controller_vehicles = [
+                    d if d is not None else load_vehicle_for(p)
+                    for d, p in zip(designs, scenarios, strict=True)
+                ]
+        self.grid = grid_of(scenarios)
+        self.setups = setups = [setup(sc) for sc in scenarios]
+        self.tank = setups[0].tank
+        if any(s.tank != self.tank for s in setups):
+            raise ValueError("a batch's scenarios must share the basin")
+        kinds = {sc.run.physics for sc in scenarios}
+        if len(kinds) != 1:
+            raise ValueError("a batch's scenarios must share [run] physics")
+        self.physics_kind = kinds.pop()
+        self.plant, model = build_plant(self.physics_kind, setups)
+        self.n = N = len(setups)
+        vehicles = [s.vehicle for s in setups]
+        faults = fault_schedule_for(scenarios, vehicles)
+        self.control: Control = build_control(
+            scenarios, list(controller_vehicles or vehicles), faults, controller=controller
+        )
+        self.sensors = sensor_slices(model)
+        self.geometry = vehicle_geometry(model)
+        closed = any(sc.controller is not None for sc in scenarios)
+        plant = self.plant
+        self.clearance = ClearancePart(scenarios, self.tank, hull_capsule(model), plant)
+        self.commands = CommandsPart(scenarios) if closed else None
+        self.faults = (
+            None
+            if faults is None
+            else FaultPart(scenarios, faults, plant, designs=self.control.designs)
+        )
+        self.water = WaterPart.build(scenarios, self.grid.control_dt_s, plant)
+        self.sensing = SensingPart(scenarios, self.control.kalman) if closed else None
+        self.surface = SurfacePart(
+            setups,
+            [surface_model(model, s.vehicle.params, s.terms, s.free_surface) for s in setups],
+        )
+        # The stages run in this order: the current's inputs before the measurement, its
+        # water-track truth before the instruments read it, the commands last.
+        self.parts: list[Part] = [
+            p for p in (self.water, self.sensing, self.commands, self.faults) if p is not None
+        ]
+        # What each sample logs after t, the states and n1..n4: the commands, the
+        # controller's own columns, the instruments' readings.
+        self.columns = (
+            BASE_COLUMNS
+            + (self.commands.columns if self.commands else ())
+            + self.control.columns
+            + (self.sensing.columns if self.sensing else ())
+        )
+        self.meas = Measurement.empty(N)
+        self.cmd = Command.empty(N)
+        rows = self.grid.samples + 1
+        self._joints_q = np.zeros((N, rows, 7))
+        self._joints_v = np.zeros((N, rows, 6))
+        self._logged = np.zeros((N, rows, len(self.columns) - 13))
+        self.active = np.ones(N, dtype=bool)
+        self.nrows = np.zeros(N, dtype=int)
+        self.steps_done = np.zeros(N, dtype=int)
+        self.status, self.message = ["ok"] * N, [""] * N
+        self.k = 0
+        self.done = False
+        # The first command comes from the first measurement; without given initial
+        # propeller speeds it is also the propellers' initial state (it matters with a lag).
+        self._initial = np.array([sc.initial.n_rps is None for sc in scenarios])
+
+    @property
+    def t(self) -> float:
+        """The time of the sample the loop is at (s)."""
+        return self.k * self.grid.control_dt_s
+
+    def _measure(self, t: float) -> None:
+        """The truth at the sensors into the measurement buffer, then what the parts make of
+        it (the water-track truth, the instruments' readings)."""
+        s = readings_from_sensordata(self.plant.sensordata(), self.sensors)
+        values = self.meas.values
+        values[_ROW["t"]] = t
+        values[_POSITION_ROWS] = s.position[:, :2].T
+        values[_ROW["z"]] = s.depth
+        values[_ATTITUDE_ROWS] = s.attitude.T
+        values[_VELOCITY_ROWS] = s.velocity.T
+        values[_WATER_ROWS] = s.velocity.T  # still water; a current's part corrects it
+        values[_GYRO_ROWS] = s.gyro.T
+        values[_ACCEL_ROWS] = s.accel.T
+        self.meas.valid[:] = True
+
+    def observe(self) -> tuple[Measurement, Command]:
+        """The measurement and the command of the current sample (the loop's own buffers,
+        overwritten at the next sample)."""
+        k, t = self.k, self.t
+        for p in self.parts:
+            p.begin(k, t)
+        self._measure(t)
+        for p in self.parts:
+            p.sense(k, t, self.meas)
+        for p in self.parts:
+            p.command(k, t, self.meas, self.cmd)
+        return self.meas, self.cmd
+
+    def act(self, n_cmd: np.ndarray) -> None:
+        """Hold the propeller commands n_cmd (N, 4) over this sample's physics steps, log the
+        sample, and move to the next (or finish the run after the last)."""
+        k, t = self.k, self.t
+        n = n_cmd
+        for p in self.parts:
+            n = p.actuate(k, t, n)
+        plant = self.plant
+        plant.set_commands(n)
+        if k == 0:
+            plant.set_propellers(n, self._initial)
+            plant.set_commands(n)
+        self._joints_q[:, k], self._joints_v[:, k] = plant.joint_state()
+        self._log(k)
+        self.nrows[self.active] = k + 1
+        if k == self.grid.samples:
+            self.done = True
+            return
+        steps = plant.advance(self.grid.substeps, self.active)
+        self.clearance.after_physics(k, steps)
+        self.steps_done += np.where(self.active, steps.done, 0)
+        for i in np.flatnonzero(self.active & (steps.done < self.grid.substeps)):
+            self.active[i] = False
+            self.status[i], self.message[i] = "diverged", steps.failure[i]
+        self.k = k + 1
+        if not self.active.any():
+            self.done = True
+
+    def _log(self, k: int) -> None:
+        row = [self.plant.propeller_speeds()]
+        if self.commands is not None:
+            row.append(self.commands.log())
+        if self.control.logged is not None:
+            row.append(self.control.logged())
+        if self.sensing is not None and self.sensing.columns:
+            row.append(self.sensing.log())
+        self._logged[:, k] = np.concatenate(row, axis=1)
+
+    def stop(self, status: str, message: str) -> None:
+        """Stop every vehicle still running at the current sample (its partial log kept)."""
+        for i in np.flatnonzero(self.active):
+            self.status[i], self.message[i] = status, message
+        self.active[:] = False
+        self.done = True
+
+    def finish(self) -> list[RunResult]:
+        """Every vehicle's `RunResult`: its rows, and what the parts recorded."""
+        self.clearance.flush()
+        rows = int(self.nrows.max()) if self.nrows.any() else 0
+        eta, nu = frames.states_from_qpos_qvel(self._joints_q[:, :rows], self._joints_v[:, :rows])
+        times = np.broadcast_to(
+            (np.arange(rows) * self.grid.control_dt_s)[None, :, None], (self.n, rows, 1)
+        )
+        table = np.concatenate([times, eta, nu, self._logged[:, :rows]], axis=2)
+        wall = time.perf_counter() - self.wall0
+        # The events in the order the parts saw them (a stable sort by time keeps it):
+        # contacts, waypoints, faults, then what the controller did.
+        before = [p for p in (self.commands, self.faults) if p is not None]
+        after = [p for p in (self.sensing, self.surface, self.water) if p is not None]
+        results = []
+        for i in range(self.n):
+            s = self.setups[i]
+            result = RunResult(
+                scenario=s.scenario,
+                vehicle=s.vehicle,
+                tank=s.tank,
+                geometry=self.geometry,
+                physics=self.physics_kind,
+                columns=self.columns,
+                table=table[i, : self.nrows[i]],
+                steps=int(self.steps_done[i]),
+                wall_time_s=wall,
+                clearance=None,  # type: ignore[arg-type]  # the clearance part's, next
+                status=self.status[i],
+                message=self.message[i],
+            )
+            result = self.clearance.finish(i, result)
+            for p in before:
+                result = p.finish(i, result)
+            result.events = [*result.events, *self.control.events(i)]
+            for p in after:
+                result = p.finish(i, result)
+            result.events = sorted_events(result.events)
+            result.scenario = self.given[i]  # the scenario as given, perturbations and all
+            if result.scenario.paper_checks:
+                result.paper_checks = evaluate_all(result)
+            results.append(result)
+        return results

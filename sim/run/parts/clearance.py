@@ -1,0 +1,83 @@
+"""The clearance tracker as a part of the loop: the hull's distance to the basin's walls,
+floor and surface after every physics step, from the poses the plant recorded
+(sim/world/clearance.py::ClearanceTracker), fed in vectorised chunks; at the end, each
+vehicle's clearance report and its contact events."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.dynamics.surface import Capsule
+from sim.run.parts.base import Part
+from sim.run.result import RunResult
+from sim.run.scenario import Scenario
+from sim.run.setup import margins_of
+from sim.world import frames
+from sim.world.clearance import ClearanceTracker
+from sim.world.plant import Plant, Steps
+from sim.world.tank import Tank
+
+# How many vehicle-samples of physics steps the clearance tracker takes at a time: enough
+# that numpy's per-call cost vanishes, few enough to stay small in memory (about 10 MB).
+_TRACK_CHUNK_VEHICLE_SAMPLES = 4096
+
+
+def rotations(qpos: np.ndarray) -> np.ndarray:
+    """Body-to-NED rotations (..., 3, 3) of free-joint qpos (..., 7)."""
+    return frames.rotation_ned_from_mj(frames.rotation_mj_from_quat(qpos[..., 3:7]))
+
+
+class ClearancePart(Part):
+    """The clearances of N vehicles in `tank`, from their hull capsule, against each
+    scenario's `[checks]` margins; the per-step series is kept for a single run."""
+
+    def __init__(
+        self, scenarios: list[Scenario], tank: Tank, capsule: Capsule, plant: Plant
+    ) -> None:
+        n = len(scenarios)
+        self.scenarios = scenarios
+        self.tracker = ClearanceTracker(
+            tank,
+            capsule,
+            nsim=n,
+            margins=[margins_of(sc) for sc in scenarios],
+            keep_series=n == 1,
+        )
+        self._pending: list[Steps] = []
+        self._n = n
+        qpos, _ = plant.joint_state()
+        pos0 = frames.FLIP * qpos[:, None, :3]
+        self.tracker.update(
+            np.zeros(1), pos0, rotations(qpos)[:, None], np.ones((n, 1), dtype=bool)
+        )
+
+    def after_physics(self, k: int, steps: Steps) -> None:
+        self._pending.append(steps)
+        if len(self._pending) * self._n >= _TRACK_CHUNK_VEHICLE_SAMPLES:
+            self.flush()
+
+    def flush(self) -> None:
+        """Feed the recorded steps to the tracker in one vectorised call, and forget them."""
+        pending = self._pending
+        if not pending:
+            return
+        t = np.concatenate([s.t for s in pending])
+        qpos = np.concatenate([s.qpos for s in pending], axis=1)
+        valid = np.concatenate([s.valid for s in pending], axis=1)
+        self.tracker.update(t, frames.FLIP * qpos[..., :3], rotations(qpos), valid)
+        pending.clear()
+
+    def finish(self, i: int, result: RunResult) -> RunResult:
+        self.flush()
+        sc = self.scenarios[i]
+        result.clearance = self.tracker.report(
+            i,
+            scenario=sc.name,
+            path=sc.path,
+            tank=result.tank,
+            dt_s=sc.run.dt_s,
+            status=result.status,
+            message=result.message,
+        )
+        result.events = [*self.tracker.events[i], *result.events]
+        return result

@@ -1,0 +1,75 @@
+"""What the vehicles are told to hold, as a part of the loop: each vehicle's command schedule
+(sim/run/commands.py) and, with `[guidance]`, line-of-sight waypoint guidance on the position
+the measurement reports (sim/run/guidance.py). Vehicles with the same schedule share its
+evaluation. It logs the commands (u_cmd, z_cmd, psi_cmd) and, at the end, the guidance's
+waypoint events and progress.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from controllers.protocol import COMMANDED, Command, Measurement
+from sim.dynamics.kinematics import wrap_angle
+from sim.run.commands import CommandSchedule
+from sim.run.guidance import LOSGuidance
+from sim.run.parts.base import Part
+from sim.run.parts.sensing import groups
+from sim.run.result import RunResult
+from sim.run.scenario import Scenario
+
+
+def guidance_of(scenario: Scenario) -> LOSGuidance | None:
+    """The scenario's waypoint guidance, at its start (None without `[guidance]`)."""
+    g = scenario.guidance
+    if g is None:
+        return None
+    return LOSGuidance(
+        waypoints=[(w.x_m, w.y_m, w.depth_m) for w in g.waypoints],
+        lookahead_m=g.lookahead_m,
+        acceptance_radius_m=g.acceptance_radius_m,
+        from_s=g.from_s,
+    )
+
+
+class CommandsPart(Part):
+    """The commands of N vehicles: their schedules, then their waypoint guidance."""
+
+    columns = COMMANDED
+
+    def __init__(self, scenarios: list[Scenario]) -> None:
+        self.schedules, keys = [], []
+        for sc in scenarios:
+            entries = [c.model_dump() for c in sc.commands]
+            self.schedules.append(CommandSchedule.from_entries(entries))
+            keys.append(json.dumps(entries, sort_keys=True))
+        self._groups = groups(keys)
+        self.guidance = [guidance_of(sc) for sc in scenarios]
+        self._cmd: Command | None = None
+
+    def command(self, k: int, t: float, meas: Measurement, cmd: Command) -> None:
+        values = cmd.values
+        for idx in self._groups:
+            values[:, idx] = self.schedules[idx[0]].at(t)[:, None]
+        for i, g in enumerate(self.guidance):
+            if g is None:
+                continue
+            psi, depth = g.update(t, float(meas.x[i]), float(meas.y[i]), float(meas.z[i]))
+            if psi is not None:
+                values[2, i] = float(wrap_angle(psi))
+            if depth is not None:
+                values[1, i] = depth
+        self._cmd = cmd
+
+    def log(self) -> np.ndarray:
+        assert self._cmd is not None
+        return self._cmd.values.T
+
+    def finish(self, i: int, result: RunResult) -> RunResult:
+        g = self.guidance[i]
+        if g is not None:
+            result.events = [*result.events, *g.events]
+            result.guidance = g.report()
+        return result

@@ -1,0 +1,154 @@
+"""The instruments as a part of the loop: what the controller reads of MuJoCo's truth.
+
+The instruments the paper names (sim/run/instruments.py: noise, biases and their walks,
+quantisation, update rates, DVL dropouts), for N vehicles. Vehicles that share an instrument
+model (their grade and overrides) are stepped together; each vehicle's noise comes from its
+own seed, so a batch equals its single runs bit for bit. The ideal grade (the default, the
+paper's simulation) is every state measured exactly: the readings are the truth, and no
+instrument is stepped.
+
+`sense` turns the truth in the measurement buffer into the readings (in place): the gyros,
+the accelerometers, the DVL (bottom-track, and water-track with the same noise), the depth
+sensor and the compass; the position fix stays as it is (an ideal fix). With instruments that
+are not exact it logs the readings of the LQ's states, `u_meas ... psi_meas`.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.protocol import MEASURED, Measurement
+from sim.run.instruments import (
+    CHANNELS,
+    InstrumentModel,
+    InstrumentState,
+    LoadedSensors,
+    instrument_model,
+    instruments_init,
+    instruments_step,
+    load_sensors,
+)
+from sim.run.parts.base import Part
+from sim.run.records import KalmanRecord, SensingRecord
+from sim.run.result import RunResult
+from sim.run.scenario import Scenario
+
+# The LQ's states as trajectory columns: the raw readings (instruments that are not exact).
+MEAS_COLUMNS = tuple(f"{c}_meas" for c in ("u", "q", "r", "z", "theta", "psi"))
+# Which measurement row each instrument channel reads (CHANNELS order).
+_CHANNEL_ROWS = [
+    MEASURED.index(n)
+    for n in ("p", "q", "r", "ax", "ay", "az", "u", "v", "w", "z", "phi", "theta", "psi")
+]
+_WATER_ROWS = [MEASURED.index(n) for n in ("u_r", "v_r", "w_r")]
+_DVL = slice(CHANNELS.index("dvl_u"), CHANNELS.index("dvl_w") + 1)
+# The readings logged as MEAS_COLUMNS.
+_LOGGED_ROWS = [MEASURED.index(n) for n in ("u", "q", "r", "z", "theta", "psi")]
+
+
+@dataclass
+class _Instruments:
+    """The vehicles `idx` that share one instrument model, and their state."""
+
+    idx: np.ndarray
+    model: InstrumentModel
+    state: InstrumentState
+    loaded: LoadedSensors
+
+
+def loaded_sensors(scenario: Scenario) -> LoadedSensors:
+    """The scenario's `[sensors]`: its grade of the sensors file with its overrides."""
+    sc = scenario.sensors
+    return load_sensors(
+        scenario.resolve(sc.parameters),
+        sc.grade,
+        overrides=sc.overrides,
+        overrides_source=scenario.path,
+    )
+
+
+def instrument_models(
+    scenarios: list[Scenario],
+) -> tuple[list[LoadedSensors], list[InstrumentModel]]:
+    """Each scenario's sensors and their instrument model at the control sample."""
+    dt = scenarios[0].run.control_dt_s
+    loaded = [loaded_sensors(sc) for sc in scenarios]
+    models = [
+        instrument_model(ls.params, dt_s=dt, dvl_dropouts_s=sc.sensors.dvl_dropouts_s)
+        for ls, sc in zip(loaded, scenarios, strict=True)
+    ]
+    return loaded, models
+
+
+def groups(keys: list[str]) -> list[np.ndarray]:
+    """Indices of the vehicles that share each key, in first-seen order."""
+    seen: dict[str, list[int]] = {}
+    for i, key in enumerate(keys):
+        seen.setdefault(key, []).append(i)
+    return [np.array(v) for v in seen.values()]
+
+
+class SensingPart(Part):
+    """The instruments of N vehicles. `kalman[i]`: vehicle i's filter (its record), or None;
+    the vehicles of a batch agree on whether their instruments are exact."""
+
+    def __init__(self, scenarios: list[Scenario], kalman: list[KalmanRecord | None]) -> None:
+        loaded, models = instrument_models(scenarios)
+        keys = [
+            json.dumps([ls.params.model_dump(mode="json"), sc.sensors.dvl_dropouts_s])
+            for ls, sc in zip(loaded, scenarios, strict=True)
+        ]
+        self.instruments = []
+        for idx in groups(keys):
+            seeds = [scenarios[i].run.seed for i in idx]
+            model = models[idx[0]]
+            state = instruments_init(model, seeds)
+            self.instruments.append(_Instruments(idx, model, state, loaded[idx[0]]))
+        exact = {m.exact for m in models}
+        if len(exact) > 1:
+            raise ValueError("a batch's vehicles must agree on ideal instruments or not")
+        self.exact = exact.pop()
+        self.kalman = kalman
+        self.columns = () if self.exact else MEAS_COLUMNS
+        self._n = len(scenarios)
+
+    def sense(self, k: int, t: float, meas: Measurement) -> None:
+        self._meas = meas
+        if self.exact:
+            return
+        truth = meas.values[_CHANNEL_ROWS].T  # (N, channels)
+        water = meas.values[_WATER_ROWS].T
+        for g in self.instruments:
+            readings, fresh, g.state = instruments_step(
+                g.model, truth[g.idx], g.state, t, water=water[g.idx]
+            )
+            for c, row in enumerate(_CHANNEL_ROWS):
+                meas.values[row, g.idx] = readings[:, c]
+                meas.valid[row, g.idx] = fresh[:, c]
+            assert g.state.held_water is not None
+            meas.values[np.ix_(_WATER_ROWS, g.idx)] = g.state.held_water.T
+            meas.valid[np.ix_(_WATER_ROWS, g.idx)] = fresh[:, _DVL].T
+
+    def log(self) -> np.ndarray:
+        """(N, 6) the readings of the LQ's states [u, q, r, z, theta, psi]."""
+        return self._meas.values[_LOGGED_ROWS].T
+
+    def finish(self, i: int, result: RunResult) -> RunResult:
+        """summary.json's `sensors` of vehicle i: the grade, every instrument value with its
+        source, and the filter's noise; None with ideal instruments and no filter."""
+        kalman = self.kalman[i]
+        if self.exact and kalman is None:
+            return result
+        g = next(g for g in self.instruments if i in g.idx)
+        result.sensors = SensingRecord(
+            grade=g.loaded.grade,
+            parameters_file=g.loaded.path,
+            values=g.loaded.params.model_dump(mode="json"),
+            provenance=g.loaded.provenance,
+            estimator="kalman" if kalman is not None else "none",
+            kalman=kalman,
+        )
+        return result

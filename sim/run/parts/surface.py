@@ -1,0 +1,43 @@
+"""The surface effects as a part of the loop's end: each row's emergence factor of every
+thruster and the hull's buoyancy fraction at its pose (the columns kT1..kT4, B_frac), and the
+`SurfaceRecord` of the effects switched on, with their parameters and provenance. The effects
+themselves act inside the physics (sim/dynamics/surface.py, and its C mirror)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.dynamics.kinematics import rotation_ned
+from sim.dynamics.surface import SurfaceModel
+from sim.run.parts.base import Part
+from sim.run.records import SurfaceRecord
+from sim.run.result import SURFACE_COLUMNS, RunResult
+from sim.run.setup import Setup
+
+
+class SurfacePart(Part):
+    """Per vehicle, its surface hook (None with every effect off) and its setup."""
+
+    def __init__(self, setups: list[Setup], models: list[SurfaceModel | None]) -> None:
+        self.setups = setups
+        self.models = models
+
+    def finish(self, i: int, result: RunResult) -> RunResult:
+        surface = self.models[i]
+        if surface is None:
+            return result
+        eta = result.table[:, 1:7]
+        factors = np.array([surface.factors(e[:3], rotation_ned(*e[3:6])) for e in eta])
+        result.table = np.concatenate([result.table, factors], axis=1)
+        result.columns = result.columns + SURFACE_COLUMNS
+        s = self.setups[i]
+        loaded = s.surface_params
+        result.surface_effects = SurfaceRecord(
+            switches=s.scenario.surface.model_dump(
+                include={"emergence", "ventilation", "buoyancy", "damping"}
+            ),
+            parameters_file=loaded.path,
+            values=loaded.params.model_dump(mode="json", by_alias=True),
+            provenance=loaded.provenance,
+        )
+        return result
