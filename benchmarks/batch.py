@@ -36,9 +36,9 @@ import mujoco
 import mujoco.batch
 
 from sim.api import sweep
-from sim.run.setup import initial_state, load_surface_for, load_vehicle_for, scene_with_plugin
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario, load_scenario, parse_scenario
+from sim.run.setup import initial_state, load_surface_for, load_vehicle_for, scene_with_plugin
 from sim.world import frames
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -8,8 +8,10 @@ The notebook entry points, one call each (`sim.api`, re-exported here):
 
 The layers, each importing only those below it (docs/architecture.md): `sim.dynamics` (the
 coefficients, the force law, the scipy reference), `sim.world` (the MuJoCo hull, the basin,
-clearances), `sim.run` (scenarios, drivers, the runner, checks), `sim.outputs` (files,
-Rerun recordings, figures, the viewer), `sim.cli`; `controllers` holds the LQ servo.
+the native plugin, clearances), `sim.run` (one run: scenarios, the loop and its parts, the
+runner, checks), `sim.study` (many runs: sweeps, tuning), `sim.outputs` (files, Rerun
+recordings, figures, the viewer), `sim.cli`; `controllers` holds the controller protocol and
+the built-in controllers.
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "Command",
+    "ControllerSpec",
+    "Measurement",
     "RunResult",
     "Scenario",
     "check_run_targets",
@@ -29,6 +34,7 @@ __all__ = [
     "read_recording",
     "read_trajectory",
     "record_run",
+    "run_batch",
     "run_file",
     "run_scenario",
     "run_warnings",

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.protocol import Command, Controller, ControllerSpec, Measurement
 from sim.errors import InputError
 from sim.lazy import lazy_import
 from sim.outputs.atomic import atomic_target
@@ -53,6 +54,9 @@ from sim.world.scene import scene_xml
 pa = lazy_import("pyarrow")  # only a sweep's table needs it
 
 __all__ = [
+    "Command",
+    "ControllerSpec",
+    "Measurement",
     "RunResult",
     "Scenario",
     "check_run_targets",
@@ -65,6 +69,7 @@ __all__ = [
     "read_recording",
     "read_trajectory",
     "record_run",
+    "run_batch",
     "run_file",
     "run_scenario",
     "run_warnings",
@@ -99,9 +104,14 @@ def run_scenario(
     scenario: Scenario,
     *,
     overrides: Mapping[str, Any] | None = None,
+    controller: Controller | None = None,
     progress: Callable[[float, float], None] | None = None,
 ) -> RunResult:
     """Run a scenario to its end (or until it diverges) and return its trajectory.
+
+    `controller` drives the vehicle instead of the scenario's own: any object called as
+    `controller(measurement, command)` that returns the four propeller-speed commands,
+    shape (1, 4) in rev/s (controllers/protocol.py, docs/controllers.md).
 
     `overrides` makes a variant without writing a file, for notebook loops:
     `run_scenario(sc, overrides={"run": {"duration_s": 5.0}, "controller": {"R": {"uT": 2.0}},
@@ -110,7 +120,7 @@ def run_scenario(
     (sim/run/perturbed.py). `progress(t, duration)` is called after every control sample."""
     if overrides:
         scenario = with_overrides(scenario, overrides)
-    return run_batch([scenario], progress=progress)[0]
+    return run_batch([scenario], controller=controller, progress=progress)[0]
 
 
 def run_file(

@@ -64,11 +64,11 @@ def test_wall_strike_fails_naming_the_east_wall_and_the_contact_time(capsys):
     assert out.strip().endswith("FAIL")
     # The same from Python: the event's time, place and the wall.
     report = check_scenario(sc)
-    (contact,) = [e for e in report.events if e["kind"] == "contact"]
-    assert contact["geom"] == "basin_wall_east"
-    assert contact["t_s"] == pytest.approx(t_contact, abs=0.02)
-    assert contact["position"][1] == pytest.approx(tank.east_max_m, abs=0.01)
-    assert contact["approach_speed_mps"] == pytest.approx(1.0, abs=0.01)
+    (contact,) = [e for e in report.events if e.kind == "contact"]
+    assert contact.geom == "basin_wall_east"
+    assert contact.t_s == pytest.approx(t_contact, abs=0.02)
+    assert contact.position[1] == pytest.approx(tank.east_max_m, abs=0.01)
+    assert contact.approach_speed_mps == pytest.approx(1.0, abs=0.01)
     assert [v.geom for v in report.violations] == ["basin_wall_east"]
 
 

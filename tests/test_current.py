@@ -28,12 +28,13 @@ from sim.dynamics.kinematics import rotation_ned, wrap_angle
 from sim.dynamics.reference import simulate_reference
 from sim.errors import InputError
 from sim.outputs.files import read_trajectory, write_outputs
-from sim.outputs.recording import current_arrow_metres_per_mps, read_recording, record_run
-from sim.run.current import current_field, rotations_ned
-from sim.run.setup import prepare, setup
+from sim.outputs.recording import read_recording, record_run
+from sim.outputs.recording.write import current_arrow_metres_per_mps
+from sim.run.parts.water import current_field, rotations_ned
 from sim.run.result import COLUMN_UNITS, CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
+from sim.run.setup import prepare, setup
 from sim.tomlfile import read_toml
 from sim.world import plugin
 from sim.world.python_physics import AUVPhysics

@@ -14,10 +14,10 @@ import pytest
 
 from sim.api import export_mjcf
 from sim.dynamics.kinematics import wrap_angle
-from sim.run.setup import prepare
 from sim.run.result import STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import parse_scenario
+from sim.run.setup import prepare
 from sim.tomlfile import read_toml
 from sim.world import frames
 from sim.world.plant import BATCH_THREADS_ENV, batch_threads
@@ -72,10 +72,10 @@ def test_clearances_and_contacts_equal_the_per_step_monitor():
         assert c.min_m == pytest.approx(low, abs=1e-3), c.geom
         if low < 1.0:  # a clear minimum has a well-defined time
             assert c.t_s == pytest.approx(t_low, abs=run.dt_s + 1e-9), c.geom
-    ours = [(e["kind"], e["geom"]) for e in result.events if e["kind"].startswith("contact")]
+    ours = [(e.kind, e.geom) for e in result.events if e.kind.startswith("contact")]
     theirs = [(e["kind"], e["geom"]) for e in reference.events]
     assert ours == theirs and ours  # the hull hits the east wall
-    times = [e["t_s"] for e in result.events if e["kind"].startswith("contact")]
+    times = [e.t_s for e in result.events if e.kind.startswith("contact")]
     for t, ref in zip(times, reference.events, strict=True):
         assert t == pytest.approx(ref["t_s"], abs=run.dt_s)
 

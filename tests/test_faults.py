@@ -133,14 +133,14 @@ def test_degraded_thrust_factor_scales_the_injected_loads(vehicle):
 def test_fault_events_and_schedule_checks():
     s = _schedule()
     ev = fault_events(s, 1)
-    kinds = [(e["kind"], e["thruster"], e["t_s"]) for e in ev]
+    kinds = [(e.kind, e.thruster, e.t_s) for e in ev]
     assert kinds == [
         ("fault", 2, 1.0),
         ("fault_detected", 2, 1.5),
         ("fault", 3, 2.0),
         ("fault_detected", 3, 2.0),
     ]
-    assert ev[1]["delay_s"] == 0.5 and ev[2]["thrust_factor"] == 0.4
+    assert ev[1].delay_s == 0.5 and dict(ev[2].values)["thrust_factor"] == 0.4
     assert fault_events(s, 0) == [] and not no_faults(2, n_min=N_MIN, n_max=N_MAX).any
     bad = [
         (Fault(thruster=5, kind="lost", t_s=0.0), "`thruster` must be 1..4"),

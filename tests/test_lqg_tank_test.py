@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from controllers.estimator import applied_input, prediction_residuals
-from sim.run.setup import prepare
+from sim.run.control import build_control
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
+from sim.run.setup import setup
 from sim.tomlfile import read_toml
 
 from .conftest import SCENARIOS
@@ -93,7 +94,7 @@ def test_every_section_5_statement_holds_with_the_lqg(runs, grade):
     assert r.status == "ok"
     assert len(r.paper_checks) == 8
     assert not failed(r), {c["id"]: c["measured"] for c in r.paper_checks}
-    assert r.sensors["grade"] == grade and r.sensors["estimator"] == "kalman"
+    assert r.sensors.grade == grade and r.sensors.estimator == "kalman"
 
 
 def test_the_estimate_beats_the_raw_readings_in_steady_running(runs):
@@ -112,8 +113,9 @@ def test_process_noise_starts_from_the_model_error_of_the_ideal_tank_test(runs):
     filter's model along the ideal tank test (5-45 s) as densities; Z, theta and psi about
     twice theirs (their errors are correlated; docs/estimation.md)."""
     ideal = runs["ideal"]
-    prep = prepare(load_scenario(NOISY))
-    f, ctrl = prep.driver.sensing.filters[0].filter, prep.driver.controller
+    sc = load_scenario(NOISY)
+    servo = build_control([sc], [setup(sc).vehicle], None).controller
+    f, ctrl = servo.estimator.groups[0].filter, servo.controller
     x = np.stack([ideal.column(c) for c in STATES], axis=1)
     n = np.stack([ideal.column(f"n{i}") for i in range(1, 5)], axis=1)
     res = prediction_residuals(f, x, applied_input(ctrl, n, x[:, 0]), ideal.column("u_cmd"))

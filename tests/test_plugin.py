@@ -22,9 +22,9 @@ from sim.dynamics.hydro import ForceLaw, Terms
 from sim.dynamics.kinematics import wrap_angle
 from sim.dynamics.reference import simulate_reference
 from sim.dynamics.vehicle import Vehicle
-from sim.run.setup import prepare
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
+from sim.run.setup import prepare
 from sim.tomlfile import read_toml
 from sim.world import frames, plugin
 from sim.world.python_physics import AUVPhysics

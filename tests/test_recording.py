@@ -8,6 +8,7 @@ import dataclasses
 import io
 import math
 import sys
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -18,20 +19,17 @@ from sim.cli import main
 from sim.dynamics import kinematics
 from sim.dynamics.hydro import ForceLaw, thruster_loads
 from sim.errors import InputError
+from sim.events import Contact, ContactEnd, Event
 from sim.outputs.angles import heading_deg
 from sim.outputs.files import read_trajectory
-from sim.outputs.recording import (
+from sim.outputs.recording import check_rrd, read_recording, record_run, recording_ids
+from sim.outputs.recording.layout import (
     FOLLOW_VIEW_NAME,
     LIMIT_SERIES,
     RRD_NAME,
     SATURATION_SERIES,
-    arrow_metres_per_newton,
-    check_rrd,
-    read_recording,
-    record_run,
-    recording_ids,
-    saturation_intervals,
 )
+from sim.outputs.recording.write import arrow_metres_per_newton, saturation_intervals
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.tomlfile import read_toml
@@ -447,10 +445,14 @@ def test_open_loop_run_has_no_commands_or_lq(tmp_path):
 
 
 def test_run_events_become_markers_and_log_entries(tmp_path, tank_result):
+    @dataclasses.dataclass(frozen=True)
+    class Violation(Event):
+        kind: ClassVar[str] = "violation"
+
     events = [
-        {"t_s": 5.0, "kind": "contact", "what": "floor", "position": [1.0, 2.0, 2.9]},
-        {"t_s": 6.05, "kind": "violation", "what": "depth above the surface"},
-        {"t_s": 7.0, "kind": "contact_end", "what": "hull leaves the floor", "duration_s": 2.0},
+        Contact(t_s=5.0, what="floor", geom="basin_floor", position=(1.0, 2.0, 2.9)),
+        Violation(t_s=6.05, what="depth above the surface"),
+        ContactEnd(t_s=7.0, what="hull leaves the floor", geom="basin_floor", duration_s=2.0),
     ]
     result = dataclasses.replace(tank_result, events=events)
     rec = read_recording(record_run(result, tmp_path / "events.rrd"))
@@ -467,9 +469,15 @@ def test_run_events_become_markers_and_log_entries(tmp_path, tank_result):
         row[0]: lvl[0]
         for row, lvl in zip(log.rows("TextLog:text"), log.rows("TextLog:level"), strict=True)
     }
-    assert entries["contact: floor"] == "WARN"
+    assert entries[next(k for k in entries if k.startswith("contact: floor"))] == "WARN"
     assert entries["violation: depth above the surface"] == "ERROR"
-    assert entries['contact_end: hull leaves the floor {"duration_s": 2.0}'] == "INFO"
+    assert (
+        entries[
+            'contact_end: hull leaves the floor {"geom": "basin_floor", "duration_s": 2.0, '
+            '"max_penetration_m": 0.0}'
+        ]
+        == "INFO"
+    )
     assert rec["/world/events/violation"].rows("Points3D:colors") == [
         [_rgba_u32((220, 0, 220, 255))]
     ]

@@ -170,20 +170,20 @@ def test_los_heading_is_the_path_angle_plus_the_lookahead_correction():
     assert psi == pytest.approx(-math.atan(1.0 / 5.0))
     psi, _ = g.update(0.2, 9.5, 0.0)  # within the acceptance radius: done, heading held
     assert g.finished and psi == pytest.approx(0.0)
-    assert [e["index"] for e in g.events] == [0]
+    assert [e.index for e in g.events] == [0]
 
 
 def test_waypoint_run_reaches_every_waypoint_in_order():
     result = run_scenario(load_scenario(WAYPOINTS))
     sc = result.scenario
-    reached = [e for e in result.events if e["kind"] == "waypoint_reached"]
-    assert [e["index"] for e in reached] == [0, 1, 2]
+    reached = [e for e in result.events if e.kind == "waypoint_reached"]
+    assert [e.index for e in reached] == [0, 1, 2]
     radius = sc.guidance.acceptance_radius_m
     for e in reached:
-        wp = sc.guidance.waypoints[e["index"]]
-        assert math.hypot(e["position"][0] - wp.x_m, e["position"][1] - wp.y_m) <= radius + 0.1
+        wp = sc.guidance.waypoints[e.index]
+        assert math.hypot(e.position[0] - wp.x_m, e.position[1] - wp.y_m) <= radius + 0.1
     # On the way to waypoint 1 the depth command is that waypoint's.
     t = result.column("t")
-    leg1 = (t > reached[0]["t_s"] + 0.05) & (t < reached[1]["t_s"] - 0.05)
+    leg1 = (t > reached[0].t_s + 0.05) & (t < reached[1].t_s - 0.05)
     np.testing.assert_allclose(result.column("z_cmd")[leg1], sc.guidance.waypoints[1].depth_m)
     assert np.all(np.isfinite(result.column("psi_cmd")))

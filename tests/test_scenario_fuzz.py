@@ -30,7 +30,6 @@ from sim.dynamics.params import VehicleParams
 from sim.dynamics.surface import SurfaceParams
 from sim.errors import InputError
 from sim.run.control import load_controller_config
-from sim.run.setup import load_surface_for, load_vehicle_for, prepare
 from sim.run.scenario import (
     ChecksSection,
     CommandEntry,
@@ -49,6 +48,7 @@ from sim.run.scenario import (
     Waypoint,
     parse_scenario,
 )
+from sim.run.setup import load_surface_for, load_vehicle_for, prepare
 from sim.tomlfile import dotted, read_toml
 
 from .conftest import SCENARIOS, TEST_SCENARIOS, has_key, tree_nodes

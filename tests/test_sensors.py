@@ -9,16 +9,19 @@ import json
 import numpy as np
 import pytest
 
+from controllers.protocol import COMMANDED
+from controllers.servo import HAT_COLUMNS, UT_COLUMNS
 from sim.cli import main
 from sim.errors import InputError
+from sim.run.parts.sensing import MEAS_COLUMNS
 from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
-from sim.run.sensing import HAT_COLUMNS, LQ_COLUMNS, MEAS_COLUMNS
 from sim.tomlfile import read_toml
 
 from .conftest import SCENARIOS
 
+LQ_COLUMNS = (*COMMANDED, *UT_COLUMNS)
 TANK = SCENARIOS / "tank_test.toml"
 
 
@@ -63,9 +66,9 @@ def test_the_kalman_estimator_adds_estimates_and_their_deviation():
     assert rms["z"] < 0.9 and rms["theta"] < 0.8, rms
     assert np.all(r.column("z_hat_sd") > 0) and np.all(r.column("u_hat_sd") > 0)
     s = r.sensors
-    assert s["grade"] == "paper" and s["estimator"] == "kalman"
-    assert s["kalman"]["designed_for_grade"] == "paper"
-    assert "HG1700" in s["provenance"]["gyro.noise_density"]
+    assert s.grade == "paper" and s.estimator == "kalman"
+    assert s.kalman.designed_for_grade == "paper"
+    assert "HG1700" in s.provenance["gyro.noise_density"]
     # With ideal sensors and a filter designed for them: rejected, the filter needs noise.
     with pytest.raises(InputError, match="needs noisy readings"):
         _tank(0, controller={"estimator": "kalman"})

@@ -20,9 +20,9 @@ from sim.dynamics.surface import (
     waterline_depth_level,
 )
 from sim.errors import InputError
-from sim.run.setup import prepare
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
+from sim.run.setup import prepare
 from sim.tomlfile import read_toml
 from sim.world import frames
 from sim.world.tank import make_tank

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from sim.errors import InputError
-from sim.run.setup import build_physics, prepare
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
+from sim.run.setup import build_physics, prepare
 from sim.tomlfile import read_toml
 from sim.world.scene import SCENE_XML, default_scene_xml
 from sim.world.tank import (
@@ -129,12 +129,12 @@ def test_wall_contact_is_an_event_and_the_wall_holds(tmp_path):
     )
     result = run_scenario(sc)
     floor_z = sc.basin.floor_z_m
-    hits = [e for e in result.events if e["kind"] == "contact"]
-    assert hits and {e["geom"] for e in result.events} == {"basin_floor"}
-    assert hits[0]["position"][2] == pytest.approx(floor_z, abs=2e-3)
-    assert hits[0]["approach_speed_mps"] > 0.05
+    hits = [e for e in result.events if e.kind == "contact"]
+    assert hits and {e.geom for e in result.events} == {"basin_floor"}
+    assert hits[0].position[2] == pytest.approx(floor_z, abs=2e-3)
+    assert hits[0].approach_speed_mps > 0.05
     # Contacts and their ends alternate (the capsule may rock from one end onto the other).
-    kinds = [e["kind"] for e in result.events]
+    kinds = [e.kind for e in result.events]
     assert kinds[::2] == ["contact"] * len(kinds[::2])
     assert kinds[1::2] == ["contact_end"] * len(kinds[1::2])
     # At rest on the floor: the body origin one hull radius above it (to MuJoCo's soft contact).

@@ -124,7 +124,7 @@ def test_fault_events_in_summary_and_recording(reconfigured, nominal, tmp_path):
     assert any(t.startswith("fault: thruster 2 lost") for t in texts)
     assert any(t.startswith("reconfigured: LQ design 1") for t in texts)
     assert "/world/events/fault" in rec.entities
-    kinds = [e["kind"] for e in nominal.events]
+    kinds = [e.kind for e in nominal.events]
     assert "fault" in kinds and "fault_detected" in kinds and "reconfigured" not in kinds
     # The lost thruster's arrow turns grey at the fault, and only it; it carries no thrust.
     arrows = rec["/world/vehicle/thrusters"]
@@ -167,7 +167,7 @@ def test_degraded_and_limited_thrusters_reconfigured():
     ]
     r = run_scenario(parse_scenario(data, TANK_FAULT))
     assert r.status == "ok"
-    assert r.faults["designs"] == ["nominal", "thruster 3 scaled 0.5"]
+    assert r.faults.designs == ("nominal", "thruster 3 scaled 0.5")
     t = r.column("t")
     after = t >= DETECT_S - 1e-9
     ncmd4, n4 = r.column("ncmd4"), r.column("n4")

@@ -26,26 +26,26 @@ def corner():
     return run_scenario(load_scenario(CORNER))
 
 
-def _episodes_by_hand(events: list[dict]) -> list[list[dict]]:
+def _episodes_by_hand(events: list) -> list[list]:
     """Contacts grouped as the docs say: a new episode once the hull has been clear of every
     basin geom for more than CONTACT_EPISODE_GAP_S."""
-    groups: list[list[dict]] = []
+    groups: list[list] = []
     touching: set[str] = set()
     clear_since = None
     for e in events:
-        if e["kind"] == "contact":
-            if not groups or (not touching and e["t_s"] - clear_since > CONTACT_EPISODE_GAP_S):
+        if e.kind == "contact":
+            if not groups or (not touching and e.t_s - clear_since > CONTACT_EPISODE_GAP_S):
                 groups.append([])
             groups[-1].append(e)
-            touching.add(e["geom"])
-        elif e["kind"] == "contact_end":
-            touching.discard(e["geom"])
-            clear_since = e["t_s"]
+            touching.add(e.geom)
+        elif e.kind == "contact_end":
+            touching.discard(e.geom)
+            clear_since = e.t_s
     return groups
 
 
 def test_wall_chatter_is_a_few_contact_episodes(corner):
-    contacts = [e for e in corner.events if e["kind"] == "contact"]
+    contacts = [e for e in corner.events if e.kind == "contact"]
     assert len(contacts) > 200  # chatter: hundreds of contact events
     warnings = run_warnings(corner)
     episodes = [w for w in warnings if w["kind"] == "contact"]
@@ -54,10 +54,10 @@ def test_wall_chatter_is_a_few_contact_episodes(corner):
     assert sum(w["count"] for w in episodes) == len(contacts)
     for w, group in zip(episodes, groups, strict=True):
         assert w["count"] == len(group)
-        assert w["t_s"] == group[0]["t_s"]
-        assert w["position_m"] == group[0]["position"]
+        assert w["t_s"] == group[0].t_s
+        assert w["position_m"] == list(group[0].position)
         assert w["max_approach_speed_mps"] == pytest.approx(
-            max(e["approach_speed_mps"] for e in group), abs=1e-9
+            max(e.approach_speed_mps for e in group), abs=1e-9
         )
         assert w["message"].startswith(f"contact: {len(group)} contact")
     # The last episode: pressed into the corner, touching both walls until the end.

@@ -181,7 +181,8 @@ class Loop:
             else FaultPart(scenarios, faults, plant, designs=self.control.designs)
         )
         self.water = WaterPart.build(scenarios, self.grid.control_dt_s, plant)
-        self.sensing = SensingPart(scenarios, self.control.kalman) if closed else None
+        kalman = self.control.kalman or [None] * N
+        self.sensing = SensingPart(scenarios, kalman) if closed else None
         self.surface = SurfacePart(
             setups,
             [surface_model(model, s.vehicle.params, s.terms, s.free_surface) for s in setups],

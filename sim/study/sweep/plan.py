@@ -34,6 +34,7 @@ from sim.run.scenario import (
     standalone_content,
 )
 from sim.run.setup import margins_of
+from sim.run.user_controller import entry_digest
 from sim.study.sweep.axes import AxisPlan, resolve_axes
 from sim.study.sweep.chunks import Chunk, run_scenario_of
 from sim.study.sweep.spec import MAX_RUNS, SweepSpec
@@ -185,8 +186,12 @@ class SweepPlan:
         return pa.Table.from_pylist(sorted(rows, key=lambda r: r["run"]), schema=self.schema())
 
     def spec_hash(self) -> str:
-        """A digest of everything that decides the runs (for `--resume`)."""
+        """A digest of everything that decides the runs (for `--resume`): the sweep, its
+        base's content and the code of a Python controller the base names."""
         data = [self.spec.model_dump(mode="json", exclude={"path"}), self.content]
+        code = entry_digest(self.base)
+        if code is not None:
+            data.append(code)
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:24]
 
     def describe(self) -> dict[str, Any]:
