@@ -12,7 +12,7 @@ relative to the scenario file.
 `extends = "other.toml"` makes a scenario a variant of another (which must be valid on its
 own): tables merge key by key, and any other value (numbers, strings, arrays such as
 `[[commands]]`) replaces the base's. Checks that need the vehicle and its MJCF (the initial
-pose against the basin's walls) run when the scenario is built (`sim.run.runner.prepare`).
+pose against the basin's walls) run when the run is built (`sim.run.setup.check_initial_pose`).
 """
 
 from __future__ import annotations
