@@ -75,6 +75,9 @@ def _run(args: argparse.Namespace) -> int:
     )
     if not args.no_rrd:
         print(f"  recording: {args.rrd if args.rrd is not None else out / RRD_NAME}")
+    if result.designs:
+        made = ", ".join(f"{p.kind} {p.source} ({p.digest[:12]})" for p in result.designs)
+        print(f"  designs: {made}")
     for chk in result.paper_checks or []:
         print(f"  {describe(chk)}")
     warnings = run_warnings(result)

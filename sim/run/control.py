@@ -25,12 +25,18 @@ from controllers.config import (
     check_design_speeds,
     load_lq_config,
 )
-from controllers.design_cache import cached_controller, cached_designs, design_key
-from controllers.estimator import FilterBank, FilterGroup, KalmanFilter, design_kalman
-from controllers.lq import LQController, LQDesign, stack_controllers
+from controllers.design_cache import (
+    Provenance,
+    cached_kalman,
+    cached_reconfigurable,
+    controller_with_provenance,
+    design_key,
+)
+from controllers.estimator import FilterBank, FilterGroup, KalmanFilter
+from controllers.lq import LQController, stack_controllers
 from controllers.open_loop import OpenLoop
 from controllers.protocol import Controller, ControllerSpec, LoggingController
-from controllers.reconfigure import build_reconfigurable, plan_designs
+from controllers.reconfigure import plan_designs
 from controllers.servo import LQ_STATES, LQServo, Reconfiguration
 from sim.dynamics.faults import FaultSchedule
 from sim.dynamics.vehicle import Vehicle
@@ -56,6 +62,8 @@ class Control:
     events: Callable[[int], list[Event]] = lambda i: []
     kalman: list[KalmanRecord | None] = field(default_factory=list)
     designs: list[str] | None = None
+    # Per vehicle, where each of its controller's designs came from.
+    provenance: list[list[Provenance]] = field(default_factory=list)
 
 
 def load_controller_config(scenario: Scenario) -> LoadedLQConfig:
@@ -103,6 +111,10 @@ def controller_for(scenario: Scenario, vehicle: Vehicle) -> LQController:
     """The gain-scheduled LQ controller of a scenario for a vehicle (memoised, and cached on
     disk). Its design speeds must be ones the vehicle can reach, and its sample period the
     scenario's control period."""
+    return _controller(scenario, vehicle)[0]
+
+
+def _controller(scenario: Scenario, vehicle: Vehicle) -> tuple[LQController, Provenance]:
     loaded = load_controller_config(scenario)
     check_design_speeds(loaded, vehicle.params)
     sample_s, control_dt_s = loaded.config.design.sample_s, scenario.run.control_dt_s
@@ -114,27 +126,14 @@ def controller_for(scenario: Scenario, vehicle: Vehicle) -> LQController:
             f"{sample_s:g} s ({loaded.path.name}): the discrete gains hold only at that period",
         )
     try:
-        return cached_controller(loaded.config, vehicle.params)
-    except ValueError as exc:
-        raise _design_error(scenario, loaded, vehicle, exc) from None
-
-
-def designs_for(scenario: Scenario, vehicle: Vehicle) -> tuple[str, list[LQDesign]]:
-    """(the design's key, the LQ designs of its gain table) of a scenario's controller."""
-    loaded = load_controller_config(scenario)
-    try:
-        return cached_designs(loaded.config, vehicle.params)
+        return controller_with_provenance(loaded.config, vehicle.params)
     except ValueError as exc:
         raise _design_error(scenario, loaded, vehicle, exc) from None
 
 
 def _filter(
-    scenario: Scenario,
-    loaded_lq: LoadedLQConfig,
-    designs: list[LQDesign],
-    run: LoadedSensors,
-    dt: float,
-) -> tuple[KalmanFilter, str]:
+    scenario: Scenario, vehicle: Vehicle, loaded_lq: LoadedLQConfig, run: LoadedSensors, dt: float
+) -> tuple[KalmanFilter, str, Provenance]:
     """The Kalman filter on the LQ's designs: R from the sensors grade it is designed for,
     process noise from the weights file's [kalman] table."""
     c = scenario.controller
@@ -158,30 +157,39 @@ def _filter(
         raise InputError(
             scenario.path, key, f"the Kalman filter needs noisy readings; none on {zero}"
         )
-    return design_kalman(designs, process_std=noise.vector, measurement_std=std), grade
+    try:
+        f, prov = cached_kalman(
+            loaded_lq.config, vehicle.params, process_std=noise.vector, measurement_std=std
+        )
+    except ValueError as exc:
+        raise _design_error(scenario, loaded_lq, vehicle, exc) from None
+    return f, grade, prov
 
 
-def _filters(scenarios: list[Scenario], vehicles: list[Vehicle]) -> FilterBank:
+def _filters(
+    scenarios: list[Scenario], vehicles: list[Vehicle]
+) -> tuple[FilterBank, list[Provenance]]:
     """The LQG's filters: vehicles whose filters are the same share one."""
     dt = scenarios[0].run.control_dt_s
     loaded, _ = instrument_models(scenarios)
-    made, keys = [], []
+    made, keys, provenance = [], [], []
     for sc, v, ls in zip(scenarios, vehicles, loaded, strict=True):
         lq = load_controller_config(sc)
-        key, designs = designs_for(sc, v)
-        f, grade = _filter(sc, lq, designs, ls, dt)
+        f, grade, prov = _filter(sc, v, lq, ls, dt)
         made.append((f, grade))
+        provenance.append(prov)
+        key = design_key(lq.config, v.params)
         keys.append(json.dumps([key, f.R.tolist(), f.process_std.tolist()]))
     bank = []
     for idx in groups(keys):
         f, grade = made[idx[0]]
         bank.append(FilterGroup(idx, f, grade))
-    return FilterBank(len(scenarios), bank)
+    return FilterBank(len(scenarios), bank), provenance
 
 
 def _reconfiguration(
     scenarios: list[Scenario], vehicles: list[Vehicle], faults: FaultSchedule
-) -> Reconfiguration:
+) -> tuple[Reconfiguration, Provenance]:
     """The design table for the faults the vehicles will detect. The vehicles of a
     reconfiguring batch share their controller's design."""
     keys = {
@@ -194,26 +202,34 @@ def _reconfiguration(
     t = vehicle.params.thrust
     plan = plan_designs(faults, n_min=t.n_min, n_max=t.n_max)
     try:
-        table, _ = build_reconfigurable(loaded.config, vehicle.params, plan.healths)
+        table, prov = cached_reconfigurable(loaded.config, vehicle.params, plan.healths)
     except ValueError as exc:
         raise InputError(scenarios[0].path, "faults", one_line(exc)) from None
-    return Reconfiguration(table=table, plan=plan)
+    return Reconfiguration(table=table, plan=plan), prov
 
 
 def _lq(
     scenarios: list[Scenario], vehicles: list[Vehicle], faults: FaultSchedule | None
 ) -> Control:
-    ctrls = [controller_for(sc, v) for sc, v in zip(scenarios, vehicles, strict=True)]
+    made = [_controller(sc, v) for sc, v in zip(scenarios, vehicles, strict=True)]
+    ctrls = [c for c, _ in made]
+    provenance = [[p] for _, p in made]
     kalman = {sc.controller is not None and sc.controller.estimator == "kalman" for sc in scenarios}
     if len(kalman) > 1:
         raise ValueError("a batch's vehicles must agree on the estimator")
-    bank = _filters(scenarios, vehicles) if kalman.pop() else None
+    bank = None
+    if kalman.pop():
+        bank, filters = _filters(scenarios, vehicles)
+        for p, f in zip(provenance, filters, strict=True):
+            p.append(f)
     reconfigure = {bool(sc.controller and sc.controller.reconfigure) for sc in scenarios}
     reconfiguration = None
     if faults is not None and True in reconfigure:
         if len(reconfigure) > 1:
             raise ValueError("a batch mixes reconfiguring and nominal controllers")
-        reconfiguration = _reconfiguration(scenarios, vehicles, faults)
+        reconfiguration, table = _reconfiguration(scenarios, vehicles, faults)
+        for p in provenance:
+            p.append(table)
     servo = LQServo(
         controller=stack_controllers(ctrls),
         through_water=np.array(
@@ -239,6 +255,7 @@ def _lq(
         events=lambda i: list(servo.events[i]),
         kalman=records,
         designs=None if reconfiguration is None else reconfiguration.designs(),
+        provenance=provenance,
     )
 
 

@@ -332,6 +332,8 @@ class Loop:
             for p in after:
                 result = p.finish(i, result)
             result.events = sorted_events(result.events)
+            if self.control.provenance:
+                result.designs = list(self.control.provenance[i])
             result.scenario = self.given[i]  # the scenario as given, perturbations and all
             if result.scenario.paper_checks:
                 result.paper_checks = evaluate_all(result)

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.design_cache import Provenance
 from sim.dynamics.vehicle import Vehicle
 from sim.events import Event
 from sim.run.records import FaultsRecord, GuidanceRecord, SensingRecord, SurfaceRecord
@@ -91,6 +92,9 @@ class RunResult:
     sensors: SensingRecord | None = None
     # The scenario's thruster faults and the controller's designs for them; None without.
     faults: FaultsRecord | None = None
+    # Where each design of the controller came from (computed or cached, and a digest of its
+    # arrays: controllers/design_cache.py); empty for a controller without designs.
+    designs: list[Provenance] = field(default_factory=list)
 
     @property
     def partial(self) -> bool:
