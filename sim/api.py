@@ -22,15 +22,18 @@ from sim.errors import InputError
 from sim.lazy import lazy_import
 from sim.outputs.atomic import atomic_target
 from sim.outputs.files import (
+    EXPORT_ORIGIN,
+    check_export_target,
     check_run_targets,
     default_run_dir,
+    is_exported_mjcf,
     read_trajectory,
     summary,
     write_outputs,
 )
 from sim.outputs.recording import read_recording, record_run
 from sim.outputs.sweep_files import SweepDir
-from sim.outputs.tune_files import write_tune
+from sim.outputs.tune_files import check_tune_target, write_tune
 from sim.run.checks import check_scenario, static_check
 from sim.run.result import RunResult
 from sim.run.runner import run_batch
@@ -42,7 +45,7 @@ from sim.run.scenario import (
 from sim.run.scenario import load_scenario as _load_scenario_file
 from sim.run.setup import scene_for_export
 from sim.run.warnings import run_warnings
-from sim.study.executors import make_executor
+from sim.study.executors import check_chunk_size, make_executor
 from sim.study.sweep.drive import run_sweep
 from sim.study.sweep.plan import SweepPlan, plan_sweep
 from sim.study.sweep.spec import load_sweep
@@ -142,6 +145,7 @@ def export_mjcf(scenario: Scenario | str | Path, out: str | Path) -> Path:
     initial state as the keyframe `initial`) as one MJCF file that plain MuJoCo runs once the
     plugin library is loaded (`sim.world.plugin.load_library()`): what `auvsim export-mjcf`
     does."""
+    out = check_export_target(out)  # before any work
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     what = (
@@ -149,9 +153,10 @@ def export_mjcf(scenario: Scenario | str | Path, out: str | Path) -> Path:
         "'initial'. The force law is the native plugin auvsim.hydrodynamics,\n  configured "
         "here: load its library first (`sim.world.plugin.load_library()`)."
     )
-    text = scene_xml(scene_for_export(scenario), what=what)
-    out = Path(out)
-    with atomic_target(out) as tmp:
+    text = scene_xml(scene_for_export(scenario), what=what, origin=EXPORT_ORIGIN)
+    with atomic_target(
+        out, option="--out", replaceable=is_exported_mjcf, what="exported MJCF"
+    ) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return out
 
@@ -196,15 +201,19 @@ def sweep(
     there, keeping each finished chunk so that `resume=True` finishes an interrupted sweep.
     `workers` local processes (default: every core; 1 runs in this process), or `dask` the
     address of a `distributed` scheduler. `progress(done, total)` after each chunk."""
-    plan = sweep_plan(sweep_file)
     if resume and out is None:
         raise InputError(None, "--resume", "needs the output directory (--out) to resume")
+    store = None if out is None else SweepDir(out)
+    if store is not None:
+        store.check()  # before any work: a bad --out costs nothing
+    plan = sweep_plan(sweep_file)
+    check_chunk_size(chunk_size)
     executor = make_executor(workers=workers, dask=dask, dask_timeout_s=dask_timeout_s)
     try:
         table, _ = run_sweep(
             plan,
             executor,
-            store=None if out is None else SweepDir(out),
+            store=store,
             resume=resume,
             chunk_size=chunk_size,
             progress=progress,
@@ -230,6 +239,8 @@ def tune(
     """Search Q and R (log space, differential evolution) for the largest smallest margin
     over the scenario's `[[paper_checks]]` (sim/study/tune.py); with `out`, write the weights
     file, the checks measured with it and the convergence plot there (sim/outputs/tune_files.py)."""
+    if out is not None:
+        check_tune_target(out)  # before the search: a bad --out costs no simulation
     executor = make_executor(workers=workers)
     try:
         result = _tune(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.metadata
 import os
 import signal
 import sys
@@ -16,7 +17,14 @@ from collections.abc import Iterator, Sequence
 from types import FrameType
 
 from sim.cli import check, export, gains, mjview, plot, run, sweep, tune, view
-from sim.cli.base import EXIT_BAD_INPUT, EXIT_OK, Command
+from sim.cli.base import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_TERMINATED,
+    Command,
+    Terminated,
+)
 from sim.errors import InputError
 
 COMMANDS: tuple[Command, ...] = (
@@ -38,17 +46,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
+def version() -> str:
+    """The installed package's version."""
+    try:
+        return importlib.metadata.version("auvsim")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree not installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="auvsim", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"auvsim {version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for c in COMMANDS:
         c.configure(sub.add_parser(c.name, help=c.help, description=c.help))
     return parser
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that the same cleanup runs (the
-    atomic writer removes its temporary files, the viewer stops its server)."""
 
 
 def _terminate(signum: int, frame: FrameType | None) -> None:
@@ -80,10 +92,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except Terminated:
         print("auvsim: terminated", file=sys.stderr)
-        return 128 + signal.SIGTERM
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("auvsim: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`auvsim gains | head`): stop quietly, as Unix tools do.
         devnull = os.open(os.devnull, os.O_WRONLY)

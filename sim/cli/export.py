@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 
 from sim.api import export_mjcf
-from sim.cli.base import EXIT_OK, Command
-from sim.errors import InputError
+from sim.cli.base import EXIT_OK, Command, writing
 
 
 def _args(p: argparse.ArgumentParser) -> None:
@@ -16,11 +15,8 @@ def _args(p: argparse.ArgumentParser) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
-    if args.out.suffix != ".xml":
-        raise InputError(args.out, "--out", "must end in .xml")
-    if args.out.is_dir():
-        raise InputError(args.out, "--out", "is a directory")
-    print(export_mjcf(args.scenario, args.out))
+    with writing(args.out, "--out"):
+        print(export_mjcf(args.scenario, args.out))
     return EXIT_OK
 
 

@@ -26,8 +26,20 @@ def _args(p: argparse.ArgumentParser) -> None:
         help="operating speed U (m/s), a steady speed: 0 < U <= the top speed n_max u0/n0; "
         "default: the weights file's design speed",
     )
-    p.add_argument("--weights", type=Path, default=MODELS_DIR / "dusauv_lq.toml")
-    p.add_argument("--coefficients", type=Path, default=MODELS_DIR / "dusauv.toml")
+    p.add_argument(
+        "--weights",
+        type=Path,
+        default=MODELS_DIR / "dusauv_lq.toml",
+        metavar="FILE.toml",
+        help="the LQ weights file: Q, R and the design settings (default models/dusauv_lq.toml)",
+    )
+    p.add_argument(
+        "--coefficients",
+        type=Path,
+        default=MODELS_DIR / "dusauv.toml",
+        metavar="FILE.toml",
+        help="the vehicle's coefficient file (default models/dusauv.toml)",
+    )
     p.add_argument(
         "--model",
         choices=("paper", "jacobian"),
@@ -66,6 +78,10 @@ def _gains(args: argparse.Namespace) -> int:
     try:
         d = design_at(config, vehicle.params, speed)
     except ValueError as exc:
+        if args.speed is not None:  # the speed asked for, not the weights, has no design
+            raise InputError(
+                None, "--speed", f"no stable LQ design at {speed:g} m/s: {one_line(exc)}"
+            ) from None
         raise InputError(args.weights, "Q", one_line(exc)) from None
     inputs = ("uT1", "uT2", "uT3", "uT4")
     print(f"LQ servo at U = {speed:g} m/s ({d.model.source}), sample {d.dt:g} s")

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from sim.api import load_scenario
 from sim.cli.base import EXIT_OK, Command
+from sim.errors import InputError
+from sim.outputs.viewer import display_problem
 from sim.run.setup import scene_for_export
 
 
@@ -17,11 +19,21 @@ def _args(p: argparse.ArgumentParser) -> None:
 
 
 def _mjview(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    problem = display_problem()
+    if problem:
+        raise InputError(
+            None,
+            "mjview",
+            f"{problem}: MuJoCo's viewer needs one; write the scene for a machine that has "
+            f"one (auvsim export-mjcf {args.scenario} --out scene.xml), or record the run and "
+            f"view it in a browser (auvsim run {args.scenario}, then auvsim view --web)",
+        )
     # The interactive viewer needs GLFW and a display; only this command imports it.
     import mujoco
     import mujoco.viewer
 
-    model = scene_for_export(load_scenario(args.scenario)).compile()
+    model = scene_for_export(scenario).compile()
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
     mujoco.viewer.launch(model, data)

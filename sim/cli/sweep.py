@@ -1,28 +1,26 @@
 """`auvsim sweep SWEEP.toml [--out DIR] [--workers N | --dask ADDRESS] [--resume]`: many runs
 of one base scenario (docs/sweeps.md). Writes DIR/results.parquet (one row per run),
 DIR/summary.json, DIR/figures and DIR/worst; prints each check's pass rate. Exit 0 when the
-sweep ran (failing checks are results, not errors), 2 on bad input, 130 on Ctrl-C (the
-finished runs are kept: --resume finishes the rest).
+sweep ran (failing checks are results, not errors), 2 on bad input (a write that fails, a
+full disk included, is bad input naming --out: nothing is published), 130 on Ctrl-C and 143
+on SIGTERM (the finished runs are kept: --resume finishes the rest).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from types import FrameType
 
 from sim.api import sweep
-from sim.cli.base import EXIT_OK, Command
+from sim.cli.base import EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, Command, Terminated, writing
+from sim.outputs.files import default_out_dir
 from sim.outputs.sweep_files import SUMMARY_NAME
 from sim.study.sweep.drive import SweepInterrupted
 from sim.study.sweep.spec import load_sweep
-
-EXIT_INTERRUPTED = 130
 
 
 def _args(p: argparse.ArgumentParser) -> None:
@@ -77,10 +75,6 @@ def progress_printer() -> Callable[[int, int], None] | None:
     return show
 
 
-def _interrupt(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
 def _report(summary: dict) -> None:
     runs = summary["runs"]
     print(
@@ -103,28 +97,27 @@ def _report(summary: dict) -> None:
 
 def _sweep(args: argparse.Namespace) -> int:
     spec = load_sweep(args.sweep)
-    out = args.out if args.out is not None else Path("out") / spec.name
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    out = args.out if args.out is not None else default_out_dir(spec.name, spec.path)
     try:
-        sweep(
-            args.sweep,
-            out=out,
-            workers=args.workers,
-            dask=args.dask,
-            dask_timeout_s=args.dask_timeout,
-            chunk_size=args.chunk_size,
-            resume=args.resume,
-            progress=progress_printer(),
-        )
+        with writing(out, "--out"):
+            sweep(
+                args.sweep,
+                out=out,
+                workers=args.workers,
+                dask=args.dask,
+                dask_timeout_s=args.dask_timeout,
+                chunk_size=args.chunk_size,
+                resume=args.resume,
+                progress=progress_printer(),
+            )
     except SweepInterrupted as exc:
+        what = "terminated" if isinstance(exc.signal, Terminated) else "interrupted"
         print(
-            f"\nauvsim: interrupted: {exc.done} of {exc.total} runs kept in {exc.out}; finish "
+            f"\nauvsim: {what}: {exc.done} of {exc.total} runs kept in {exc.out}; finish "
             f"them with: auvsim sweep {args.sweep} --out {exc.out} --resume",
             file=sys.stderr,
         )
-        return EXIT_INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        return EXIT_TERMINATED if isinstance(exc.signal, Terminated) else EXIT_INTERRUPTED
     summary = json.loads((out / SUMMARY_NAME).read_text(encoding="utf-8"))
     _report(summary)
     print(f"  -> {out}")

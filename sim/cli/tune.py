@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from sim.api import load_scenario, tune
-from sim.cli.base import EXIT_CHECK_FAILED, EXIT_OK, Command
+from sim.cli.base import EXIT_CHECK_FAILED, EXIT_OK, Command, writing
+from sim.outputs.files import default_out_dir
 
 
 def _args(p: argparse.ArgumentParser) -> None:
@@ -59,28 +60,41 @@ def _generation(entry: dict[str, Any]) -> None:
 
 def _tune(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
-    out = args.out if args.out is not None else Path("out") / f"{scenario.name}_tune"
+    out = args.out
+    if out is None:
+        out = default_out_dir(f"{scenario.name}_tune", scenario.path)
     weights = None if args.weights is None else [w.strip() for w in args.weights.split(",")]
     print(f"{scenario.name}: tuning {', '.join(weights) if weights else 'Q and R'}")
-    result = tune(
-        scenario,
-        budget=args.budget,
-        weights=weights,
-        decades=args.decades,
-        population=args.population,
-        seed=args.seed,
-        workers=args.workers,
-        target_margin=args.target_margin,
-        out=out,
-        progress=_generation,
-    )
+    with writing(out, "--out"):
+        result = tune(
+            scenario,
+            budget=args.budget,
+            weights=weights,
+            decades=args.decades,
+            population=args.population,
+            seed=args.seed,
+            workers=args.workers,
+            target_margin=args.target_margin,
+            out=out,
+            progress=_generation,
+        )
     summary = result.summary or {}
     for name in result.names:
         print(f"  {name}: {result.start[name]:.6g} -> {result.best[name]:.6g}")
+    print(
+        f"  smallest normalised margin (dimensionless: the distance inside a statement's "
+        f"bound over the bound, 0 at the bound): {result.start_margin:+.4f} with the "
+        f"scenario's weights -> "
+        f"{result.best_margin:+.4f} with the best"
+    )
     for c in summary.get("checks", []):
         verdict = "pass" if c["pass"] else "FAIL"
-        measured = "none" if c["measured"] is None else f"{c['measured']:.4g}"
-        print(f"  [{verdict}] {c['statement']}: measured {measured}, margin {c['margin']:+.3f}")
+        unit = c.get("unit", "")
+        measured = "none" if c["measured"] is None else f"{c['measured']:.4g} {unit}".strip()
+        print(
+            f"  [{verdict}] {c['statement']}: measured {measured}, normalised margin "
+            f"{c['margin']:+.3f}"
+        )
     print(f"  -> {summary.get('weights_file')}, {out / 'tune.json'}, {summary.get('figure')}")
     return EXIT_OK if summary.get("passed") else EXIT_CHECK_FAILED
 

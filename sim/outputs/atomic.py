@@ -18,7 +18,11 @@ The rules (README, "Outputs"):
   never replaced: `--out .` or `--out ~` is bad input, not a deletion.
 - **Durable.** Every file is fsync'd before the rename, and the parent directory after it.
 - **Cleaned up.** The temporary sibling is removed on any error, and on SIGINT or SIGTERM
-  (the CLI turns SIGTERM into the same exception as Ctrl-C, sim/cli/__init__.py).
+  (the CLI turns SIGTERM into the same exception as Ctrl-C, sim/cli/__init__.py). A process
+  killed outright (SIGKILL, a power cut) leaves its sibling behind: the next writer to the
+  same target removes the siblings whose process is gone (their name holds the pid).
+- **Names the system takes.** A path component over the system's limit (255 bytes on
+  Linux) is bad input naming the option, as is any other path the system refuses.
 """
 
 from __future__ import annotations
@@ -93,6 +97,50 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(b))
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_stale_siblings(target: Path) -> list[Path]:
+    """Remove the temporary siblings of `target` whose writer process is gone (killed before
+    it could clean up); those of live processes stay. Returns what was removed."""
+    prefix = f".{target.name}{_PARTIAL}"
+    removed = []
+    try:
+        entries = list(target.parent.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        if not entry.name.startswith(prefix):
+            continue
+        pid_text = entry.name[len(prefix) :].split("-", 1)[0]
+        if pid_text.isdigit() and not _pid_alive(int(pid_text)):
+            _remove(entry)
+            removed.append(entry)
+    return removed
+
+
+def _name_problem(target: Path) -> str | None:
+    """Why the system would refuse `target`'s name, or None."""
+    try:
+        limit = os.pathconf(
+            next((p for p in (target, *target.parents) if p.exists()), "."), "PC_NAME_MAX"
+        )
+    except (OSError, ValueError):
+        limit = 255
+    for part in target.parts:
+        size = len(os.fsencode(part))
+        if size > limit:
+            return f"has a name of {size} bytes (the system's limit is {limit})"
+    return None
+
+
 def _protected(target: Path) -> str | None:
     """Why `target` (an existing directory) must never be replaced, or None."""
     real = target.resolve()
@@ -121,6 +169,22 @@ def check_target(
     """`target` if it can be written (and, if it exists, replaced), else `InputError` naming
     `option`. Writes nothing that stays (a probe directory is made and removed)."""
     target = Path(target)
+    problem = _name_problem(target)
+    if problem:
+        raise InputError(target, option, problem)
+    try:
+        return _check_target(target, directory, option, replaceable, what)
+    except OSError as exc:  # whatever the system says of the path itself
+        raise InputError(target, option, f"cannot be written: {exc.strerror or exc}") from None
+
+
+def _check_target(
+    target: Path,
+    directory: bool,
+    option: str | None,
+    replaceable: Callable[[Path], bool] | None,
+    what: str,
+) -> Path:
     if target.is_symlink():
         raise InputError(target, option, "is a symbolic link; give the path itself")
     if target.exists():
@@ -216,6 +280,7 @@ def atomic_target(
         check_target(target, directory=directory, option=option, replaceable=replaceable, what=what)
 
     check()
+    remove_stale_siblings(target)
     # The folders made for the target go again if the write fails.
     made = [p for p in (target.parent, *target.parent.parents) if not p.exists()]
     target.parent.mkdir(parents=True, exist_ok=True)

@@ -65,6 +65,29 @@ def check_run_targets(out_dir: str | Path, rrd: str | Path | None = None) -> Non
         check_recording_target(rrd)
 
 
+# The first line of an MJCF `auvsim export-mjcf` wrote: what an export may replace.
+EXPORT_ORIGIN = "Written by `auvsim export-mjcf`: a scenario's scene for plain MuJoCo."
+
+
+def is_exported_mjcf(path: Path) -> bool:
+    """A file that `auvsim export-mjcf` wrote (its header's first line)."""
+    try:
+        with Path(path).open("rb") as f:
+            head = f.read(200)
+    except OSError:
+        return False
+    return head.startswith(b"<!--\n  " + EXPORT_ORIGIN.encode())
+
+
+def check_export_target(path: str | Path) -> Path:
+    """`path` if an exported MJCF may be written there (a `.xml` file that does not exist
+    or is a previous export), else `InputError` naming `--out`."""
+    path = Path(path)
+    if path.suffix != ".xml":
+        raise InputError(path, "--out", "must end in .xml")
+    return check_target(path, option="--out", replaceable=is_exported_mjcf, what="exported MJCF")
+
+
 def check_recording_target(path: str | Path) -> Path:
     path = Path(path)
     if path.suffix != ".rrd":
@@ -72,21 +95,25 @@ def check_recording_target(path: str | Path) -> Path:
     return check_target(path, option="--rrd", replaceable=is_recording_file, what="Rerun recording")
 
 
-def default_run_dir(scenario: Scenario) -> Path:
-    """`out/<scenario name>`, which must lie inside `out/`: a name such as `..` or `.` would
-    place the outputs elsewhere (`out/..` is the current directory), so it is bad input naming
-    the scenario's `name`."""
-    name = scenario.name
+def default_out_dir(name: str, source: str | Path | None, *, key: str = "name") -> Path:
+    """`out/<name>`, which must lie inside `out/`: a name such as `..` or `.` would place the
+    outputs elsewhere (`out/..` is the current directory), so it is bad input naming the
+    file's `key` (the scenario's or the sweep's `name`)."""
     candidate = DEFAULT_OUT / name
     inside = candidate.resolve().parent == DEFAULT_OUT.resolve()
     if name in (".", "..") or not inside or candidate.name != name:
         raise InputError(
-            scenario.path,
-            "name",
-            f"{name!r} would place the outputs outside out/; name the scenario with letters, "
-            "digits, '_', '-' or '.' (not '.' or '..'), or give --out",
+            source,
+            key,
+            f"{name!r} would place the outputs outside out/; name it with letters, digits, "
+            "'_', '-' or '.' (not '.' or '..'), or give --out",
         )
     return candidate
+
+
+def default_run_dir(scenario: Scenario) -> Path:
+    """`out/<scenario name>` (`default_out_dir`)."""
+    return default_out_dir(scenario.name, scenario.path)
 
 
 def write_atomically(

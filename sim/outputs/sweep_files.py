@@ -1,33 +1,39 @@
-"""A sweep's directory: the finished chunks as they come, then `results.parquet`,
-`summary.json`, the figures and the worst cases as scenario files (docs/sweeps.md).
+"""A sweep's directory (docs/sweeps.md): the store the study hands its rows to
+(`sim.study.sweep.drive.SweepStore`). It writes and reads back; the study decides.
 
-    DIR/sweep.json            what is being run (its digest decides whether --resume fits)
-    DIR/chunks/*.parquet      the rows of each finished chunk, until the sweep is complete
+    DIR/sweep.json            which sweep the results are (its identity, `spec_hash`)
     DIR/results.parquet       one row per run, sorted by run index
     DIR/summary.json          pass rates with Wilson intervals, clearances, related inputs
     DIR/figures/*.png         clearance histograms; a scatter per failing check
     DIR/worst/<run>.toml      each check's worst run, a scenario that `extends` the base
+    DIR/.work/                a sweep under way: its sweep.json and the finished chunks
+                              (chunks/runs-*.parquet), until it is published
 
-Every file is written through `sim.outputs.atomic`. Ctrl-C (or any failure) leaves the
-finished chunks in place; `--resume` reads them and runs only the rest, and the table it ends
-with is the one an uninterrupted sweep writes.
+The rules are run's (sim/outputs/atomic.py): `--out` is checked before any work (the current
+directory, its parents, home, mount points, a file, a symbolic link, a folder with anything
+but a sweep's files are bad input); a sweep under way holds a lock on the directory, so a
+second sweep on it is refused at once; the finished sweep is staged beside the directory and
+published whole, so a previous sweep there is replaced only once the new one is complete, and
+a failure (a full disk included) publishes nothing. Ctrl-C keeps the finished chunks in
+`.work/`; `--resume` reads them back, each checked to be this sweep's.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import os
 import shlex
-import shutil
 from pathlib import Path
 from typing import Any
 
-from sim.errors import InputError
+from sim.errors import InputError, one_line
 from sim.lazy import lazy_import
-from sim.outputs.atomic import atomic_target
+from sim.outputs.atomic import atomic_target, check_target
 from sim.outputs.sweep_plots import check_scatter, clearance_histograms
 from sim.outputs.toml_text import dumps
+from sim.study.sweep.drive import IDENTITY_KEY
 from sim.study.sweep.plan import SweepPlan
 from sim.study.sweep.stats import check_columns, columns
 
@@ -38,16 +44,65 @@ pq = lazy_import("pyarrow.parquet")
 STATE_NAME = "sweep.json"
 RESULTS_NAME = "results.parquet"
 SUMMARY_NAME = "summary.json"
+WORK_DIR = ".work"
 CHUNKS_DIR = "chunks"
 FIGURES_DIR = "figures"
 WORST_DIR = "worst"
+_STATE_SCHEMA = "auvsim.sweep-state/1"
+_FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+_OPTION = "--out"
+_WHAT = "sweep directory"
 
 
-def write_table(table: pa.Table, path: Path) -> Path:
-    """A table as a Parquet file (zstd), atomically; the same table gives the same bytes."""
-    with atomic_target(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
-    return path
+def _ours(name: str) -> bool:
+    """A temporary sibling the atomic writer makes (it may outlive a killed process)."""
+    return name.startswith(".") and ".partial-" in name
+
+
+def _holds_only(folder: Path, allowed) -> bool:
+    return (
+        folder.is_dir()
+        and not folder.is_symlink()
+        and all(_ours(e.name) or allowed(e) for e in folder.iterdir())
+    )
+
+
+def is_sweep_directory(path: Path) -> bool:
+    """A folder holding nothing but a sweep's files (or nothing): what a sweep may replace."""
+
+    def top(e: Path) -> bool:
+        if e.is_symlink():
+            return False
+        if e.name in (STATE_NAME, RESULTS_NAME, SUMMARY_NAME):
+            return e.is_file()
+        if e.name == FIGURES_DIR:
+            return _holds_only(e, lambda f: f.is_file() and f.suffix in _FIGURE_SUFFIXES)
+        if e.name == WORST_DIR:
+            return _holds_only(e, lambda f: f.is_file() and f.suffix == ".toml")
+        if e.name == WORK_DIR:
+            return _holds_only(
+                e,
+                lambda f: (
+                    (f.name == STATE_NAME and f.is_file())
+                    or (
+                        f.name == CHUNKS_DIR
+                        and _holds_only(
+                            f,
+                            lambda c: (
+                                c.is_file()
+                                and c.name.startswith("runs-")
+                                and c.suffix == ".parquet"
+                            ),
+                        )
+                    )
+                ),
+            )
+        return False
+
+    try:
+        return _holds_only(path, top)
+    except OSError:
+        return False
 
 
 def _json_safe(value: Any) -> Any:
@@ -60,78 +115,173 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
+def json_text(data: Any) -> str:
+    return json.dumps(_json_safe(data), indent=2, allow_nan=False) + "\n"
+
+
 def write_json(data: Any, path: Path) -> Path:
-    text = json.dumps(_json_safe(data), indent=2, allow_nan=False) + "\n"
+    """`data` as a JSON file, atomically (NaN and infinities as null)."""
     with atomic_target(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_text(json_text(data), encoding="utf-8")
     return path
 
 
+def with_identity(table: pa.Table, spec_hash: str) -> pa.Table:
+    """The table carrying the sweep's identity in its schema's metadata."""
+    meta = dict(table.schema.metadata or {})
+    meta[IDENTITY_KEY] = spec_hash.encode()
+    return table.replace_schema_metadata(meta)
+
+
+def write_table(table: pa.Table, path: Path) -> Path:
+    """A table as a Parquet file (zstd), atomically; the same table gives the same bytes."""
+    with atomic_target(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+    return path
+
+
+def read_table(path: Path) -> pa.Table:
+    """A Parquet file of the sweep's; one that does not read is bad input naming it."""
+    try:
+        return pq.read_table(path)
+    except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ... with its reason
+        raise InputError(
+            path, "--resume", f"is not a readable results table: {one_line(exc)}"
+        ) from None
+
+
 class SweepDir:
-    """The output directory of one sweep: what it holds, and the files it is handed
-    (a `sim.study.sweep.drive.SweepStore`)."""
+    """The output directory of one sweep (a `SweepStore`): `open` checks and locks it,
+    `keep` writes each finished chunk into `.work/`, `finish` publishes the sweep whole,
+    `close` lets it go."""
 
     def __init__(self, out: str | Path) -> None:
         self.out = Path(out)
+        self.work = self.out / WORK_DIR
+        self._lock: int | None = None
+        self._made: list[Path] = []
 
-    @property
-    def state_path(self) -> Path:
-        return self.out / STATE_NAME
+    # --- before any work -------------------------------------------------------------------
+    def check(self) -> None:
+        """The target, as every command checks its own: bad input before any work."""
+        check_target(
+            self.out, directory=True, option=_OPTION, replaceable=is_sweep_directory, what=_WHAT
+        )
 
-    def state(self) -> dict[str, Any] | None:
+    def open(self, plan: SweepPlan, *, resume: bool) -> None:
+        """Check the directory, make it if it is missing, and lock it for this sweep; a fresh
+        sweep refuses the unfinished work of another in it and writes its own state."""
+        self.check()
+        self._made = [p for p in (self.out, *self.out.parents) if not p.exists()]
         try:
-            return json.loads(self.state_path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            return None
-
-    def _chunk_files(self) -> list[Path]:
-        folder = self.out / CHUNKS_DIR
-        return sorted(folder.glob("runs-*.parquet")) if folder.is_dir() else []
-
-    def begin(self, plan: SweepPlan) -> None:
-        """A fresh start: nothing of an earlier sweep in this directory may count as done."""
+            self.out.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.out, os.O_RDONLY)
+        except OSError as exc:
+            raise InputError(
+                self.out, _OPTION, f"cannot be written: {exc.strerror or exc}"
+            ) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            self._made = []
+            raise InputError(
+                self.out,
+                _OPTION,
+                "is in use by another sweep (it holds the lock): wait, or give another --out",
+            ) from None
+        self._lock = fd
+        if resume:
+            return
         kept = self._chunk_files()
-        if kept and self.state() is not None:
+        if kept:
             raise InputError(
                 self.out,
                 "--resume",
-                f"holds {len(kept)} finished chunks of an unfinished sweep: add --resume "
-                f"to finish it, or remove {self.out}",
+                f"holds {len(kept)} finished chunks of an unfinished sweep: add --resume to "
+                f"finish it, or remove {self.work}",
             )
-        for name in (CHUNKS_DIR, FIGURES_DIR, WORST_DIR):
-            shutil.rmtree(self.out / name, ignore_errors=True)
-        for name in (RESULTS_NAME, SUMMARY_NAME):
-            (self.out / name).unlink(missing_ok=True)
-        write_json({"schema": "auvsim.sweep-state/1", **plan.describe()}, self.state_path)
+        self.work.mkdir(exist_ok=True)
+        write_json({"schema": _STATE_SCHEMA, **plan.describe()}, self.work / STATE_NAME)
+
+    def close(self) -> None:
+        """Release the lock; a directory this sweep made and left empty goes again."""
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
+        for folder in self._made:  # deepest first
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        self._made = []
+
+    # --- what is kept ----------------------------------------------------------------------
+    def _read_state(self, path: Path) -> dict[str, Any] | None:
+        if not path.is_file():
+            return None
+        try:
+            state = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise InputError(path, "--resume", f"is not a sweep's state: {one_line(exc)}") from None
+        if not isinstance(state, dict) or not isinstance(state.get("spec_hash"), str):
+            raise InputError(path, "--resume", "is not a sweep's state (no spec_hash)")
+        return state
+
+    def state(self) -> dict[str, Any] | None:
+        """The sweep this directory holds: the one under way (`.work/`), else the published
+        one, else None."""
+        return self._read_state(self.work / STATE_NAME) or self._read_state(self.out / STATE_NAME)
+
+    def state_path(self) -> Path:
+        under_way = self.work / STATE_NAME
+        return under_way if under_way.is_file() else self.out / STATE_NAME
+
+    def _chunk_files(self) -> list[Path]:
+        folder = self.work / CHUNKS_DIR
+        return sorted(folder.glob("runs-*.parquet")) if folder.is_dir() else []
 
     def kept_tables(self) -> list[tuple[Path, pa.Table]]:
-        """The tables already finished: results.parquet (a complete sweep resumed) and every
-        chunk file."""
+        """The rows kept so far: the chunks of the sweep under way, or the published results
+        (a finished sweep resumed)."""
         files = self._chunk_files()
-        if (self.out / RESULTS_NAME).is_file():
-            files.insert(0, self.out / RESULTS_NAME)
-        return [(f, pq.read_table(f)) for f in files]
+        if (
+            not files
+            and not (self.work / STATE_NAME).is_file()
+            and (self.out / RESULTS_NAME).is_file()
+        ):
+            files = [self.out / RESULTS_NAME]
+        return [(f, read_table(f)) for f in files]
 
     def keep(self, plan: SweepPlan, rows: list[dict[str, Any]]) -> None:
-        """Write a finished chunk's rows."""
+        """Write a finished chunk's rows into `.work/chunks/`."""
         first = min(r["run"] for r in rows)
-        path = self.out / CHUNKS_DIR / f"runs-{first:07d}-{len(rows)}.parquet"
+        path = self.work / CHUNKS_DIR / f"runs-{first:07d}-{len(rows)}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_table(plan.table(rows), path)
+        write_table(with_identity(plan.table(rows), plan.spec_hash()), path)
 
+    # --- the end ---------------------------------------------------------------------------
     def finish(self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any]) -> dict[str, Any]:
-        """results.parquet, the figures, the worst cases and summary.json; the chunks go."""
-        write_table(table, self.out / RESULTS_NAME)
+        """Stage results.parquet, the figures, the worst cases, summary.json and sweep.json
+        beside the directory, then publish them whole in its place (`.work/` goes with the old
+        content). Returns the summary as written."""
         summary = dict(summary)
-        summary["worst"] = self._write_worst(plan, summary, table)
-        summary["figures"] = [str(p) for p in self._figures(plan, table, summary)]
-        summary["files"] = {"results": str(self.out / RESULTS_NAME)}
-        write_json(summary, self.out / SUMMARY_NAME)
-        shutil.rmtree(self.out / CHUNKS_DIR, ignore_errors=True)
+        with atomic_target(
+            self.out, directory=True, option=_OPTION, replaceable=is_sweep_directory, what=_WHAT
+        ) as tmp:
+            pq.write_table(
+                with_identity(table, plan.spec_hash()), tmp / RESULTS_NAME, compression="zstd"
+            )
+            summary["worst"] = self._write_worst(plan, summary, table, tmp)
+            summary["figures"] = [str(p) for p in self._figures(plan, table, summary, tmp)]
+            summary["files"] = {"results": str(self.out / RESULTS_NAME)}
+            (tmp / SUMMARY_NAME).write_text(json_text(summary), encoding="utf-8")
+            state = {"schema": _STATE_SCHEMA, **plan.describe()}
+            (tmp / STATE_NAME).write_text(json_text(state), encoding="utf-8")
         return summary
 
     def _write_worst(
-        self, plan: SweepPlan, summary: dict[str, Any], table: pa.Table
+        self, plan: SweepPlan, summary: dict[str, Any], table: pa.Table, root: Path
     ) -> list[dict[str, Any]]:
         """Each check's worst run as a scenario file that extends the base, with its value
         and normalised margin of each check it is the worst of."""
@@ -140,11 +290,13 @@ class SweepDir:
         for chk in summary["checks"]:
             if chk["worst_run"] is not None:
                 runs.setdefault(chk["worst_run"], []).append(chk["id"])
-        folder = self.out / WORST_DIR
-        shutil.rmtree(folder, ignore_errors=True)
         out = []
         for run, ids in sorted(runs.items()):
-            path = write_run_scenario(plan, run, folder, note=f"worst run of {', '.join(ids)}")
+            path = self.out / WORST_DIR / f"{plan.run_name(run)}.toml"
+            text = run_scenario_text(plan, run, path, note=f"worst run of {', '.join(ids)}")
+            staged = root / WORST_DIR / path.name
+            staged.parent.mkdir(exist_ok=True)
+            staged.write_text(text, encoding="utf-8")
             out.append(
                 {
                     "run": run,
@@ -164,12 +316,14 @@ class SweepDir:
             )
         return out
 
-    def _figures(self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any]) -> list[Path]:
+    def _figures(
+        self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any], root: Path
+    ) -> list[Path]:
+        """The figures, drawn into `root/figures`; their final paths."""
         cols = columns(table)
-        folder = self.out / FIGURES_DIR
-        shutil.rmtree(folder, ignore_errors=True)
+        folder = root / FIGURES_DIR
         values = {g: cols[f"clearance.{g}.min_m"].astype(float) for g in plan.geoms}
-        paths = [clearance_histograms(values, plan.margins(), folder / "clearance_histograms.png")]
+        drawn = [clearance_histograms(values, plan.margins(), folder / "clearance_histograms.png")]
         related = {c["id"]: c.get("related_inputs") or [] for c in summary["checks"]}
         checks = {c.id: c for c in plan.checks}
         for chk in check_columns(plan, cols):
@@ -185,7 +339,7 @@ class SweepDir:
                     bounds = [spec.limit if spec.limit is not None else spec.min_duration_s]
             else:
                 bounds = [plan.margins()[chk.id.removeprefix("clearance.")]]
-            paths.append(
+            drawn.append(
                 check_scatter(
                     cols[top["input"]].astype(float),
                     chk.value,
@@ -197,18 +351,16 @@ class SweepDir:
                     path=folder / f"scatter_{chk.id}.png",
                 )
             )
-        return paths
+        return [self.out / FIGURES_DIR / p.name for p in drawn]
 
 
-def write_run_scenario(plan: SweepPlan, run: int, folder: Path, *, note: str = "") -> Path:
-    """Run `run` of the sweep as a scenario file in `folder`: it `extends` the base with
-    exactly that run's overrides, so `auvsim run FILE` reproduces the run alone."""
-    folder.mkdir(parents=True, exist_ok=True)
+def run_scenario_text(plan: SweepPlan, run: int, path: Path, *, note: str = "") -> str:
+    """Run `run` of the sweep as the text of a scenario file at `path`: it `extends` the base
+    with exactly that run's overrides, so `auvsim run FILE` reproduces the run alone."""
     name = plan.run_name(run)
-    path = folder / f"{name}.toml"
     base = Path(plan.base.path).resolve()
     try:
-        extends = os.path.relpath(base, folder.resolve())
+        extends = os.path.relpath(base, path.parent.resolve())
     except ValueError:  # another drive
         extends = str(base)
     head = [
@@ -216,6 +368,13 @@ def write_run_scenario(plan: SweepPlan, run: int, folder: Path, *, note: str = "
         f"# Reproduce it alone: {shlex.join(['auvsim', 'run', str(path)])}",
     ]
     body = dumps({"name": name, "extends": extends, **plan.overrides(run)})
+    return "\n".join(head) + "\n" + body
+
+
+def write_run_scenario(plan: SweepPlan, run: int, folder: Path, *, note: str = "") -> Path:
+    """Run `run` of the sweep as a scenario file in `folder` (`run_scenario_text`)."""
+    path = folder / f"{plan.run_name(run)}.toml"
+    folder.mkdir(parents=True, exist_ok=True)
     with atomic_target(path) as tmp:
-        tmp.write_text("\n".join(head) + "\n" + body, encoding="utf-8")
+        tmp.write_text(run_scenario_text(plan, run, path, note=note), encoding="utf-8")
     return path

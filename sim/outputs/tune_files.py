@@ -12,8 +12,9 @@ from pathlib import Path
 from typing import Any
 
 from controllers.config import Q_KEYS
-from sim.outputs.atomic import atomic_target
-from sim.outputs.sweep_files import write_json
+from sim.outputs.atomic import atomic_target, check_target
+from sim.outputs.files import holds_only
+from sim.outputs.sweep_files import json_text
 from sim.outputs.sweep_plots import convergence
 from sim.outputs.toml_text import dumps
 from sim.run.control import load_controller_config
@@ -65,23 +66,48 @@ def weights_file_text(result: TuneResult) -> str:
     return head + dumps(tables, inline=_ENTRY)
 
 
+_NAMES = frozenset({WEIGHTS_NAME, TUNE_NAME, PLOT_NAME})
+
+
+def is_tune_directory(path: Path) -> bool:
+    """A folder holding nothing but a tune's files (or nothing): what a tune may replace."""
+    return holds_only(_NAMES)(path)
+
+
+def check_tune_target(out: str | Path) -> Path:
+    """`out` if a tune may write its directory there, else `InputError` naming `--out`:
+    checked before the search, so that a bad target costs no simulation."""
+    return check_target(
+        out, directory=True, option="--out", replaceable=is_tune_directory, what="tune directory"
+    )
+
+
 def write_tune(result: TuneResult, out: str | Path) -> dict[str, Any]:
     """Write the weights file, tune.json (with the checks `sim.study.tune.verify` measured
-    with the best weights) and the convergence plot."""
+    with the best weights) and the convergence plot into `out`, all or nothing: staged beside
+    it and published whole (a previous tune's directory there is replaced)."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     weights_path = out / WEIGHTS_NAME
-    with atomic_target(weights_path) as tmp:
-        tmp.write_text(weights_file_text(result), encoding="utf-8")
+    with atomic_target(
+        out, directory=True, option="--out", replaceable=is_tune_directory, what="tune directory"
+    ) as tmp:
+        (tmp / WEIGHTS_NAME).write_text(weights_file_text(result), encoding="utf-8")
+        summary = _summary(result, weights_path, out / PLOT_NAME)
+        history = result.history
+        convergence(
+            [h["evaluations"] for h in history],
+            [h["best"] for h in history],
+            [h["generation_median"] for h in history],
+            title=f"auvsim tune {result.scenario.name}: {', '.join(result.names)}",
+            path=tmp / PLOT_NAME,
+        )
+        (tmp / TUNE_NAME).write_text(json_text(summary), encoding="utf-8")
+    return summary
+
+
+def _summary(result: TuneResult, weights_path: Path, plot: Path) -> dict[str, Any]:
     history = result.history
-    plot = convergence(
-        [h["evaluations"] for h in history],
-        [h["best"] for h in history],
-        [h["generation_median"] for h in history],
-        title=f"auvsim tune {result.scenario.name}: {', '.join(result.names)}",
-        path=out / PLOT_NAME,
-    )
-    summary = {
+    return {
         "schema": "auvsim.tune/1",
         "scenario": result.scenario.path,
         "weights_file": str(weights_path),
@@ -102,5 +128,3 @@ def write_tune(result: TuneResult, out: str | Path) -> dict[str, Any]:
         "history": history,
         "figure": str(plot),
     }
-    write_json(summary, out / TUNE_NAME)
-    return summary

@@ -100,6 +100,15 @@ def viewer_command(
     return [*cmd, *(str(Path(f)) for f in files)]
 
 
+def display_problem() -> str | None:
+    """Why a native window cannot open here (no display on Linux), or None."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        return "no display here ($DISPLAY and $WAYLAND_DISPLAY are unset)"
+    return None
+
+
 def _checked(files: Sequence[str | Path]) -> list[Path]:
     if not files:
         raise InputError(None, "FILE", "give at least one .rrd file")
@@ -107,8 +116,19 @@ def _checked(files: Sequence[str | Path]) -> list[Path]:
 
 
 def view(files: Sequence[str | Path]) -> int:
-    """Open `files` in the native viewer and wait until it is closed; its exit code."""
-    cmd = viewer_command(_checked(files))
+    """Open `files` in the native viewer and wait until it is closed; its exit code. Without
+    a display: `InputError` pointing to the web viewer."""
+    checked = _checked(files)
+    problem = display_problem()
+    if problem:
+        names = " ".join(str(f) for f in checked)
+        raise InputError(
+            None,
+            "view",
+            f"{problem}: the native viewer needs one; serve the web viewer instead: "
+            f"auvsim view --web {names}",
+        )
+    cmd = viewer_command(checked)
     proc = _popen(cmd)
     try:
         return proc.wait()

@@ -210,6 +210,7 @@ class Loop:
         self.nrows = np.zeros(N, dtype=int)
         self.steps_done = np.zeros(N, dtype=int)
         self.status, self.message = ["ok"] * N, [""] * N
+        self.mujoco_warnings: list[list[str]] = [[] for _ in range(N)]
         self.k = 0
         self.done = False
         # The first command comes from the first measurement; without given initial
@@ -270,6 +271,8 @@ class Loop:
         steps = plant.advance(self.grid.substeps, self.active)
         self.clearance.after_physics(k, steps)
         self.steps_done += np.where(self.active, steps.done, 0)
+        for i, said in enumerate(steps.mujoco_warnings):
+            self.mujoco_warnings[i] += said
         for i in np.flatnonzero(self.active & (steps.done < self.grid.substeps)):
             self.active[i] = False
             self.status[i], self.message[i] = "diverged", steps.failure[i]
@@ -324,6 +327,7 @@ class Loop:
                 clearance=None,  # type: ignore[arg-type]  # the clearance part's, next
                 status=self.status[i],
                 message=self.message[i],
+                mujoco_warnings=list(self.mujoco_warnings[i]),
             )
             result = self.clearance.finish(i, result)
             for p in before:

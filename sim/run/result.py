@@ -95,6 +95,8 @@ class RunResult:
     # Where each design of the controller came from (computed or cached, and a digest of its
     # arrays: controllers/design_cache.py); empty for a controller without designs.
     designs: list[Provenance] = field(default_factory=list)
+    # What MuJoCo warned of while it stepped this vehicle (its own messages).
+    mujoco_warnings: list[str] = field(default_factory=list)
 
     @property
     def partial(self) -> bool:

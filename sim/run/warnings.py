@@ -10,7 +10,10 @@ printed summary and `summary.json`'s `warnings` list, in this order,
 - `saturation`: how long each propeller sat at n_min or n_max, and all four together;
 - `waypoint`: one per waypoint the guidance did not reach, with the closest approach;
 - `paper_check`: one per `[[paper_checks]]` statement that failed;
-- `diverged`: the run stopped early.
+- `mujoco`: one per message MuJoCo gave while it stepped the vehicle (a state it found
+  unstable, ...), which it would otherwise print and write to MUJOCO_LOG.TXT;
+- `diverged`: the run stopped early, its physics diverged;
+- `failed`: the run stopped early, its controller failed (sim/run/user_controller.py).
 
 Each warning is a dict: `kind`, a one-line `message` (every value with its unit), `t_s` (when
 it began, or None) and `position_m` (NED, where it happened, or None), then the values of its
@@ -36,7 +39,16 @@ from sim.world.tank import BASIN_GEOMS
 CONTACT_EPISODE_GAP_S = 1.0
 # Digits kept in warnings (as in the clearance report): stable JSON.
 _DIGITS = 9
-KINDS = ("contact", "margin", "saturation", "waypoint", "paper_check", "diverged")
+KINDS = (
+    "contact",
+    "margin",
+    "saturation",
+    "waypoint",
+    "paper_check",
+    "mujoco",
+    "diverged",
+    "failed",
+)
 
 
 def _r(x: float | None) -> float | None:
@@ -248,14 +260,23 @@ def diverged(result: RunResult) -> list[dict[str, Any]]:
         return []
     t = float(result.column("t")[-1])
     pos = [float(result.column(c)[-1]) for c in ("x", "y", "z")]
+    kind = "diverged" if result.status == "diverged" else "failed"
     return [
         _warning(
-            "diverged",
-            f"diverged: the run stopped after t = {t:.2f} s: {result.message}",
+            kind,
+            f"{kind}: the run stopped after t = {t:.2f} s: {result.message}",
             t,
             pos,
             status=result.status,
         )
+    ]
+
+
+def mujoco_messages(result: RunResult) -> list[dict[str, Any]]:
+    """One warning per message MuJoCo gave while it stepped the vehicle."""
+    return [
+        _warning("mujoco", f"mujoco: {' '.join(m.split())}", None, None)
+        for m in result.mujoco_warnings
     ]
 
 
@@ -267,6 +288,7 @@ def run_warnings(result: RunResult) -> list[dict[str, Any]]:
         *saturation(result),
         *waypoints_missed(result),
         *paper_checks_failed(result),
+        *mujoco_messages(result),
         *diverged(result),
     ]
 

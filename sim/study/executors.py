@@ -160,6 +160,12 @@ def default_chunk_size(runs: int, slots: int) -> int:
     return max(1, min(_MAX_DEFAULT_CHUNK, math.ceil(runs / (per_slot * slots))))
 
 
+def check_chunk_size(chunk_size: int | None) -> None:
+    """Bad input naming `--chunk-size` unless it is None (automatic) or at least 1."""
+    if chunk_size is not None and chunk_size < 1:
+        raise InputError(None, "--chunk-size", f"must be at least 1, got {chunk_size}")
+
+
 def execute(
     plan: SweepPlan,
     executor: Executor,
@@ -171,8 +177,7 @@ def execute(
 ) -> list[dict[str, Any]]:
     """Run the plan's runs not in `done`, in chunks; return their rows. `on_rows(rows)` is
     called with each finished chunk's rows (to keep them), `progress(done, total)` after it."""
-    if chunk_size is not None and chunk_size < 1:
-        raise InputError(None, "--chunk-size", f"must be at least 1, got {chunk_size}")
+    check_chunk_size(chunk_size)
     todo = plan.n - len(done)
     size = chunk_size or default_chunk_size(todo, executor.slots)
     chunks: list[Chunk] = plan.chunks(size, done)

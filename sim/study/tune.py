@@ -39,6 +39,10 @@ WEIGHT_NAMES = (*(f"Q.{k}" for k in Q_KEYS), "R.uT")
 FAILED_MARGIN = -1000.0
 # Differential evolution needs at least this many members.
 MIN_POPULATION = 5
+# The widest search: a weight within this many decades of its start (10^±20 keeps every
+# weight, its square and the Riccati solution far inside float64; beyond, the design is
+# numerically meaningless).
+MAX_DECADES = 20.0
 
 
 @dataclass
@@ -133,8 +137,15 @@ def tune(
         )
     if scenario.controller is None:
         raise InputError(scenario.path, "controller", "tune needs the LQ [controller]")
-    if not decades > 0:
-        raise InputError(None, "--decades", f"must be > 0, got {decades}")
+    if not 0 < decades <= MAX_DECADES:
+        raise InputError(
+            None,
+            "--decades",
+            f"must be in (0, {MAX_DECADES:g}] (a weight's search range, in decades of its "
+            f"start), got {decades}",
+        )
+    if target_margin is not None and not math.isfinite(target_margin):
+        raise InputError(None, "--target-margin", f"must be a finite number, got {target_margin}")
     config = load_controller_config(scenario).config
     start = {f"Q.{k}": float(getattr(config.Q, k)) for k in Q_KEYS} | {"R.uT": float(config.R.uT)}
     names = _names(scenario, start, weights)

@@ -13,8 +13,10 @@ injected through MuJoCo's control callback: the reference path, and the one to d
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -53,11 +55,28 @@ class Steps:
     done: np.ndarray
     failure: list[str]
     failure_t: np.ndarray
+    # Per vehicle, what MuJoCo warned of during the sample (its messages, which it would
+    # otherwise print and append to MUJOCO_LOG.TXT in the working directory).
+    mujoco_warnings: list[list[str]] = field(default_factory=list)
 
     @property
     def valid(self) -> np.ndarray:
         """(N, S): True for the steps each vehicle took."""
         return np.arange(self.t.shape[0])[None, :] < self.done[:, None]
+
+
+@contextlib.contextmanager
+def mujoco_messages() -> Iterator[list[str]]:
+    """Collect MuJoCo's warning messages while the block runs (from any thread: a batch's
+    workers call the handler), instead of MuJoCo's default, which prints them and writes
+    MUJOCO_LOG.TXT into the working directory."""
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 class Plant(Protocol):
@@ -145,11 +164,13 @@ class PythonPlant:
         failure = [""] * N
         failure_t = np.full(N, np.nan)
         t0 = float(self.physics[0].data.time)
+        said: list[list[str]] = [[] for _ in range(N)]
         for i, ph in enumerate(self.physics):
             if not active[i]:
                 continue
             try:
-                ph.step(nstep, qpos=qpos[i], qvel=qvel[i])
+                with mujoco_messages() as said[i]:
+                    ph.step(nstep, qpos=qpos[i], qvel=qvel[i])
                 done[i] = nstep
             except SimulationError as exc:
                 failure[i], failure_t[i] = str(exc), exc.time_s
@@ -161,7 +182,7 @@ class PythonPlant:
                     qpos[i, :] = ph.data.qpos[ph.qpos_adr : ph.qpos_adr + 7]
                     qvel[i, :] = ph.data.qvel[ph.dof_adr : ph.dof_adr + 6]
         t = t0 + self.dt * np.arange(1, nstep + 1)
-        return Steps(t=t, qpos=qpos, qvel=qvel, done=done, failure=failure, failure_t=failure_t)
+        return Steps(t, qpos, qvel, done, failure, failure_t, said)
 
     def sensordata(self) -> np.ndarray:
         out = []
@@ -339,20 +360,21 @@ class PluginPlant:
         everyone = bool(active.all())
         ids = None if everyone else np.flatnonzero(active)
         t0 = float(self._time[0 if everyone else ids[0]]) if active.any() else 0.0
-        if everyone:
-            # Straight into fresh arrays: the records are the steps themselves.
-            rec = self.batch.rollout(nstep, record=_RECORD)
-            qpos, qvel = rec["qpos"], rec["qvel"]
-            t_rec = rec[mujoco.mjtState.mjSTATE_TIME][..., 0]
-        else:
-            qpos = np.repeat(self._qpos[:, None, :], nstep, axis=1)
-            qvel = np.repeat(self._qvel[:, None, :], nstep, axis=1)
-            t_rec = np.zeros((N, nstep))
-            if ids.size:
-                rec = self.batch.rollout(nstep, record=_RECORD, ids=ids)
-                qpos[ids], qvel[ids] = rec["qpos"], rec["qvel"]
-                t_rec[ids] = rec[mujoco.mjtState.mjSTATE_TIME][..., 0]
-            ids_all = ids
+        with mujoco_messages() as messages:
+            if everyone:
+                # Straight into fresh arrays: the records are the steps themselves.
+                rec = self.batch.rollout(nstep, record=_RECORD)
+                qpos, qvel = rec["qpos"], rec["qvel"]
+                t_rec = rec[mujoco.mjtState.mjSTATE_TIME][..., 0]
+            else:
+                qpos = np.repeat(self._qpos[:, None, :], nstep, axis=1)
+                qvel = np.repeat(self._qvel[:, None, :], nstep, axis=1)
+                t_rec = np.zeros((N, nstep))
+                if ids.size:
+                    rec = self.batch.rollout(nstep, record=_RECORD, ids=ids)
+                    qpos[ids], qvel[ids] = rec["qpos"], rec["qvel"]
+                    t_rec[ids] = rec[mujoco.mjtState.mjSTATE_TIME][..., 0]
+        ids_all = ids
         t = t0 + self.dt * np.arange(1, nstep + 1)
         done = np.full(N, nstep)
         failure = [""] * N
@@ -383,7 +405,10 @@ class PluginPlant:
             if k > 0:
                 qpos[i, k:], qvel[i, k:] = qpos[i, k - 1], qvel[i, k - 1]
         done[~active] = 0
-        return Steps(t=t, qpos=qpos, qvel=qvel, done=done, failure=failure, failure_t=failure_t)
+        # MuJoCo's messages do not say which simulation they are of: each goes to the
+        # vehicles whose warning counters rose in this call.
+        said = [list(messages) if rose[i] else [] for i in range(N)]
+        return Steps(t, qpos, qvel, done, failure, failure_t, said)
 
     def sensordata(self) -> np.ndarray:
         self.batch.forward()  # sensors describe the state a step ago until a forward pass

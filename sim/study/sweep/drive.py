@@ -17,19 +17,31 @@ import numpy as np
 
 from sim.errors import InputError
 from sim.lazy import lazy_import
-from sim.study.executors import Executor, execute
+from sim.study.executors import Executor, check_chunk_size, execute
 from sim.study.sweep.plan import SweepPlan
 from sim.study.sweep.stats import summarize
+
+IDENTITY_KEY = b"auvsim.sweep.spec_hash"
+
+
+def identity_of(table: pa.Table) -> str | None:
+    """The sweep identity a results table carries in its schema's metadata."""
+    value = (table.schema.metadata or {}).get(IDENTITY_KEY)
+    return None if value is None else value.decode(errors="replace")
+
 
 pa = lazy_import("pyarrow")
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a sweep: `done` of `total` runs are kept in `out`."""
+    """Ctrl-C (or SIGTERM) during a sweep: `done` of `total` runs are kept in `out`;
+    `signal` is the interruption that stopped it."""
 
-    def __init__(self, out: Path, done: int, total: int) -> None:
+    def __init__(
+        self, out: Path, done: int, total: int, *, signal: BaseException | None = None
+    ) -> None:
         super().__init__(f"{done} of {total} runs kept in {out}")
-        self.out, self.done, self.total = out, done, total
+        self.out, self.done, self.total, self.signal = out, done, total, signal
 
 
 class SweepStore(Protocol):
@@ -37,16 +49,21 @@ class SweepStore(Protocol):
 
     out: Path
 
+    def open(self, plan: SweepPlan, *, resume: bool) -> None:
+        """Check and hold the place for this sweep (before any work); a fresh sweep starts
+        its state there."""
+        ...
+
     def state(self) -> dict[str, Any] | None:
         """The sweep this store holds (its `describe()`), None if none."""
         ...
 
-    def begin(self, plan: SweepPlan) -> None:
-        """Start a fresh sweep of `plan` here."""
+    def state_path(self) -> Path:
+        """The file `state()` was read from (named in errors)."""
         ...
 
     def kept_tables(self) -> Sequence[tuple[Path, pa.Table]]:
-        """Every table of rows kept so far (finished chunks, a complete results table)."""
+        """Every table of rows kept so far (finished chunks, or a complete results table)."""
         ...
 
     def keep(self, plan: SweepPlan, rows: list[dict[str, Any]]) -> None:
@@ -54,30 +71,40 @@ class SweepStore(Protocol):
         ...
 
     def finish(self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any]) -> dict[str, Any]:
-        """Write the results, the figures and the worst cases; the summary as written."""
+        """Publish the results, the figures and the worst cases; the summary as written."""
+        ...
+
+    def close(self) -> None:
+        """Let the place go (whatever happened)."""
         ...
 
 
 def kept_rows(plan: SweepPlan, store: SweepStore) -> list[dict[str, Any]]:
     """The rows the store already holds for `plan`, each run once. A store that holds another
-    sweep, or rows of other columns, is bad input naming `--resume`."""
+    sweep, a table of another sweep or of other columns, or rows of runs the plan does not
+    have, is bad input naming the file and `--resume`."""
     state = store.state()
     if state is None:
         raise InputError(store.out, "--resume", "holds no sweep to resume")
     if state.get("spec_hash") != plan.spec_hash():
         raise InputError(
-            store.out,
+            store.state_path(),
             "--resume",
-            "holds another sweep (the sweep file, its base or its axes changed): "
-            "resume with the same sweep, or give another --out",
+            "holds another sweep (the sweep file, its base, its axes or its controller's code "
+            "changed): resume with the same sweep, or give another --out",
         )
     rows: dict[int, dict[str, Any]] = {}
     schema = plan.schema()
     for path, table in store.kept_tables():
-        if table.schema != schema:
+        if identity_of(table) != plan.spec_hash():
+            raise InputError(path, "--resume", "holds rows of another sweep (its identity differs)")
+        if not table.schema.equals(schema):
             raise InputError(path, "--resume", "its columns are not this sweep's")
         for row in table.to_pylist():
-            rows.setdefault(int(row["run"]), row)
+            run = row["run"]
+            if not isinstance(run, int) or not 0 <= run < plan.n:
+                raise InputError(path, "--resume", f"holds run {run!r}, not one of this sweep's")
+            rows.setdefault(run, row)
     return list(rows.values())
 
 
@@ -95,12 +122,25 @@ def run_sweep(
     store raises `SweepInterrupted` once the finished chunks are kept."""
     if resume and store is None:
         raise InputError(None, "--resume", "needs the output directory (--out) to resume")
-    kept: list[dict[str, Any]] = []
-    if store is not None:
-        if resume:
-            kept = kept_rows(plan, store)
-        else:
-            store.begin(plan)
+    check_chunk_size(chunk_size)
+    if store is None:
+        return _run(plan, executor, None, [], chunk_size, progress)
+    store.open(plan, resume=resume)
+    try:
+        kept = kept_rows(plan, store) if resume else []
+        return _run(plan, executor, store, kept, chunk_size, progress)
+    finally:
+        store.close()
+
+
+def _run(
+    plan: SweepPlan,
+    executor: Executor,
+    store: SweepStore | None,
+    kept: list[dict[str, Any]],
+    chunk_size: int | None,
+    progress: Callable[[int, int], None] | None,
+) -> tuple[pa.Table, dict[str, Any]]:
     done = frozenset(int(r["run"]) for r in kept)
     finished = [len(done)]
 
@@ -113,10 +153,10 @@ def run_sweep(
         rows = execute(
             plan, executor, chunk_size=chunk_size, done=done, on_rows=keep, progress=progress
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         if store is None:
             raise
-        raise SweepInterrupted(store.out, finished[0], plan.n) from None
+        raise SweepInterrupted(store.out, finished[0], plan.n, signal=exc) from None
     table = plan.table(kept + rows)
     if not np.array_equal(table.column("run").to_numpy(), np.arange(plan.n)):
         raise RuntimeError(f"the sweep's rows are not runs 0..{plan.n - 1} once each")

@@ -133,7 +133,12 @@ def _distribution(value: np.ndarray) -> dict[str, Any]:
         return {"runs": 0}
     out: dict[str, Any] = {"runs": int(v.size), "min": float(v.min()), "max": float(v.max())}
     out.update({f"p{round(q * 100):02d}": float(np.quantile(v, q)) for q in _QUANTILES})
-    counts, edges = np.histogram(v, bins=_HISTOGRAM_BINS)
+    try:
+        counts, edges = np.histogram(v, bins=_HISTOGRAM_BINS)
+    except ValueError:
+        # A spread too small for distinct bin edges (values equal to within a few ulps):
+        # one bin holds them all.
+        counts, edges = np.array([v.size]), np.array([float(v.min()), float(v.max())])
     out["histogram"] = {"edges": [float(e) for e in edges], "counts": [int(c) for c in counts]}
     return out
 
@@ -172,7 +177,7 @@ def summarize(plan: SweepPlan, table: pa.Table) -> dict[str, Any]:
         if m is not None:
             with np.errstate(invalid="ignore"):
                 entry["below_margin"] = int((cols[f"clearance.{g}.min_m"] < m).sum())
-    counts = {s: int((status == s).sum()) for s in ("ok", "diverged", "invalid")}
+    counts = {s: int((status == s).sum()) for s in ("ok", "diverged", "failed", "invalid")}
     return {
         "schema": "auvsim.sweep-summary/1",
         "sweep": plan.describe(),
