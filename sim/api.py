@@ -45,7 +45,7 @@ from sim.run.scenario import (
 from sim.run.scenario import load_scenario as _load_scenario_file
 from sim.run.setup import scene_for_export
 from sim.run.warnings import run_warnings
-from sim.study.executors import check_chunk_size, make_executor
+from sim.study.executors import DaskTLS, check_chunk_size, make_executor
 from sim.study.sweep.drive import run_sweep
 from sim.study.sweep.plan import SweepPlan, plan_sweep
 from sim.study.sweep.spec import load_sweep
@@ -189,6 +189,7 @@ def sweep(
     workers: int | None = None,
     dask: str | None = None,
     dask_timeout_s: float = 10.0,
+    dask_tls: DaskTLS | None = None,
     chunk_size: int | None = None,
     resume: bool = False,
     as_numpy: bool = False,
@@ -200,7 +201,9 @@ def sweep(
     With `out`, also writes results.parquet, summary.json, the figures and the worst cases
     there, keeping each finished chunk so that `resume=True` finishes an interrupted sweep.
     `workers` local processes (default: every core; 1 runs in this process), or `dask` the
-    address of a `distributed` scheduler. `progress(done, total)` after each chunk."""
+    address of a `distributed` scheduler (`dask_tls`: the certificates for a `tls://` one; the
+    cluster must be trusted: rows come back through Dask's serialization). `progress(done,
+    total)` after each chunk."""
     if resume and out is None:
         raise InputError(None, "--resume", "needs the output directory (--out) to resume")
     store = None if out is None else SweepDir(out)
@@ -208,7 +211,9 @@ def sweep(
         store.check()  # before any work: a bad --out costs nothing
     plan = sweep_plan(sweep_file)
     check_chunk_size(chunk_size)
-    executor = make_executor(workers=workers, dask=dask, dask_timeout_s=dask_timeout_s)
+    executor = make_executor(
+        workers=workers, dask=dask, dask_timeout_s=dask_timeout_s, dask_tls=dask_tls
+    )
     try:
         table, _ = run_sweep(
             plan,

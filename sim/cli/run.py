@@ -78,6 +78,8 @@ def _run(args: argparse.Namespace) -> int:
     if result.designs:
         made = ", ".join(f"{p.kind} {p.source} ({p.digest[:12]})" for p in result.designs)
         print(f"  designs: {made}")
+    for note in scenario.dropped:
+        print(f"  left out: {note}")
     for chk in result.paper_checks or []:
         print(f"  {describe(chk)}")
     warnings = run_warnings(result)

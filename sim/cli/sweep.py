@@ -17,8 +17,10 @@ from pathlib import Path
 
 from sim.api import sweep
 from sim.cli.base import EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, Command, Terminated, writing
+from sim.errors import InputError
 from sim.outputs.files import default_out_dir
 from sim.outputs.sweep_files import SUMMARY_NAME
+from sim.study.executors import DaskTLS
 from sim.study.sweep.drive import SweepInterrupted
 from sim.study.sweep.spec import load_sweep
 
@@ -40,6 +42,18 @@ def _args(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds to wait for the scheduler to answer (default 10)",
     )
+    for name, what in (
+        ("ca", "the certificate authority that signed the cluster's certificates"),
+        ("cert", "this client's certificate"),
+        ("key", "this client's private key (if not in the certificate file)"),
+    ):
+        p.add_argument(
+            f"--dask-tls-{name}",
+            type=Path,
+            default=None,
+            metavar="FILE.pem",
+            help=f"for a tls:// scheduler: {what}",
+        )
     p.add_argument(
         "--chunk-size", type=int, default=None, metavar="N", help="runs per batch (default: auto)"
     )
@@ -95,6 +109,15 @@ def _report(summary: dict) -> None:
         print(f"  worst of {', '.join(w['checks'])}: run {w['run']}: {w['command']}")
 
 
+def _tls(args: argparse.Namespace) -> DaskTLS | None:
+    files = (args.dask_tls_ca, args.dask_tls_cert, args.dask_tls_key)
+    if all(f is None for f in files):
+        return None
+    if args.dask_tls_ca is None or args.dask_tls_cert is None:
+        raise InputError(None, "--dask-tls-ca", "TLS needs --dask-tls-ca and --dask-tls-cert")
+    return DaskTLS(args.dask_tls_ca, args.dask_tls_cert, args.dask_tls_key)
+
+
 def _sweep(args: argparse.Namespace) -> int:
     spec = load_sweep(args.sweep)
     out = args.out if args.out is not None else default_out_dir(spec.name, spec.path)
@@ -106,6 +129,7 @@ def _sweep(args: argparse.Namespace) -> int:
                 workers=args.workers,
                 dask=args.dask,
                 dask_timeout_s=args.dask_timeout,
+                dask_tls=_tls(args),
                 chunk_size=args.chunk_size,
                 resume=args.resume,
                 progress=progress_printer(),

@@ -34,6 +34,35 @@ RANGES: dict[str, tuple[float, float, str]] = {
 }
 
 
+# Every other coefficient of the file (the hydrodynamic derivatives, the thrust polynomial,
+# offsets, products of inertia, the rotor lag) lies within +-MAX_COEFFICIENT: far beyond any
+# vehicle's, and far enough inside float64 that the force law's products cannot overflow.
+MAX_COEFFICIENT = 1.0e9
+RANGES["coefficient"] = (-MAX_COEFFICIENT, MAX_COEFFICIENT, "1 (in the file's units)")
+
+# The range of every number of the sections the force law reads, by `section.key`: the one
+# table of the coefficients' limits. The schema below applies them (a test holds each field
+# to its entry); the native plugin checks the same at load, from a header generated from this
+# table (sim/world/native/limits.h, `python -m sim.world.plugin`).
+_SECTION_LIMITS = {
+    "constants": {"rho": "rho", "g": "g", "l": "l"},
+    "rigid_body": {
+        "m": "m",
+        "I_x": "inertia",
+        "I_y": "inertia",
+        "I_z": "inertia",
+        "B_over_W": "B_over_W",
+    },
+    "thrust": {"u0": "u0", "n0": "n", "n_min": "n", "n_max": "n", "u_low": "u_low"},
+}
+
+
+def limit_of(section: str, key: str) -> tuple[float, float]:
+    """[lo, hi] of the coefficient `section.key` (RANGES, else +-MAX_COEFFICIENT)."""
+    lo, hi, _ = RANGES[_SECTION_LIMITS.get(section, {}).get(key, "coefficient")]
+    return lo, hi
+
+
 def _within(name: str) -> AfterValidator:
     lo, hi, unit = RANGES[name]
     return within(lo, hi, f"{unit}, a physically sensible range")
@@ -45,6 +74,7 @@ def _must_be_positive(value: float) -> float:
     return value
 
 
+Coefficient = Annotated[Number, _within("coefficient")]
 Density = Annotated[Number, _within("rho")]
 Gravity = Annotated[Number, _within("g")]
 Length = Annotated[Number, _within("l")]
@@ -71,15 +101,15 @@ class RigidBody(_Section):
     I_x: Inertia
     I_y: Inertia
     I_z: Inertia
-    I_xy: Number
-    I_yz: Number
-    I_xz: Number
-    x_G: Number
-    y_G: Number
-    z_G: Number
-    x_B: Number
-    y_B: Number
-    z_B: Number
+    I_xy: Coefficient
+    I_yz: Coefficient
+    I_xz: Coefficient
+    x_G: Coefficient
+    y_G: Coefficient
+    z_G: Coefficient
+    x_B: Coefficient
+    y_B: Coefficient
+    z_B: Coefficient
     B_over_W: Ratio
 
     def inertia_tensor(self) -> np.ndarray:
@@ -120,72 +150,72 @@ class RigidBody(_Section):
 
 
 class AddedMass(_Section):
-    X_udot: Number
-    Y_vdot: Number
-    Y_rdot: Number
-    Y_pdot: Number
-    Z_wdot: Number
-    Z_qdot: Number
-    K_vdot: Number
-    K_pdot: Number
-    K_rdot: Number
-    M_wdot: Number
-    M_qdot: Number
-    N_vdot: Number
-    N_pdot: Number
-    N_rdot: Number
+    X_udot: Coefficient
+    Y_vdot: Coefficient
+    Y_rdot: Coefficient
+    Y_pdot: Coefficient
+    Z_wdot: Coefficient
+    Z_qdot: Coefficient
+    K_vdot: Coefficient
+    K_pdot: Coefficient
+    K_rdot: Coefficient
+    M_wdot: Coefficient
+    M_qdot: Coefficient
+    N_vdot: Coefficient
+    N_pdot: Coefficient
+    N_rdot: Coefficient
 
 
 class Damping(_Section):
-    X_vv: Number
-    X_ww: Number
-    X_qq: Number
-    X_rr: Number
-    Y_v: Number
-    Y_vav: Number
-    Y_r: Number
-    Y_rar: Number
-    Z_vv: Number
-    Z_w: Number
-    Z_waw: Number
-    Z_q: Number
-    Z_qaq: Number
-    K_v: Number
-    K_r: Number
-    K_rar: Number
-    K_p: Number
-    M_vv: Number
-    M_w: Number
-    M_waw: Number
-    M_q: Number
-    M_qaq: Number
-    N_v: Number
-    N_vav: Number
-    N_r: Number
-    N_rar: Number
+    X_vv: Coefficient
+    X_ww: Coefficient
+    X_qq: Coefficient
+    X_rr: Coefficient
+    Y_v: Coefficient
+    Y_vav: Coefficient
+    Y_r: Coefficient
+    Y_rar: Coefficient
+    Z_vv: Coefficient
+    Z_w: Coefficient
+    Z_waw: Coefficient
+    Z_q: Coefficient
+    Z_qaq: Coefficient
+    K_v: Coefficient
+    K_r: Coefficient
+    K_rar: Coefficient
+    K_p: Coefficient
+    M_vv: Coefficient
+    M_w: Coefficient
+    M_waw: Coefficient
+    M_q: Coefficient
+    M_qaq: Coefficient
+    N_v: Coefficient
+    N_vav: Coefficient
+    N_r: Coefficient
+    N_rar: Coefficient
 
 
 class Thrust(_Section):
     u0: Speed
     n0: PositivePropellerSpeed
-    a_X: Number
-    b_X: Number
-    c_X: Number
-    d_X: Number
-    a_M: Number
-    b_M: Number
-    c_M: Number
-    d_M: Number
-    a_N: Number
-    b_N: Number
-    c_N: Number
-    d_N: Number
+    a_X: Coefficient
+    b_X: Coefficient
+    c_X: Coefficient
+    d_X: Coefficient
+    a_M: Coefficient
+    b_M: Coefficient
+    c_M: Coefficient
+    d_M: Coefficient
+    a_N: Coefficient
+    b_N: Coefficient
+    c_N: Coefficient
+    d_N: Coefficient
     sign_M: tuple[Sign, Sign, Sign, Sign]
     sign_N: tuple[Sign, Sign, Sign, Sign]
     n_min: PropellerSpeed
     n_max: PositivePropellerSpeed
     u_low: Annotated[Number, _within("u_low")]
-    rotor_tau: Number
+    rotor_tau: Coefficient
 
     @model_validator(mode="after")
     def _limits(self) -> Thrust:

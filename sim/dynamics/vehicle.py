@@ -68,18 +68,35 @@ def load_vehicle(
         )
 
     params, provenance = load(True)
-    problem = _mass_matrix_problem(params)
+    problem = physical_problem(params)
     if problem is not None:
-        if overrides and _mass_matrix_problem(load(False)[0]) is None:
+        if overrides and physical_problem(load(False)[0]) is None:
             raise InputError(overrides_source or path, overrides_prefix, problem)
         raise InputError(path, "added_mass", problem)
     return Vehicle(params=params, provenance=provenance, path=path)
 
 
-def _mass_matrix_problem(params: VehicleParams) -> str | None:
-    """Why M = M_RB + M_A cannot be used, or None."""
+def physical_problem(params: VehicleParams) -> str | None:
+    """Why the coefficients describe no vehicle, or None: the one physical-validity check of
+    the assembled inertia (the schema checks each value's range). M = M_RB + M_A must be
+    positive definite, as every body's kinetic energy 1/2 nu^T M nu is positive (its
+    symmetric part, since the measured M_A is not symmetric), and well conditioned.
+
+    Scenarios, their overrides and perturbations (`load_vehicle`) and every run of a sweep
+    are held to it; the native plugin checks the same at load (a Cholesky factorisation of
+    M's symmetric part, sim/world/native/config.c), and a test holds the two together."""
     M = mass_matrix(params)
-    cond = np.linalg.cond(M) if np.all(np.isfinite(M)) else math.inf
+    if not np.all(np.isfinite(M)):
+        return "the inertia matrix M = M_RB + M_A is not finite"
+    lowest = float(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
+    if not lowest > 0.0:
+        return (
+            f"the inertia matrix M = M_RB + M_A is not positive definite (the smallest "
+            f"eigenvalue of its symmetric part is {lowest:.4g}): a kinetic energy "
+            f"1/2 nu^T M nu would be negative; an added-mass coefficient has the wrong sign "
+            f"or size"
+        )
+    cond = np.linalg.cond(M)
     if not math.isfinite(cond) or cond > _MAX_CONDITION:
         return f"the inertia matrix M = M_RB + M_A is not invertible (condition number {cond:.3g})"
     return None

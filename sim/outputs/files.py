@@ -199,6 +199,7 @@ def summary(result: RunResult) -> dict[str, Any]:
             "name": result.scenario.name,
             "file": result.scenario.path,
             "content": result.scenario.raw,
+            **({"left_out": list(result.scenario.dropped)} if result.scenario.dropped else {}),
         },
         "status": result.status,
         "partial": result.partial,

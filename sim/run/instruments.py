@@ -41,7 +41,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError
 
 from sim.errors import InputError
-from sim.tomlfile import input_error_from, load_entries_file
+from sim.tomlfile import input_error_from, load_entries_file, within
 
 # The readings, one column each, in this order (SI units, rad; body frame FRD, depth down).
 CHANNELS = (
@@ -78,8 +78,21 @@ _DRAWS = 2 * N_CHANNELS + 1
 # The instruments' stream of a vehicle's seed (other random streams take other keys).
 _STREAM_KEY = 1
 
-NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False, strict=True)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False, strict=True)]
+# The largest instrument value accepted (a noise, a bias, a quantum in SI units, a rate in Hz):
+# far beyond any instrument's, and small enough that the filter design's squares and products
+# of them stay far inside float64 (a noise of 1e300 overflows its covariance).
+MAX_INSTRUMENT_VALUE = 1.0e6
+_BOUND = "(MAX_INSTRUMENT_VALUE: far beyond any instrument's)"
+NonNeg = Annotated[
+    float,
+    Field(ge=0.0, allow_inf_nan=False, strict=True),
+    within(0.0, MAX_INSTRUMENT_VALUE, _BOUND),
+]
+Positive = Annotated[
+    float,
+    Field(gt=0.0, allow_inf_nan=False, strict=True),
+    within(0.0, MAX_INSTRUMENT_VALUE, _BOUND),
+]
 
 
 # --- parameters (models/sensors.toml) --------------------------------------------------------

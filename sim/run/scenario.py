@@ -490,6 +490,8 @@ class Scenario(_Table):
     path: str = ""
     raw: dict[str, Any] = {}
     bases: list[str] = []
+    # What it inherits but leaves out: its base's statements and commands past its own end.
+    dropped: list[str] = []
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
     _basin: Tank | None = PrivateAttr(default=None)
@@ -585,6 +587,13 @@ def _check_faults(sc: Scenario, path: Path) -> None:
         key = f"faults[{i}]"
         if f.t_s > sc.run.duration_s + _TIME_SLACK_S:
             raise InputError(path, f"{key}.t_s", "is after the run ends")
+        if f.t_s + f.detection_delay_s > sc.run.duration_s + _TIME_SLACK_S:
+            raise InputError(
+                path,
+                f"{key}.detection_delay_s",
+                f"the fault would be detected at {f.t_s + f.detection_delay_s:g} s, after "
+                f"the run ends at {sc.run.duration_s:g} s",
+            )
         _check_on_grid(f.t_s, sc.run.control_dt_s, path, f"{key}.t_s", "run.control_dt_s")
         _check_on_grid(
             f.t_s + f.detection_delay_s,
@@ -761,7 +770,14 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
     """The scenario with `overrides` merged into its tables as a scenario that `extends` it
     would merge them (tables key by key; any other value replaced), validated again."""
     content = deep_merge(standalone_content(scenario), dict(overrides))
-    return parse_scenario(content, scenario.path)
+    # As a variant file: what it inherits past a shortened run's end is left out.
+    content, dropped = _drop_inherited_after_end(dict(overrides), content, scenario.path)
+    path = Path(scenario.path)
+    try:
+        check_depth(content, path)
+        return _parse(content, path, (path.resolve(),), (*scenario.dropped, *dropped))
+    except RecursionError:
+        raise InputError(path, None, "nested too deeply") from None
 
 
 def _with_base(
@@ -794,21 +810,82 @@ def _with_base(
     return {**deep_merge(base_raw, over), "extends": ext}, [str(base_path), *base.bases]
 
 
-def _parse(data: Any, path: Path, chain: tuple[Path, ...]) -> Scenario:
+def _parse(
+    data: Any, path: Path, chain: tuple[Path, ...], dropped: tuple[str, ...] = ()
+) -> Scenario:
     if not isinstance(data, dict):
         raise InputError(path, None, "a scenario must be a TOML table")
-    for reserved in ("path", "raw", "bases"):
+    for reserved in ("path", "raw", "bases", "dropped"):
         if reserved in data:
             raise InputError(path, reserved, "unknown key")
     if not all(isinstance(k, str) for k in data):
         raise InputError(path, None, "keys must be strings")
     merged, bases = _with_base(data, path, chain)
+    left_out = list(dropped)
+    if bases:
+        merged, more = _drop_inherited_after_end(data, merged, bases[0])
+        left_out += more
     try:
-        sc = Scenario.model_validate({**merged, "path": str(path), "raw": merged, "bases": bases})
+        sc = Scenario.model_validate(
+            {**merged, "path": str(path), "raw": merged, "bases": bases, "dropped": left_out}
+        )
     except ValidationError as exc:
         raise input_error_from(exc, path) from None
     _cross_checks(sc, path)
     return sc
+
+
+def _drop_inherited_after_end(
+    data: dict[str, Any], merged: dict[str, Any], base: str
+) -> tuple[dict[str, Any], list[str]]:
+    """A variant that shortens its base's run keeps what still fits: the `[[paper_checks]]`
+    and `[[commands]]` it inherits (its own file does not give them) that lie after its end,
+    and an inherited surface margin that would apply only after it, are left out, each named
+    in the list returned. What the variant's own file gives after its end stays an error
+    (`_cross_checks`)."""
+    run = merged.get("run")
+    duration = run.get("duration_s") if isinstance(run, dict) else None
+    if not isinstance(duration, int | float) or isinstance(duration, bool):
+        return merged, []
+    end = float(duration) + _TIME_SLACK_S
+    where = Path(base).name
+    out, dropped = dict(merged), []
+    checks = merged.get("paper_checks")
+    if "paper_checks" not in data and isinstance(checks, list):
+        keep = []
+        for chk in checks:
+            times = []
+            if isinstance(chk, dict):
+                times = [t for t in (*(chk.get("window_s") or ()), chk.get("t_s")) if t is not None]
+            if any(isinstance(t, int | float) and t > end for t in times):
+                dropped.append(
+                    f"paper check {chk.get('id')!r} (from {where}): it looks past the run's "
+                    f"end at {duration:g} s"
+                )
+            else:
+                keep.append(chk)
+        out["paper_checks"] = keep
+    commands = merged.get("commands")
+    if "commands" not in data and isinstance(commands, list):
+        keep = []
+        for i, cmd in enumerate(commands):
+            t = cmd.get("t_s") if isinstance(cmd, dict) else None
+            if i and isinstance(t, int | float) and t > end:
+                dropped.append(f"commands[{i}] (from {where}) at t = {t:g} s: after the run's end")
+            else:
+                keep.append(cmd)
+        out["commands"] = keep
+    checks = merged.get("checks")
+    own = data.get("checks") if isinstance(data.get("checks"), dict) else {}
+    start = checks.get("surface_from_s") if isinstance(checks, dict) else None
+    if isinstance(start, int | float) and start > end and "surface_from_s" not in own:
+        out["checks"] = {
+            k: v for k, v in checks.items() if k not in ("surface_m", "surface_from_s")
+        }
+        dropped.append(
+            f"checks.surface_m (from {where}): it applies from {start:g} s, after the run's end"
+        )
+    return out, dropped
 
 
 def parse_scenario(data: dict[str, Any], path: str | Path) -> Scenario:

@@ -13,12 +13,20 @@ it, on the number of workers or on the chunk size (rows are sorted by run index)
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import multiprocessing
 import os
+import re
 import signal
-from collections.abc import Callable, Sequence
+import sys
+import threading
+import types
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 from sim.errors import InputError, one_line
@@ -27,6 +35,8 @@ from sim.study.sweep.plan import SweepPlan
 from sim.world.plant import BATCH_THREADS_ENV
 
 OnResult = Callable[[int, Any], None]
+# How much longer than its own timeout a Dask client may take to connect before it is given up.
+_CONNECT_SLACK_S = 2.0
 # Chunks per parallel slot by default: enough to balance uneven runs, few enough to batch.
 _CHUNKS_PER_SLOT = 4
 _MAX_DEFAULT_CHUNK = 64
@@ -62,6 +72,22 @@ def _worker_init(threads: int) -> None:
     os.environ[BATCH_THREADS_ENV] = str(threads)
 
 
+@contextlib.contextmanager
+def _workers_skip_the_main_module() -> Iterator[None]:
+    """Worker processes are spawned, and spawn runs the parent's main module again in each
+    worker (to find what the tasks name there): a plain script that calls `sim.sweep()`
+    without `if __name__ == "__main__":` would sweep again in every worker. The tasks name
+    only the package's own functions, so while the workers start, the parent's main module
+    is a blank one that spawn has nothing to run from."""
+    main = sys.modules.get("__main__")
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        yield
+    finally:
+        if main is not None:
+            sys.modules["__main__"] = main
+
+
 class LocalProcesses:
     """The chunks over `workers` spawned processes of this machine."""
 
@@ -81,7 +107,8 @@ class LocalProcesses:
         )
         futures = {}
         try:
-            futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
+            with _workers_skip_the_main_module():
+                futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
             for fut in as_completed(futures):
                 on_result(futures[fut], fut.result())
         except BaseException:
@@ -98,25 +125,123 @@ class LocalProcesses:
         pass
 
 
-class DaskExecutor:
-    """The chunks as tasks on an existing Dask `distributed` scheduler."""
+# A scheduler address: [scheme://]host:port (the host a name, an IPv4 or a bracketed IPv6).
+_ADDRESS = re.compile(r"^(?:(tcp|tls|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
 
-    def __init__(self, address: str, *, timeout_s: float = 10.0) -> None:
+
+@dataclass(frozen=True)
+class DaskTLS:
+    """The client's side of a TLS connection to the scheduler (`tls://`): the certificate
+    authority that signed the cluster's certificates, and this client's certificate and key
+    (PEM files), as `distributed.Security` takes them."""
+
+    ca_file: Path
+    cert_file: Path
+    key_file: Path | None = None
+
+    def check(self) -> None:
+        for option, path in (
+            ("--dask-tls-ca", self.ca_file),
+            ("--dask-tls-cert", self.cert_file),
+            ("--dask-tls-key", self.key_file),
+        ):
+            if path is not None and not Path(path).is_file():
+                raise InputError(path, option, "no such file")
+
+
+def _check_address(address: str, tls: DaskTLS | None) -> None:
+    m = _ADDRESS.match(address)
+    if m is None:
+        raise InputError(
+            None,
+            "--dask",
+            f"{address!r} is not a scheduler address: give host:port or "
+            "tcp://host:port (tls://host:port with the --dask-tls-* files)",
+        )
+    if not 0 < int(m.group(3)) < 65536:
+        raise InputError(None, "--dask", f"{address!r}: the port must be 1..65535")
+    if m.group(1) == "tls" and tls is None:
+        raise InputError(
+            None,
+            "--dask",
+            f"{address!r} is a TLS address: give the certificate authority and this "
+            "client's certificate and key (--dask-tls-ca, --dask-tls-cert, --dask-tls-key)",
+        )
+
+
+@contextlib.contextmanager
+def _quiet_client_teardown() -> Iterator[None]:
+    """A Client whose connection failed closes itself when it is collected and prints what
+    went wrong then; the clean error has been said already: keep that quiet."""
+    previous = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        obj = getattr(unraisable, "object", None)
+        if "distributed" not in getattr(obj, "__module__", "") and "Client" not in repr(obj):
+            previous(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        gc.collect()
+        sys.unraisablehook = previous
+
+
+class DaskExecutor:
+    """The chunks as tasks on an existing Dask `distributed` scheduler.
+
+    The cluster must be one you trust: the chunks go to it and their rows come back through
+    Dask's serialization (pickle), which runs whatever the other side sends. `tls` gives the
+    certificates for a `tls://` scheduler."""
+
+    def __init__(
+        self, address: str, *, timeout_s: float = 10.0, tls: DaskTLS | None = None
+    ) -> None:
+        _check_address(address, tls)
+        if tls is not None:
+            tls.check()
         try:
-            from distributed import Client
+            from distributed import Client, Security
         except ImportError:
             raise InputError(
                 None, "--dask", "needs the 'distributed' package: pip install 'auvsim[cluster]'"
             ) from None
-        try:
-            self.client = Client(address, timeout=timeout_s, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(
-                None,
-                "--dask",
-                f"no Dask scheduler answered at {address!r} within {timeout_s:g} s "
-                f"({one_line(exc)})",
-            ) from None
+        security = None
+        if tls is not None:
+            security = Security(
+                tls_ca_file=str(tls.ca_file),
+                tls_client_cert=str(tls.cert_file),
+                tls_client_key=None if tls.key_file is None else str(tls.key_file),
+                require_encryption=True,
+            )
+        # The client is made on a thread of its own: a server at the address that is not a
+        # Dask scheduler accepts the connection and never answers, and Client's own timeout
+        # does not cover that wait.
+        made: dict[str, Any] = {}
+
+        def connect() -> None:
+            try:
+                made["client"] = Client(
+                    address, timeout=timeout_s, set_as_default=False, security=security
+                )
+            except BaseException as exc:  # reported by the caller, on its thread
+                made["error"] = exc
+
+        with _quiet_client_teardown():
+            thread = threading.Thread(target=connect, name="dask-connect", daemon=True)
+            thread.start()
+            thread.join(timeout_s + _CONNECT_SLACK_S)
+            error = made.pop("error", None)
+            if thread.is_alive() or error is not None or "client" not in made:
+                why = "no answer" if error is None else one_line(error)
+                made.clear()
+                raise InputError(
+                    None,
+                    "--dask",
+                    f"no Dask scheduler answered at {address!r} within {timeout_s:g} s ({why})",
+                )
+        self.client = made["client"]
         self.slots = max(1, sum(self.client.nthreads().values()))
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any], on_result: OnResult) -> None:
@@ -136,7 +261,11 @@ class DaskExecutor:
 
 
 def make_executor(
-    *, workers: int | None = None, dask: str | None = None, dask_timeout_s: float = 10.0
+    *,
+    workers: int | None = None,
+    dask: str | None = None,
+    dask_timeout_s: float = 10.0,
+    dask_tls: DaskTLS | None = None,
 ) -> Executor:
     """Dask when an address is given; else `workers` local processes (default: every core),
     in this process for one."""
@@ -145,9 +274,9 @@ def make_executor(
     if dask is not None:
         if workers is not None:
             raise InputError(None, "--workers", "the Dask cluster has its own workers")
-        if not dask_timeout_s > 0:
+        if not (math.isfinite(dask_timeout_s) and dask_timeout_s > 0):
             raise InputError(None, "--dask-timeout", f"must be > 0 s, got {dask_timeout_s}")
-        return DaskExecutor(dask, timeout_s=dask_timeout_s)
+        return DaskExecutor(dask, timeout_s=dask_timeout_s, tls=dask_tls)
     n = workers if workers is not None else (os.cpu_count() or 1)
     return InProcess() if n == 1 else LocalProcesses(n)
 

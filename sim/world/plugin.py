@@ -43,9 +43,11 @@ import numpy as np
 
 from sim.dynamics.current import INPUT_SIZE, Profile
 from sim.dynamics.hydro import Terms
-from sim.dynamics.params import VehicleParams
+from sim.dynamics.params import VehicleParams, limit_of
 from sim.dynamics.surface import Capsule, HullQuadrature, load_surface_params
+from sim.dynamics.vehicle import load_vehicle
 from sim.errors import InputError
+from sim.paths import MODELS_DIR
 from sim.world.tank import make_tank
 from sim.world.vehicle_model import (
     BODY,
@@ -105,6 +107,7 @@ def _userdata_slices() -> dict[str, slice]:
 USERDATA: dict[str, slice] = _userdata_slices()
 USERDATA_SIZE = sum(size for _, size, _ in USERDATA_SLOTS)
 USERDATA_HEADER = Path(__file__).resolve().parent / "native" / "userdata.h"
+LIMITS_HEADER = Path(__file__).resolve().parent / "native" / "limits.h"
 
 _LAW_TEXT = "auvsim.surface.emergence.law"
 _VEHICLE_SECTIONS = ("constants", "rigid_body", "added_mass", "damping", "thrust")
@@ -340,6 +343,39 @@ def userdata_header() -> str:
     return "\n".join(lines) + "\n"
 
 
+def limits_header() -> str:
+    """The C header of every coefficient's range (`sim.dynamics.params.limit_of`, the one
+    table of them): the content of sim/world/native/limits.h, which the plugin's load checks
+    against (config.c). Each bound is written as the shortest decimal that reads back as the
+    same double."""
+    lines = [
+        "// The range [lo, hi] of every coefficient the plugin reads, as the vehicle file's",
+        "// schema has it. Generated from sim/dynamics/params.py::limit_of by",
+        "// `python -m sim.world.plugin`: do not edit (a test holds it to the Python table).",
+        "",
+        "#ifndef AUVSIM_LIMITS_H_",
+        "#define AUVSIM_LIMITS_H_",
+        "",
+        '// X("auvsim.<section>.<key>", lo, hi) for each scalar coefficient.',
+        "#define AUVSIM_LIMITS(X) \\",
+    ]
+    for section in _VEHICLE_SECTIONS:
+        model = type(getattr(_default_params(), section))
+        for key, info in model.model_fields.items():
+            if info.annotation not in (float,) and "float" not in str(info.annotation):
+                continue  # the signs (tuples of +-1) are checked on their own
+            lo, hi = limit_of(section, key)
+            lines.append(f'  X("{PREFIX}{section}.{key}", {lo!r}, {hi!r}) \\')
+    lines[-1] = lines[-1].removesuffix(" \\")
+    lines += ["", "#endif  // AUVSIM_LIMITS_H_"]
+    return "\n".join(lines) + "\n"
+
+
+@functools.cache
+def _default_params() -> VehicleParams:
+    return load_vehicle(MODELS_DIR / "dusauv.toml").params
+
+
 def to_xml(spec: mujoco.MjSpec) -> str:
     """`spec.to_xml()` with the plugin's numerics at full precision.
 
@@ -384,4 +420,5 @@ def build_model(
 
 if __name__ == "__main__":
     USERDATA_HEADER.write_text(userdata_header(), encoding="utf-8")
-    print(USERDATA_HEADER)
+    LIMITS_HEADER.write_text(limits_header(), encoding="utf-8")
+    print(USERDATA_HEADER, LIMITS_HEADER)

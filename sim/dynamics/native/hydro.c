@@ -3,7 +3,7 @@
 //
 // nu = [u, v, w, p, q, r] (body FRD), R the body-to-NED rotation (row-major), n the four
 // propeller speeds. The arithmetic is written in the order Python evaluates it, so that the
-// two paths agree to rounding (tests/test_plugin.py holds them to 1e-10 over 60 s).
+// two paths agree to rounding (tests/world/test_plugin.py holds them to 1e-10 over 60 s).
 
 #include <math.h>
 
@@ -74,6 +74,23 @@ static void added_mass_matrix(Real M_A[36], const AddedMass* a, Real h, Real l3,
 
 // --- LU with partial pivoting: M is not symmetric (the paper's Y_rdot != N_vdot) ----------
 // Row-major 6 x 6, in place; the size is fixed so the compiler unrolls the loops.
+int auvsim_positive_definite(const Real M[36]) {
+  Real L[36];
+  for (int i = 0; i < 6; i++) {
+    for (int j = 0; j <= i; j++) {
+      Real sum = 0.5 * (M[6 * i + j] + M[6 * j + i]);
+      for (int k = 0; k < j; k++) sum -= L[6 * i + k] * L[6 * j + k];
+      if (i == j) {
+        if (!(sum > 0.0)) return 0;
+        L[6 * i + i] = sqrt(sum);
+      } else {
+        L[6 * i + j] = sum / L[6 * j + j];
+      }
+    }
+  }
+  return 1;
+}
+
 int auvsim_lu_factor(Real A[36], int piv[6]) {
   for (int k = 0; k < 6; k++) {
     int p = k;

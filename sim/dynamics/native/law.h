@@ -175,6 +175,9 @@ void auvsim_body_acceleration(Real nu_dot[6], const ForceLaw* law, const Real nu
                               const Real R[9], const Real n[AUVSIM_NTHRUSTER],
                               const Real* wrench, const Real* thrust_scale,
                               const Buoyancy* buoyancy, const Water* water);
+// 1 if the symmetric part (M + M^T) / 2 of a row-major 6 x 6 matrix is positive definite
+// (its Cholesky factorisation succeeds), else 0: sim/dynamics/vehicle.py::physical_problem.
+int auvsim_positive_definite(const Real M[36]);
 // LU with partial pivoting of a row-major 6 x 6 matrix (in place); 0 if singular.
 int auvsim_lu_factor(Real A[36], int piv[6]);
 void auvsim_lu_solve(Real x[6], const Real LU[36], const int piv[6], const Real b[6]);

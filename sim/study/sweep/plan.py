@@ -25,15 +25,18 @@ from typing import Any
 
 import numpy as np
 
+from sim.dynamics.params import VehicleParams
+from sim.dynamics.vehicle import physical_problem
 from sim.errors import InputError
 from sim.lazy import lazy_import
+from sim.run.perturbed import plant_scenario
 from sim.run.scenario import (
     PaperCheck,
     Scenario,
     load_scenario,
     standalone_content,
 )
-from sim.run.setup import margins_of
+from sim.run.setup import load_vehicle_for, margins_of
 from sim.run.user_controller import entry_digest
 from sim.study.sweep.axes import AxisPlan, resolve_axes
 from sim.study.sweep.chunks import Chunk, run_scenario_of
@@ -229,6 +232,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     if spec.sampling.run_seed == "per_run":
         inputs["input.run.seed"] = [run_seed(spec.sampling.seed, i) for i in range(len(unit))]
     plan = SweepPlan(spec, base, standalone_content(base), axes, unit, inputs)
+    nominal = load_vehicle_for(plant_scenario(base)).params
     for i in range(plan.n):  # every run must be a valid scenario before any runs
         try:
             plan.scenario(i)
@@ -236,4 +240,22 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
             raise InputError(
                 spec.path, exc.key, f"run {i} is not a valid scenario: {exc.detail}"
             ) from None
+        _check_physical(plan, i, nominal)
     return plan
+
+
+def _check_physical(plan: SweepPlan, i: int, nominal: VehicleParams) -> None:
+    """Run i's perturbed vehicle must be one (`physical_problem`: M positive definite); its
+    perturbations over the base's vehicle, applied as the run applies them."""
+    perturbations = plan.overrides(i).get("vehicle", {}).get("perturbations", {})
+    if not perturbations:
+        return
+    params = nominal
+    try:
+        for section, values in perturbations.items():
+            params = params.replace(section, **values)
+    except ValueError as exc:
+        raise InputError(plan.spec.path, "coefficients", f"run {i}: {exc}") from None
+    problem = physical_problem(params)
+    if problem is not None:
+        raise InputError(plan.spec.path, "coefficients", f"run {i}: {problem}")

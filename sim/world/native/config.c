@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "limits.h"
 #include "plugin.h"
 
 // Every fixed-size numeric: S(path) is one mjtNum at Numbers.path, named "auvsim." #path;
@@ -209,11 +210,22 @@ static int check_numerics(const mjModel* m, Instance* inst, char* error, int err
   return 1;
 }
 
-// Values that would make the law divide by zero or mean nothing (sim/dynamics/params.py and
-// sim/dynamics/surface.py validate the full ranges before Python writes the model).
+// Values that would make the law divide by zero or mean nothing: every coefficient within the
+// range the vehicle file's schema gives it (limits.h, generated from
+// sim/dynamics/params.py::limit_of), and M = M_RB + M_A positive definite
+// (sim/dynamics/vehicle.py::physical_problem). Python holds a scenario to the same rules
+// before it writes the model; these catch a hand-edited MJCF or a per-simulation value.
+#define AUVSIM_CHECK_LIMIT(name, lo, hi)                                              \
+  {                                                                                   \
+    const mjtNum v = *numeric(m, inst, name);                                         \
+    if (!(v >= (lo) && v <= (hi))) FAIL("numeric '%s' = %g is outside [%g, %g]", name, \
+                                        v, (mjtNum)(lo), (mjtNum)(hi));               \
+  }
+
 static int check_values(const mjModel* m, const Instance* inst, char* error, int error_sz) {
   Numbers c;
   auvsim_read_numbers(m, inst, &c);
+  AUVSIM_LIMITS(AUVSIM_CHECK_LIMIT)
   const struct {
     const char* name;
     mjtNum value;
@@ -286,6 +298,10 @@ static int check_values(const mjModel* m, const Instance* inst, char* error, int
   if (!auvsim_force_law(&law, &c)) {
     FAIL("the inertia matrix M = M_RB + M_A built from 'auvsim.rigid_body.*' and "
          "'auvsim.added_mass.*' is singular");
+  }
+  if (!auvsim_positive_definite(law.M)) {
+    FAIL("the inertia matrix M = M_RB + M_A built from 'auvsim.rigid_body.*' and "
+         "'auvsim.added_mass.*' is not positive definite (a kinetic energy would be negative)");
   }
   // Rotor lag is MuJoCo's actuator dynamics; rotor_tau must say the same as the actuators.
   for (int i = 0; i < AUVSIM_NTHRUSTER; i++) {
