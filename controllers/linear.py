@@ -51,7 +51,7 @@ def paper_model(params: VehicleParams, speed_mps: float, *, restoring: bool = Tr
     Z_dot = -U theta, theta_dot = q, psi_dot = r                                  (7)-(9)
 
     sM = (-1, -1, 1, 1) and sN = (1, -1, 1, -1) are Appendix A's signs. Eq. (5) prints l^3 on
-    M_qdot; READING.md's Gertler-Hagen powers give l^5, as in Appendix A's M."""
+    M_qdot; docs/paper.md's Gertler-Hagen powers give l^5, as in Appendix A's M."""
     if not speed_mps > 0:
         raise ValueError(f"`speed_mps` must be > 0; got {speed_mps}")
     c, rb, a, d, t = (

@@ -300,7 +300,7 @@ def generalized_force(
             F[3 + i] += g1[i] + g2[i]
 
     if t.damping:
-        # F_DL of Appendix A, each coefficient already times rho/2 l^k (READING.md), in the
+        # F_DL of Appendix A, each coefficient already times rho/2 l^k (docs/paper.md), in the
         # velocity relative to the water.
         u, v, w = ur, vr, wr
         c = law.dl

@@ -1,6 +1,6 @@
 """The inertia matrix of eq. (1), M = M_RB + M_A, assembled from named coefficients.
 
-The layout is the Appendix A matrix (Gertler-Hagen form, READING.md): body frame x forward,
+The layout is the Appendix A matrix (Gertler-Hagen form, docs/paper.md): body frame x forward,
 y starboard, z down; nu = [u, v, w, p, q, r]. The paper's M_A comes from PMM tests and is not
 symmetric (Y_rdot != N_vdot); M is solved at run time, never expanded by hand.
 """

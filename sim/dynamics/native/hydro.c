@@ -308,7 +308,7 @@ void auvsim_generalized_force(Real F[6], const ForceLaw* law, const Real nu[6],
   }
 
   if (law->damping) {
-    // F_DL of Appendix A, each coefficient already times rho/2 l^k (READING.md), in the
+    // F_DL of Appendix A, each coefficient already times rho/2 l^k (docs/paper.md), in the
     // velocity relative to the water.
     const Damping* c = &law->dl;
     const Real va = vr * fabs(vr), wa = wr * fabs(wr), qa = q * fabs(q), ra = r * fabs(r);
