@@ -363,10 +363,12 @@ def reading_std(model: InstrumentModel) -> np.ndarray:
     return np.sqrt(model.noise_std**2 + model.quantum**2 / 12.0)
 
 
-def fresh(model: InstrumentModel, t: float) -> np.ndarray:
-    """(N_CHANNELS,) bool: the sensor has a new update in (t - dt, t] (always at t = 0)."""
+def fresh(model: InstrumentModel, t: float | np.ndarray) -> np.ndarray:
+    """(N_CHANNELS,) bool: the sensor has a new update in (t - dt, t] (always at t = 0); for
+    times t (n,) of n vehicles, (n, N_CHANNELS)."""
     p = model.period_s
     safe = np.where(p > 0, p, 1.0)
+    t = np.asarray(t, dtype=float)[..., None] if np.ndim(t) else t
     now = np.floor((t + _TIME_SLACK_S) / safe)
     before = np.floor((t - model.dt + _TIME_SLACK_S) / safe)
     return (p == 0) | (now > before)
@@ -381,7 +383,7 @@ class InstrumentState:
     held: np.ndarray  # (N, N_CHANNELS) last readings (held between updates and in dropouts)
     dvl_lost: np.ndarray  # (N,) bool: the DVL has lost bottom lock
     draws: np.ndarray  # (N, chunk, _DRAWS) random numbers of the current chunk
-    cursor: int  # the next row of `draws`
+    cursor: np.ndarray  # (N,) int: each vehicle's next row of `draws`
     rng_states: tuple[dict, ...]  # one PCG64 state per vehicle, after its last chunk
     # (N, 3) the DVL's last water-track reading (held between pings and in dropouts, as the
     # bottom-track one), when `instruments_step` is given the velocity through the water.
@@ -427,9 +429,28 @@ def instruments_init(model: InstrumentModel, seeds: Sequence[int]) -> Instrument
         held=np.zeros((n, N_CHANNELS)),
         dvl_lost=np.zeros(n, dtype=bool),
         draws=draws,
-        cursor=0,
+        cursor=np.zeros(n, dtype=int),
         rng_states=rng_states,
     )
+
+
+def instruments_restart(
+    model: InstrumentModel, state: InstrumentState, which: np.ndarray, seeds: Sequence[int]
+) -> InstrumentState:
+    """`state` with the vehicles `which` (indices) started again from `seeds`, as
+    `instruments_init` starts them; the others go on as they were."""
+    fresh_state = instruments_init(model, seeds)
+    held_water = None if state.held_water is None else state.held_water.copy()
+    if held_water is not None:
+        held_water[which] = 0.0
+    bias, held, lost = state.bias.copy(), state.held.copy(), state.dvl_lost.copy()
+    draws, cursor = state.draws.copy(), state.cursor.copy()
+    rng = list(state.rng_states)
+    bias[which], held[which], lost[which] = fresh_state.bias, fresh_state.held, False
+    draws[which], cursor[which] = fresh_state.draws, 0
+    for j, i in enumerate(which):
+        rng[int(i)] = fresh_state.rng_states[j]
+    return InstrumentState(bias, held, lost, draws, cursor, tuple(rng), held_water)
 
 
 def _quantise(x: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -451,7 +472,8 @@ def instruments_step(
     ----------
     truth : (N, N_CHANNELS) the true values at the sensors at time `t` (see `CHANNELS`).
     state : the `InstrumentState` after the previous sample (or `instruments_init`).
-    t : the sample time (s), on the control grid k * model.dt, called once per sample in order.
+    t : the sample time (s), on the control grid k * model.dt, called once per sample in order;
+        or each vehicle's own time (n,), for vehicles whose runs started at other samples.
     water : (N, 3) the true velocity through the water at the DVL (body FRD, m/s), or None.
         The DVL's water-track reading is that velocity with the bottom-track reading's noise,
         quantisation, pings and dropouts (one instrument, two references): `new_state.
@@ -468,24 +490,42 @@ def instruments_step(
     if truth.shape != (n, N_CHANNELS):
         raise ValueError(f"`truth` must be ({n}, {N_CHANNELS}); got {truth.shape}")
     draws, cursor, rng_states = state.draws, state.cursor, state.rng_states
-    if cursor == draws.shape[1]:
-        draws, rng_states = _draw_chunk(rng_states)
-        cursor = 0
-    row = draws[:, cursor]
+    spent = cursor == draws.shape[1]
+    if spent.any():  # a vehicle's next chunk, from its own generator
+        draws, cursor, rng = draws.copy(), cursor.copy(), list(rng_states)
+        new, states = _draw_chunk([rng_states[i] for i in np.flatnonzero(spent)])
+        draws[spent], cursor[spent] = new, 0
+        for j, i in enumerate(np.flatnonzero(spent)):
+            rng[i] = states[j]
+        rng_states = tuple(rng)
+    row = draws[np.arange(n), cursor]
     noise, walk, uniform = row[:, :N_CHANNELS], row[:, N_CHANNELS:-1], row[:, -1]
 
     value = _quantise(truth + state.bias + model.noise_std * noise, model.quantum)
     value[:, _HEADING] = np.mod(value[:, _HEADING], 2.0 * math.pi)
 
     new = fresh(model, t)
-    dvl_ping = bool(new[_DVL][0])
     lost = state.dvl_lost
-    if dvl_ping and t > _TIME_SLACK_S:  # the chain starts in lock and steps at every ping
-        lost = np.where(lost, uniform >= model.dvl_exit_p, uniform < model.dvl_enter_p)
     w = model.dropouts_s
-    forced = bool(np.any((t >= w[:, 0] - _TIME_SLACK_S) & (t < w[:, 1] - _TIME_SLACK_S)))
-    valid = np.broadcast_to(new, (n, N_CHANNELS)).copy()
-    valid[:, _DVL] &= (~lost & (not forced))[:, None]
+    if np.ndim(t) == 0:
+        dvl_ping = bool(new[_DVL][0])
+        if dvl_ping and t > _TIME_SLACK_S:  # the chain starts in lock and steps at every ping
+            lost = np.where(lost, uniform >= model.dvl_exit_p, uniform < model.dvl_enter_p)
+        forced = bool(np.any((t >= w[:, 0] - _TIME_SLACK_S) & (t < w[:, 1] - _TIME_SLACK_S)))
+        valid = np.broadcast_to(new, (n, N_CHANNELS)).copy()
+        valid[:, _DVL] &= (~lost & (not forced))[:, None]
+    else:  # each vehicle at its own time (episodes that started apart)
+        t = np.asarray(t, dtype=float)
+        steps = new[:, _DVL][:, 0] & (t > _TIME_SLACK_S)
+        chain = np.where(lost, uniform >= model.dvl_exit_p, uniform < model.dvl_enter_p)
+        lost = np.where(steps, chain, lost)
+        forced = np.any(
+            (t[:, None] >= w[None, :, 0] - _TIME_SLACK_S)
+            & (t[:, None] < w[None, :, 1] - _TIME_SLACK_S),
+            axis=1,
+        )
+        valid = new.copy()
+        valid[:, _DVL] &= (~lost & ~forced)[:, None]
     readings = np.where(valid, value, state.held)
     held_water = state.held_water
     if water is not None:
