@@ -60,8 +60,10 @@ class Provenance:
     digest: str
 
     def as_json(self) -> dict[str, str]:
-        """The same whether computed or cached: what summary.json records."""
-        return {"kind": self.kind, "key": self.key, "sha256": self.digest}
+        """What summary.json records: the design's kind and the digest of its arrays, the
+        same whether it was computed or cached (and whatever the code version that keyed it,
+        as long as the arrays are the same)."""
+        return {"kind": self.kind, "sha256": self.digest}
 
 
 # Every design fetched in this process, in order (the runner reads its own designs' entries).

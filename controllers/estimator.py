@@ -264,6 +264,8 @@ class FilterGroup:
     x_hat: np.ndarray | None = None
     P: np.ndarray | None = None
     u_applied: np.ndarray | None = None
+    # (n,) bool: the rows that start again from their next readings (a restarted vehicle).
+    pending: np.ndarray | None = None
 
 
 @dataclass
@@ -286,8 +288,21 @@ class FilterBank:
                 f.x_hat, f.P = kalman_step(
                     f.filter, f.x_hat, f.P, y[i], valid[i], f.u_applied, speed_cmd[i]
                 )
+                if f.pending is not None and f.pending.any():
+                    x0, P0 = kalman_init(f.filter, y[i][f.pending])
+                    f.x_hat[f.pending], f.P[f.pending] = x0, P0
+                    f.pending = None
             out[i] = f.x_hat
         return out
+
+    def restart(self, which: np.ndarray) -> None:
+        """The vehicles `which` (indices) start their estimates again from their next
+        readings."""
+        chosen = set(int(w) for w in which)
+        for f in self.groups:
+            rows = np.array([int(i) in chosen for i in f.idx])
+            if rows.any():
+                f.pending = rows if f.pending is None else (f.pending | rows)
 
     def remember(self, ctrl: LQController, n_cmd: np.ndarray, speed_used: np.ndarray) -> None:
         """The u_T the saturated propeller commands apply, for each filter's next prediction."""

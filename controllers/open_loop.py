@@ -21,10 +21,9 @@ class OpenLoop:
     speeds: list[np.ndarray]
 
     def __call__(self, measurement: Measurement, command: Command) -> np.ndarray:
-        t = float(measurement.t[0])
         return np.array(
             [
-                s[int(np.searchsorted(ts, t + _TIME_SLACK_S, side="right")) - 1]
-                for ts, s in zip(self.times, self.speeds, strict=True)
+                s[int(np.searchsorted(ts, float(t) + _TIME_SLACK_S, side="right")) - 1]
+                for ts, s, t in zip(self.times, self.speeds, measurement.t, strict=True)
             ]
         )

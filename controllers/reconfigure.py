@@ -291,9 +291,10 @@ def plan_designs(schedule: FaultSchedule, *, n_min: float, n_max: float) -> Desi
     return DesignPlan(healths=tuple(healths), switch_s=switch_s, index=index)
 
 
-def design_index_at(plan: DesignPlan, t: float) -> np.ndarray:
-    """(N,) the design each vehicle runs at time t."""
-    k = (plan.switch_s <= t + 1e-9).sum(axis=1) - 1
+def design_index_at(plan: DesignPlan, t: float | np.ndarray) -> np.ndarray:
+    """(N,) the design each vehicle runs at time t (s; or each vehicle's own time, (N,))."""
+    when = t if np.ndim(t) == 0 else np.asarray(t)[:, None]
+    k = (plan.switch_s <= when + 1e-9).sum(axis=1) - 1
     return plan.index[np.arange(plan.index.shape[0]), k]
 
 

@@ -86,6 +86,23 @@ class LQServo:
             self.state = initial_state(n)
         self._logged = np.zeros((n, len(self.columns)))
 
+    def restart(self, which: np.ndarray) -> None:
+        """The vehicles `which` (indices) start again: integrators at 0, the nominal design,
+        the filter from the next readings, no events."""
+        self.integral[which] = 0.0
+        if self.state is not None:
+            integral, design, offset = (
+                self.state.integral.copy(),
+                self.state.design.copy(),
+                self.state.offset.copy(),
+            )
+            integral[which], design[which], offset[which] = 0.0, 0, 0.0
+            self.state = ControllerState(integral=integral, design=design, offset=offset)
+        if self.estimator is not None:
+            self.estimator.restart(which)
+        for i in which:
+            self.events[i] = []
+
     @property
     def columns(self) -> tuple[str, ...]:
         faults = FAULT_COLUMNS if self.log_faults else ()
@@ -111,7 +128,7 @@ class LQServo:
         if self.reconfiguration is None:
             out = lq_step(self.controller, seen, cmd, self.integral)
         else:
-            out, design = self._reconfigured(float(measurement.t[0]), seen, cmd)
+            out, design = self._reconfigured(measurement.t, seen, cmd)
         self.integral = out.integral
         values = [out.u_T]
         if self.log_faults:
@@ -124,10 +141,11 @@ class LQServo:
         return out.n_cmd
 
     def _reconfigured(
-        self, t: float, y: np.ndarray, cmd: np.ndarray
+        self, t: np.ndarray, y: np.ndarray, cmd: np.ndarray
     ) -> tuple[LQOutput, np.ndarray]:
-        """One sample of the reconfigurable LQ: switch design bumplessly where a detection
-        says so, then step. Returns the output and each vehicle's design (N, 1)."""
+        """One sample of the reconfigurable LQ at each vehicle's time t (N,): switch design
+        bumplessly where a detection says so, then step. Returns the output and each
+        vehicle's design (N, 1)."""
         r = self.reconfiguration
         assert r is not None and self.state is not None
         want = design_index_at(r.plan, t)
@@ -138,7 +156,7 @@ class LQServo:
                 d = int(want[i])
                 self.events[i].append(
                     Reconfigured(
-                        t_s=round(t, 9),
+                        t_s=round(float(t[i]), 9),
                         what=f"LQ design {d}: {describe(r.table.healths[d])}",
                         design=d,
                     )

@@ -236,8 +236,8 @@ def summary(result: RunResult) -> dict[str, Any]:
         sensors["units"] = entry_units(sensors["parameters_file"])
         out["sensors"] = sensors
     if result.designs:
-        # Each design's key and the digest of its arrays: the same whether it was computed or
-        # read from the cache (`auvsim run` prints which), so the bytes do not depend on it.
+        # Each design's digest: the same whether it was computed or read from the cache
+        # (`auvsim run` prints which), so the bytes do not depend on it.
         out["designs"] = [p.as_json() for p in result.designs]
     # No wall time: it would change the bytes of every run (`auvsim run` prints it).
     return out

@@ -64,6 +64,9 @@ class Control:
     designs: list[str] | None = None
     # Per vehicle, where each of its controller's designs came from.
     provenance: list[list[Provenance]] = field(default_factory=list)
+    # Start the vehicles `which` (indices) again: what the controller keeps of them goes
+    # back to its start (None: it keeps nothing, or it is not ours to restart).
+    restart: Callable[[np.ndarray], None] | None = None
 
 
 def load_controller_config(scenario: Scenario) -> LoadedLQConfig:
@@ -256,6 +259,7 @@ def _lq(
         kalman=records,
         designs=None if reconfiguration is None else reconfiguration.designs(),
         provenance=provenance,
+        restart=servo.restart,
     )
 
 

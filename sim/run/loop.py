@@ -32,7 +32,7 @@ from sim.dynamics.vehicle import Vehicle
 from sim.events import sorted_events
 from sim.run.control import Control, build_control
 from sim.run.paper_checks import evaluate_all
-from sim.run.parts.base import Part
+from sim.run.parts.base import Clock, Part
 from sim.run.parts.clearance import ClearancePart
 from sim.run.parts.commands import CommandsPart
 from sim.run.parts.faults import FaultPart, fault_schedule_for
@@ -141,8 +141,13 @@ class Loop:
         *,
         controller_vehicles: Sequence[Vehicle] | None = None,
         controller: Controller | None = None,
+        log: bool = True,
     ) -> None:
+        """`log`: keep every sample's row for `finish` (the runner); without, the loop keeps
+        only the sample at hand and runs on past the scenarios' end, its vehicles started
+        again by `restart` (a step-by-step environment)."""
         self.wall0 = time.perf_counter()
+        self.log = log
         self.given = list(scenarios)
         # [vehicle.perturbations] change the simulated vehicle only (sim/run/perturbed.py).
         self.scenarios = scenarios = [plant_scenario(sc) for sc in self.given]
@@ -173,14 +178,16 @@ class Loop:
         self.geometry = vehicle_geometry(model)
         closed = any(sc.controller is not None for sc in scenarios)
         plant = self.plant
-        self.clearance = ClearancePart(scenarios, self.tank, hull_capsule(model), plant)
+        self.clearance = ClearancePart(
+            scenarios, self.tank, hull_capsule(model), plant, keep_series=None if log else False
+        )
         self.commands = CommandsPart(scenarios) if closed else None
         self.faults = (
             None
             if faults is None
             else FaultPart(scenarios, faults, plant, designs=self.control.designs)
         )
-        self.water = WaterPart.build(scenarios, self.grid.control_dt_s, plant)
+        self.water = WaterPart.build(scenarios, self.grid.control_dt_s, plant, keep_history=log)
         kalman = self.control.kalman or [None] * N
         self.sensing = SensingPart(scenarios, kalman) if closed else None
         self.surface = SurfacePart(
@@ -202,10 +209,11 @@ class Loop:
         )
         self.meas = Measurement.empty(N)
         self.cmd = Command.empty(N)
-        rows = self.grid.samples + 1
+        rows = self.grid.samples + 1 if log else 1
         self._joints_q = np.zeros((N, rows, 7))
         self._joints_v = np.zeros((N, rows, 6))
         self._logged = np.zeros((N, rows, len(self.columns) - 13))
+        self.clock = Clock(N)
         self.active = np.ones(N, dtype=bool)
         self.nrows = np.zeros(N, dtype=int)
         self.steps_done = np.zeros(N, dtype=int)
@@ -216,13 +224,20 @@ class Loop:
         # The first command comes from the first measurement; without given initial
         # propeller speeds it is also the propellers' initial state (it matters with a lag).
         self._initial = np.array([sc.initial.n_rps is None for sc in scenarios])
+        self._first = np.ones(N, dtype=bool)  # at the first sample of their run
 
     @property
     def t(self) -> float:
-        """The time of the sample the loop is at (s)."""
+        """The time of the sample the loop is at (s), on its clock."""
         return self.k * self.grid.control_dt_s
 
-    def _measure(self, t: float) -> None:
+    @property
+    def run_time(self) -> float | np.ndarray:
+        """Each vehicle's time in its own run (s): the loop's time until a vehicle is
+        started again, then an (N,) array."""
+        return self.clock.run_time(self.t)
+
+    def _measure(self, t: float | np.ndarray) -> None:
         """The truth at the sensors into the measurement buffer, then what the parts make of
         it (the water-track truth, the instruments' readings)."""
         s = readings_from_sensordata(self.plant.sensordata(), self.sensors)
@@ -240,7 +255,7 @@ class Loop:
     def observe(self) -> tuple[Measurement, Command]:
         """The measurement and the command of the current sample (the loop's own buffers,
         overwritten at the next sample)."""
-        k, t = self.k, self.t
+        k, t = self.k, self.run_time
         for p in self.parts:
             p.begin(k, t)
         self._measure(t)
@@ -253,19 +268,21 @@ class Loop:
     def act(self, n_cmd: np.ndarray) -> None:
         """Hold the propeller commands n_cmd (N, 4) over this sample's physics steps, log the
         sample, and move to the next (or finish the run after the last)."""
-        k, t = self.k, self.t
+        k, t = self.k, self.run_time
         n = n_cmd
         for p in self.parts:
             n = p.actuate(k, t, n)
         plant = self.plant
         plant.set_commands(n)
-        if k == 0:
-            plant.set_propellers(n, self._initial)
+        if self._first.any():
+            plant.set_propellers(n, self._first & self._initial)
             plant.set_commands(n)
-        self._joints_q[:, k], self._joints_v[:, k] = plant.joint_state()
-        self._log(k)
+            self._first[:] = False
+        row = k if self.log else 0
+        self._joints_q[:, row], self._joints_v[:, row] = plant.joint_state()
+        self._log(row)
         self.nrows[self.active] = k + 1
-        if k == self.grid.samples:
+        if self.log and k == self.grid.samples:
             self.done = True
             return
         steps = plant.advance(self.grid.substeps, self.active)
@@ -289,6 +306,46 @@ class Loop:
         if self.sensing is not None and self.sensing.columns:
             row.append(self.sensing.log())
         self._logged[:, k] = np.concatenate(row, axis=1)
+
+    def restart(self, which: np.ndarray, seeds: np.ndarray | None = None) -> None:
+        """Start the vehicles `which` (indices) again from their scenario's beginning at this
+        sample: placed at their initial state, their commands, faults and margins' windows
+        from their time 0, their instruments (and the scenario's own controller) started
+        again, seeded by `seeds` (one run seed each; default: their scenarios' seeds). The
+        water goes on. Only a loop that does not log rows (`log=False`) restarts."""
+        if self.log:
+            raise ValueError("a loop that logs its rows runs each vehicle once: log=False")
+        which = np.asarray(which, dtype=int)
+        if seeds is None:
+            seeds = np.array([self.scenarios[i].run.seed for i in which], dtype=np.int64)
+        qpos = np.array([frames.qpos_from_eta(self.setups[i].eta0) for i in which])
+        R_mj = frames.rotation_mj_from_quat(qpos[:, 3:7])
+        qvel = np.array(
+            [frames.qvel_from_nu(self.setups[i].nu0, R) for i, R in zip(which, R_mj, strict=True)]
+        )
+        self.plant.place(which, qpos, qvel)
+        given = np.zeros(self.n, dtype=bool)
+        given[which] = ~self._initial[which]
+        if given.any():
+            n0 = np.array([s.scenario.initial.n_rps or [0.0] * 4 for s in self.setups])
+            self.plant.set_propellers(n0, given)
+        self.clock.start[which] = self.t
+        self._first[which] = True
+        self.active[which] = True
+        for i in which:
+            self.status[i], self.message[i] = "ok", ""
+        self.clearance.restart_at(which, self.t)
+        for p in self.parts:
+            p.restart(which, np.asarray(seeds))
+        if self.control.restart is not None:
+            self.control.restart(which)
+
+    def state(self) -> np.ndarray:
+        """(N, 12) every vehicle's true state now, [x, y, z, phi, theta, psi, u, v, w, p, q,
+        r] in the paper's frames (trajectory.csv's state columns)."""
+        qpos, qvel = self.plant.joint_state()
+        eta, nu = frames.states_from_qpos_qvel(qpos, qvel)
+        return np.concatenate([eta, nu], axis=1)
 
     def stop(self, status: str, message: str) -> None:
         """Stop every vehicle still running at the current sample (its partial log kept)."""

@@ -139,6 +139,33 @@ class ClearanceTracker:
         self._depth = np.zeros((nsim, G))
         self.events: list[list[Contact | ContactEnd]] = [[] for _ in range(nsim)]
         self._series: list[tuple[np.ndarray, np.ndarray]] | None = [] if keep_series else None
+        self._from0 = self._from.copy()
+
+    def restart(self, which: np.ndarray, t0: float) -> None:
+        """Forget what the vehicles `which` (indices) did: their runs start again at time t0
+        (s, the steps' clock), and their margins' windows with them."""
+        self.min_d[which] = np.inf
+        self.min_t[which] = 0.0
+        self.min_hull[which] = 0.0
+        self.min_body[which] = 0.0
+        self.first_below[which] = np.nan
+        self._prev[:, which] = np.nan
+        self._contact[which] = False
+        self._contact_start[which] = 0.0
+        self._depth[which] = 0.0
+        self._from[which] = self._from0[which] + t0
+        for i in which:
+            self.events[i] = []
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        """(N,) bool: the hull touches a wall or the floor after the last step recorded."""
+        return self._contact.any(axis=1)
+
+    @property
+    def margin_broken(self) -> np.ndarray:
+        """(N,) bool: a clearance has been below its margin (within its window)."""
+        return ~np.isnan(self.first_below).all(axis=1)
 
     def update(self, t: np.ndarray, pos: np.ndarray, R: np.ndarray, valid: np.ndarray) -> None:
         """Record steps: times t (S,), body-origin NED positions pos (N, S, 3), body-to-NED

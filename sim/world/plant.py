@@ -111,6 +111,11 @@ class Plant(Protocol):
         """Advance every `active` (N,) vehicle by `nstep` physics steps."""
         ...
 
+    def place(self, which: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Put the vehicles `which` (indices) at free-joint states qpos (n, 7), qvel (n, 6)
+        (the others stay where they are); sensors and derived quantities follow."""
+        ...
+
     def sensordata(self) -> np.ndarray:
         """(N, nsensordata): MuJoCo's sensor readings at the current state."""
         ...
@@ -183,6 +188,13 @@ class PythonPlant:
                     qvel[i, :] = ph.data.qvel[ph.dof_adr : ph.dof_adr + 6]
         t = t0 + self.dt * np.arange(1, nstep + 1)
         return Steps(t, qpos, qvel, done, failure, failure_t, said)
+
+    def place(self, which: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        for j, i in enumerate(which):
+            ph = self.physics[int(i)]
+            ph.data.qpos[ph.qpos_adr : ph.qpos_adr + 7] = qpos[j]
+            ph.data.qvel[ph.dof_adr : ph.dof_adr + 6] = qvel[j]
+            ph.forward()
 
     def sensordata(self) -> np.ndarray:
         out = []
@@ -332,6 +344,11 @@ class PluginPlant:
 
     def set_commands(self, n_cmd: np.ndarray) -> None:
         self._ctrl[:, self._act_ids] = np.minimum(np.maximum(n_cmd, self._lo), self._hi)
+
+    def place(self, which: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        self._qpos[which] = qpos
+        self._qvel[which] = qvel
+        self.batch.forward()
 
     def set_propellers(self, n: np.ndarray, which: np.ndarray) -> None:
         """Set the propeller speeds of the vehicles `which` (N,): commands and lag states."""

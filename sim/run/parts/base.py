@@ -11,8 +11,15 @@ Per control sample k (time t), for all N vehicles of a batch:
     after_physics(k, steps)        the sample's physics steps, recorded
 
 and once the loop ends, `finish(i, result) -> result` for each vehicle i: the part's records,
-events and columns added to vehicle i's `RunResult`. Every stage is optional; the base does
+events and columns added to vehicle i's `RunResult`. `restart(which, seeds)` starts the
+vehicles `which` again from their scenario's beginning (a step-by-step environment's reset):
+what the part keeps of them goes back to its start. Every stage is optional; the base does
 nothing, so a part implements only the stages it has.
+
+Time: `k` is the loop's sample (its clock: sample k is at k control periods), `t` each
+vehicle's time in its own run (s): one float while every run started with the loop (the
+runner's case), an (N,) array once a vehicle has been started again (`Clock`). A part reads a
+scenario's times (commands, faults, margins' windows) against `t`.
 """
 
 from __future__ import annotations
@@ -22,6 +29,24 @@ import numpy as np
 from controllers.protocol import Command, Measurement
 from sim.run.result import RunResult
 from sim.world.plant import Steps
+
+
+class Clock:
+    """When each of N vehicles' runs started on the loop's clock (s): all 0 until a vehicle
+    is started again."""
+
+    def __init__(self, n: int) -> None:
+        self.start = np.zeros(n)
+
+    @property
+    def synchronous(self) -> bool:
+        """Every vehicle's run started with the loop: its time is the loop's."""
+        return not self.start.any()
+
+    def run_time(self, t: float) -> float | np.ndarray:
+        """Each vehicle's time in its own run at the loop's time t: t itself while the runs
+        are synchronous, else an (N,) array."""
+        return t if self.synchronous else t - self.start
 
 
 class Part:
@@ -53,3 +78,7 @@ class Part:
     def finish(self, i: int, result: RunResult) -> RunResult:
         """Vehicle i's result with this part's records, events and columns."""
         return result
+
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        """Start the vehicles `which` (indices) again from their beginning, their randomness
+        from `seeds` (one run seed each)."""

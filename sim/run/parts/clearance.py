@@ -32,16 +32,24 @@ class ClearancePart(Part):
     scenario's `[checks]` margins; the per-step series is kept for a single run."""
 
     def __init__(
-        self, scenarios: list[Scenario], tank: Tank, capsule: Capsule, plant: Plant
+        self,
+        scenarios: list[Scenario],
+        tank: Tank,
+        capsule: Capsule,
+        plant: Plant,
+        *,
+        keep_series: bool | None = None,
     ) -> None:
+        """`keep_series` (default: for a single run) keeps every step's clearances."""
         n = len(scenarios)
         self.scenarios = scenarios
+        self.plant = plant
         self.tracker = ClearanceTracker(
             tank,
             capsule,
             nsim=n,
             margins=[margins_of(sc) for sc in scenarios],
-            keep_series=n == 1,
+            keep_series=n == 1 if keep_series is None else keep_series,
         )
         self._pending: list[Steps] = []
         self._n = n
@@ -66,6 +74,12 @@ class ClearancePart(Part):
         valid = np.concatenate([s.valid for s in pending], axis=1)
         self.tracker.update(t, frames.FLIP * qpos[..., :3], rotations(qpos), valid)
         pending.clear()
+
+    def restart_at(self, which: np.ndarray, t0: float) -> None:
+        """The vehicles `which` start again at the steps' time t0 (s): their clearances and
+        contacts count from their first step on (their margins' windows start with them)."""
+        self.flush()
+        self.tracker.restart(which, t0)
 
     def finish(self, i: int, result: RunResult) -> RunResult:
         self.flush()

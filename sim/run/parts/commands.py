@@ -40,6 +40,7 @@ class CommandsPart(Part):
     columns = COMMANDED
 
     def __init__(self, scenarios: list[Scenario]) -> None:
+        self.scenarios = scenarios
         self.schedules, keys = [], []
         for sc in scenarios:
             entries = [c.model_dump() for c in sc.commands]
@@ -49,14 +50,19 @@ class CommandsPart(Part):
         self.guidance = [guidance_of(sc) for sc in scenarios]
         self._cmd: Command | None = None
 
-    def command(self, k: int, t: float, meas: Measurement, cmd: Command) -> None:
+    def command(self, k: int, t: float | np.ndarray, meas: Measurement, cmd: Command) -> None:
         values = cmd.values
-        for idx in self._groups:
-            values[:, idx] = self.schedules[idx[0]].at(t)[:, None]
+        if np.ndim(t) == 0:
+            for idx in self._groups:
+                values[:, idx] = self.schedules[idx[0]].at(t)[:, None]
+        else:  # each vehicle at its own time in its run
+            for i, schedule in enumerate(self.schedules):
+                values[:, i] = schedule.at(float(t[i]))
         for i, g in enumerate(self.guidance):
             if g is None:
                 continue
-            psi, depth = g.update(t, float(meas.x[i]), float(meas.y[i]), float(meas.z[i]))
+            ti = t if np.ndim(t) == 0 else float(t[i])
+            psi, depth = g.update(ti, float(meas.x[i]), float(meas.y[i]), float(meas.z[i]))
             if psi is not None:
                 values[2, i] = float(wrap_angle(psi))
             if depth is not None:
@@ -66,6 +72,10 @@ class CommandsPart(Part):
     def log(self) -> np.ndarray:
         assert self._cmd is not None
         return self._cmd.values.T
+
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        for i in which:
+            self.guidance[i] = guidance_of(self.scenarios[i])
 
     def finish(self, i: int, result: RunResult) -> RunResult:
         g = self.guidance[i]

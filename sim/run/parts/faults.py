@@ -68,8 +68,9 @@ class FaultPart(Part):
         self.plant = plant
         self.designs = designs
 
-    def actuate(self, k: int, t: float, n_cmd: np.ndarray) -> np.ndarray:
-        n, factor = apply_faults(self.schedule, t, n_cmd)
+    def actuate(self, k: int, t: float | np.ndarray, n_cmd: np.ndarray) -> np.ndarray:
+        when = t if np.ndim(t) == 0 else np.asarray(t)[:, None]  # each vehicle's own time
+        n, factor = apply_faults(self.schedule, when, n_cmd)
         self.plant.set_inputs(thrust_factor=factor)
         return n
 

@@ -28,6 +28,7 @@ from sim.run.instruments import (
     LoadedSensors,
     instrument_model,
     instruments_init,
+    instruments_restart,
     instruments_step,
     load_sensors,
 )
@@ -122,8 +123,9 @@ class SensingPart(Part):
         truth = meas.values[_CHANNEL_ROWS].T  # (N, channels)
         water = meas.values[_WATER_ROWS].T
         for g in self.instruments:
+            when = t if np.ndim(t) == 0 else np.asarray(t)[g.idx]
             readings, fresh, g.state = instruments_step(
-                g.model, truth[g.idx], g.state, t, water=water[g.idx]
+                g.model, truth[g.idx], g.state, when, water=water[g.idx]
             )
             for c, row in enumerate(_CHANNEL_ROWS):
                 meas.values[row, g.idx] = readings[:, c]
@@ -135,6 +137,14 @@ class SensingPart(Part):
     def log(self) -> np.ndarray:
         """(N, 6) the readings of the LQ's states [u, q, r, z, theta, psi]."""
         return self._meas.values[_LOGGED_ROWS].T
+
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        """The instruments of the vehicles `which` from their beginning, seeded again."""
+        for g in self.instruments:
+            rows = [j for j, i in enumerate(g.idx) if i in set(which.tolist())]
+            if rows:
+                chosen = [int(seeds[list(which).index(g.idx[j])]) for j in rows]
+                g.state = instruments_restart(g.model, g.state, np.array(rows), chosen)
 
     def finish(self, i: int, result: RunResult) -> RunResult:
         """summary.json's `sensors` of vehicle i: the grade, every instrument value with its

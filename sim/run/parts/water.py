@@ -78,32 +78,50 @@ class WaterPart(Part):
     grid of period `sample_s`, given to `plant`. Each vehicle's base velocity comes from its
     own `BaseProcess` (its own seed), so a batch equals its single runs."""
 
-    def __init__(self, fields: list[CurrentField | None], sample_s: float, plant: Plant) -> None:
+    def __init__(
+        self,
+        fields: list[CurrentField | None],
+        sample_s: float,
+        plant: Plant,
+        *,
+        keep_history: bool = True,
+    ) -> None:
+        """`keep_history`: keep every sample's base velocity (what `finish` needs for the
+        u_r columns); a loop that does not log rows keeps only the samples at hand."""
         self.fields = fields
         self.sample_s = sample_s
         self.plant = plant
+        self.keep_history = keep_history
         self._processes = [None if f is None else BaseProcess(f, sample_s) for f in fields]
-        self._knots: list[np.ndarray] = []  # b_k, each (N, 3)
+        self._knots: dict[int, np.ndarray] = {}  # b_k, each (N, 3)
+        self._next = 0  # the next sample whose knot the processes give
         self._k = 0
 
     @classmethod
     def build(
-        cls, scenarios: Sequence[Scenario], sample_s: float, plant: Plant
+        cls,
+        scenarios: Sequence[Scenario],
+        sample_s: float,
+        plant: Plant,
+        *,
+        keep_history: bool = True,
     ) -> WaterPart | None:
-        """The batch's currents, or None when no vehicle has a `[current]`."""
+        """The batch's currents, or None when no vehicle has a `[current]`. The water does
+        not start again with a vehicle (`restart`): it goes on moving."""
         fields = [current_field(sc) for sc in scenarios]
         if all(f is None for f in fields):
             return None
-        return cls(fields, sample_s, plant)
+        return cls(fields, sample_s, plant, keep_history=keep_history)
 
     def has(self, i: int) -> bool:
         return self.fields[i] is not None
 
     def _knot(self, k: int) -> np.ndarray:
-        while len(self._knots) <= k:
-            self._knots.append(
-                np.array([np.zeros(3) if p is None else p.next() for p in self._processes])
+        while self._next <= k:
+            self._knots[self._next] = np.array(
+                [np.zeros(3) if p is None else p.next() for p in self._processes]
             )
+            self._next += 1
         return self._knots[k]
 
     def inputs(self, k: int) -> np.ndarray:
@@ -117,7 +135,10 @@ class WaterPart(Part):
             [sample_inputs(a, b, t_k, self.sample_s) for a, b in zip(start, end, strict=True)]
         )
 
-    def begin(self, k: int, t: float) -> None:
+    def begin(self, k: int, t: float | np.ndarray) -> None:
+        if not self.keep_history:
+            for old in [j for j in self._knots if j < k]:
+                del self._knots[old]
         self.plant.set_inputs(current=self.inputs(k))
 
     def velocity_in_body(self, k: int, z: np.ndarray, R_ned: np.ndarray) -> np.ndarray:
@@ -133,7 +154,7 @@ class WaterPart(Part):
         c = factor[:, None] * b
         return np.einsum("nji,nj->ni", R_ned, c)
 
-    def sense(self, k: int, t: float, meas: Measurement) -> None:
+    def sense(self, k: int, t: float | np.ndarray, meas: Measurement) -> None:
         """The truth of the DVL's water-track reading: the bottom-track velocity minus the
         current at each vehicle's body origin, at the latest sample given to `inputs`."""
         qpos, _ = self.plant.joint_state()
