@@ -177,7 +177,9 @@ def format_linear(rows: list[dict[str, Any]]) -> str:
 # The factors on the depth-loop weights (Z and q) tried, and the sensor noise of
 # docs/scenarios.md under which the chosen one must still hold tank_fault's heading.
 SWEEP_FACTORS = (1.0, 3.0, 10.0, 30.0, 65.0, 150.0)
-SWEEP_NOISE = {"gyro_radps": 0.002, "depth_m": 0.01, "velocity_mps": 0.005, "attitude_deg": 0.2}
+# The instruments of the sweep's noisy run: the paper-grade ones, read raw by the LQ
+# (models/sensors.toml; the LQ without its filter, so its chatter shows).
+SWEEP_SENSORS = {"grade": "paper"}
 
 
 def sweep_depth_stiffness(factors: tuple[float, ...] = SWEEP_FACTORS) -> str:
@@ -199,7 +201,7 @@ def sweep_depth_stiffness(factors: tuple[float, ...] = SWEEP_FACTORS) -> str:
             d, h = integrated_errors(run_case(case, reconfigure=True, controller=over), t0)
             cells.append(f"{d:.3f}, {h:.1f}")
         data = copy.deepcopy(read_toml(TANK_FAULT))
-        data["sensors"] = SWEEP_NOISE
+        data["sensors"] = SWEEP_SENSORS
         data["controller"] = {**data["controller"], **over}
         noisy = run_scenario(parse_scenario(data, TANK_FAULT))
         t = noisy.column("t")
