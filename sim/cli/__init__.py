@@ -80,7 +80,14 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+# Rerun's native side writes its own log lines to the process's stderr (a full disk gives
+# two, beside the error we report in one line): quiet unless the user sets RUST_LOG. It is
+# read when rerun is first imported, which the commands do lazily, after this.
+RUST_LOG_DEFAULT = "off"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    os.environ.setdefault("RUST_LOG", RUST_LOG_DEFAULT)
     parser = build_parser()
     args = parser.parse_args(argv)
     command = next(c for c in COMMANDS if c.name == args.command)

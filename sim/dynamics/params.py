@@ -31,6 +31,11 @@ RANGES: dict[str, tuple[float, float, str]] = {
     # bottom is still far below any sensible guard (tests use 1e-9 to make eq. (10) blow up).
     "u_low": (1.0e-9, 100.0, "m/s"),
     "n": (-1.0e3, 1.0e3, "rev/s"),  # propeller speeds: 60 000 rpm either way
+    # The speeds eq. (10) divides by (n0) or that bound the forward command (n_max) are
+    # positive: the same range with a bottom far below any propeller's.
+    "n_positive": (1.0e-6, 1.0e3, "rev/s"),
+    # The rotor's first-order lag (0: none): a time constant, never negative.
+    "rotor_tau": (0.0, 1.0e3, "s"),
 }
 
 
@@ -53,7 +58,14 @@ _SECTION_LIMITS = {
         "I_z": "inertia",
         "B_over_W": "B_over_W",
     },
-    "thrust": {"u0": "u0", "n0": "n", "n_min": "n", "n_max": "n", "u_low": "u_low"},
+    "thrust": {
+        "u0": "u0",
+        "n0": "n_positive",
+        "n_min": "n",
+        "n_max": "n_positive",
+        "u_low": "u_low",
+        "rotor_tau": "rotor_tau",
+    },
 }
 
 
@@ -68,12 +80,6 @@ def _within(name: str) -> AfterValidator:
     return within(lo, hi, f"{unit}, a physically sensible range")
 
 
-def _must_be_positive(value: float) -> float:
-    if not value > 0.0:
-        raise ValueError("must be greater than 0")
-    return value
-
-
 Coefficient = Annotated[Number, _within("coefficient")]
 Density = Annotated[Number, _within("rho")]
 Gravity = Annotated[Number, _within("g")]
@@ -83,7 +89,8 @@ Inertia = Annotated[Number, _within("inertia")]
 Ratio = Annotated[Number, _within("B_over_W")]
 Speed = Annotated[Number, _within("u0")]
 PropellerSpeed = Annotated[Number, _within("n")]
-PositivePropellerSpeed = Annotated[PropellerSpeed, AfterValidator(_must_be_positive)]
+PositivePropellerSpeed = Annotated[Number, _within("n_positive")]
+RotorLag = Annotated[Number, _within("rotor_tau")]
 
 
 class _Section(BaseModel):
@@ -215,14 +222,12 @@ class Thrust(_Section):
     n_min: PropellerSpeed
     n_max: PositivePropellerSpeed
     u_low: Annotated[Number, _within("u_low")]
-    rotor_tau: Coefficient
+    rotor_tau: RotorLag
 
     @model_validator(mode="after")
     def _limits(self) -> Thrust:
         if not self.n_min < self.n_max:
             raise ValueError(f"n_min ({self.n_min}) must be below n_max ({self.n_max})")
-        if self.rotor_tau < 0.0:
-            raise ValueError(f"rotor_tau must be >= 0, got {self.rotor_tau}")
         if not self.u_low <= self.u0:
             raise ValueError(
                 f"u_low ({self.u_low}) must not exceed u0 ({self.u0}): it is the speed below "

@@ -25,6 +25,7 @@ import json
 import math
 import os
 import shlex
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -160,6 +161,7 @@ class SweepDir:
         self.work = self.out / WORK_DIR
         self._lock: int | None = None
         self._made: list[Path] = []
+        self._made_work = False
 
     # --- before any work -------------------------------------------------------------------
     def check(self) -> None:
@@ -191,6 +193,13 @@ class SweepDir:
                 "is in use by another sweep (it holds the lock): wait, or give another --out",
             ) from None
         self._lock = fd
+        try:
+            self._start(plan, resume)
+        except BaseException:
+            self.close()  # the lock and what this sweep made go with a refusal
+            raise
+
+    def _start(self, plan: SweepPlan, resume: bool) -> None:
         if resume:
             return
         kept = self._chunk_files()
@@ -201,11 +210,20 @@ class SweepDir:
                 f"holds {len(kept)} finished chunks of an unfinished sweep: add --resume to "
                 f"finish it, or remove {self.work}",
             )
+        self._made_work = not self.work.exists()
         self.work.mkdir(exist_ok=True)
         write_json({"schema": _STATE_SCHEMA, **plan.describe()}, self.work / STATE_NAME)
 
+    def _drop_empty_work(self) -> None:
+        """`.work/` goes again if this sweep made it and kept no chunk in it: a sweep that
+        failed before its first chunk (a full disk) leaves the directory as it found it."""
+        if self._made_work and not self._chunk_files():
+            shutil.rmtree(self.work, ignore_errors=True)
+        self._made_work = False
+
     def close(self) -> None:
         """Release the lock; a directory this sweep made and left empty goes again."""
+        self._drop_empty_work()
         if self._lock is not None:
             os.close(self._lock)
             self._lock = None

@@ -230,13 +230,8 @@ static int check_values(const mjModel* m, const Instance* inst, char* error, int
     const char* name;
     mjtNum value;
   } positive[] = {
-      {"auvsim.constants.rho", c.constants.rho},
-      {"auvsim.constants.g", c.constants.g},
-      {"auvsim.constants.l", c.constants.l},
-      {"auvsim.rigid_body.m", c.rigid_body.m},
-      {"auvsim.thrust.u0", c.thrust.u0},
-      {"auvsim.thrust.n0", c.thrust.n0},
-      {"auvsim.thrust.u_low", c.thrust.u_low},
+      // The vehicle's positive coefficients (rho, m, n0, u_low, ...) are held by their
+      // ranges above; these are the surface's, which the model derives.
       {"auvsim.surface.damping.beam_smoothing", c.surface.damping.beam_smoothing},
       {"auvsim.surface.capsule.radius", c.surface.capsule.radius},
       {"auvsim.surface.quadrature.volume", c.surface.quadrature.volume},
@@ -250,8 +245,9 @@ static int check_values(const mjModel* m, const Instance* inst, char* error, int
     FAIL("numeric 'auvsim.thrust.n_min' (%g) must be below 'auvsim.thrust.n_max' (%g)",
          c.thrust.n_min, c.thrust.n_max);
   }
-  if (c.thrust.rotor_tau < 0.0) {
-    FAIL("numeric 'auvsim.thrust.rotor_tau' must be >= 0, got %g", c.thrust.rotor_tau);
+  if (!(c.thrust.u_low <= c.thrust.u0)) {
+    FAIL("numeric 'auvsim.thrust.u_low' (%g) must not exceed 'auvsim.thrust.u0' (%g)",
+         c.thrust.u_low, c.thrust.u0);
   }
   if (!(c.surface.ventilation.full_h_over_R < c.surface.ventilation.onset_h_over_R)) {
     FAIL("numeric 'auvsim.surface.ventilation.full_h_over_R' must be below "

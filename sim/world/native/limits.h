@@ -1,6 +1,6 @@
-// The range [lo, hi] of every coefficient the plugin reads, as the vehicle file's schema
-// has it. Generated from sim/dynamics/params.py::limit_of by `python -m sim.world.plugin`:
-// do not edit (a test holds it to the Python table).
+// The range [lo, hi] of every coefficient the plugin reads, as the vehicle file's
+// schema has it. Generated from sim/dynamics/params.py::limit_of by
+// `python -m sim.world.plugin`: do not edit (a test holds it to the Python table).
 
 #ifndef AUVSIM_LIMITS_H_
 #define AUVSIM_LIMITS_H_
@@ -65,7 +65,7 @@
   X("auvsim.damping.N_r", -1000000000.0, 1000000000.0) \
   X("auvsim.damping.N_rar", -1000000000.0, 1000000000.0) \
   X("auvsim.thrust.u0", 0.001, 100.0) \
-  X("auvsim.thrust.n0", -1000.0, 1000.0) \
+  X("auvsim.thrust.n0", 1e-06, 1000.0) \
   X("auvsim.thrust.a_X", -1000000000.0, 1000000000.0) \
   X("auvsim.thrust.b_X", -1000000000.0, 1000000000.0) \
   X("auvsim.thrust.c_X", -1000000000.0, 1000000000.0) \
@@ -79,8 +79,8 @@
   X("auvsim.thrust.c_N", -1000000000.0, 1000000000.0) \
   X("auvsim.thrust.d_N", -1000000000.0, 1000000000.0) \
   X("auvsim.thrust.n_min", -1000.0, 1000.0) \
-  X("auvsim.thrust.n_max", -1000.0, 1000.0) \
+  X("auvsim.thrust.n_max", 1e-06, 1000.0) \
   X("auvsim.thrust.u_low", 1e-09, 100.0) \
-  X("auvsim.thrust.rotor_tau", -1000000000.0, 1000000000.0)
+  X("auvsim.thrust.rotor_tau", 0.0, 1000.0)
 
 #endif  // AUVSIM_LIMITS_H_
