@@ -284,6 +284,7 @@ class FilterBank:
             i = f.idx
             if f.x_hat is None:
                 f.x_hat, f.P = kalman_init(f.filter, y[i])
+                f.pending = None  # a vehicle started again before its first sample: this is it
             else:
                 f.x_hat, f.P = kalman_step(
                     f.filter, f.x_hat, f.P, y[i], valid[i], f.u_applied, speed_cmd[i]

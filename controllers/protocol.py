@@ -16,7 +16,8 @@ an array of shape (N,), in SI units and radians, in the paper's frames (NED eart
 positive down; FRD body):
 
     t                  the sample time (s)
-    x, y               the position fix (NED, m): whatever the scenario models
+    x, y               the position fix (NED, m): an ideal fix, or with [navigation] the
+                       vehicle's own estimate (dead reckoning and acoustic fixes)
     z                  the depth sensor (m, positive down)
     phi, theta, psi    the compass / attitude reference (rad)
     u, v, w            the DVL in bottom-track: the velocity over the ground (m/s, body FRD)
@@ -273,3 +274,14 @@ class LoggingController(Protocol):
     def __call__(self, measurement: Measurement, command: Command) -> np.ndarray: ...
 
     def logged(self) -> np.ndarray: ...
+
+
+@runtime_checkable
+class RestartingController(Protocol):
+    """A controller that keeps state between samples and can start vehicles again:
+    `restart(which)` puts what it keeps of the vehicles `which` (an int array of indices)
+    back to its start, as at their first sample (an environment's `reset`)."""
+
+    def __call__(self, measurement: Measurement, command: Command) -> np.ndarray: ...
+
+    def restart(self, which: np.ndarray) -> None: ...

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from controllers.protocol import Command, Controller, ControllerSpec, Measurement
-from sim.errors import InputError
+from sim.errors import InputError, shown_path
 from sim.lazy import lazy_import
 from sim.outputs.atomic import atomic_target
 from sim.outputs.files import (
@@ -98,7 +98,7 @@ def load_scenario(path: str | Path) -> Scenario:
     try:
         return _load_scenario_file(real)
     except InputError as exc:
-        if exc.file == str(real):
+        if exc.file == shown_path(real):
             raise InputError(given, exc.key, exc.detail) from None
         raise
 
@@ -241,9 +241,10 @@ def tune(
     out: str | Path | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> TuneResult:
-    """Search Q and R (log space, differential evolution) for the largest smallest margin
-    over the scenario's `[[paper_checks]]` (sim/study/tune.py); with `out`, write the weights
-    file, the checks measured with it and the convergence plot there (sim/outputs/tune_files.py)."""
+    """Search Q and R (the PID's gains, for a scenario of `type = "pid"`; log space,
+    differential evolution) for the largest smallest margin over the scenario's
+    `[[paper_checks]]` (sim/study/tune.py); with `out`, write the weights (gains) file, the
+    checks measured with it and the convergence plot there (sim/outputs/tune_files.py)."""
     if out is not None:
         check_tune_target(out)  # before the search: a bad --out costs no simulation
     executor = make_executor(workers=workers)

@@ -7,7 +7,27 @@ warning); the runner keeps the partial log and marks it as partial.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+
+
+def shown_path(file: str | Path) -> str:
+    """A path as an error shows it, the same however it reached the error (typed by the user,
+    resolved from an `extends`, made absolute by a default): relative to the current
+    directory when it lies inside it, else absolute."""
+    text = os.fspath(file)
+    if not text:
+        return text
+    try:
+        absolute = os.path.abspath(text)
+        here = os.getcwd()
+    except OSError:  # the current directory is gone: the path as it came
+        return text
+    if absolute == here:
+        return "."
+    if absolute.startswith(here.rstrip(os.sep) + os.sep):
+        return os.path.relpath(absolute, here)
+    return absolute
 
 
 def printable(text: str) -> str:
@@ -19,11 +39,11 @@ def printable(text: str) -> str:
 
 
 class InputError(ValueError):
-    """Bad user input: one line naming the file and the key. `file`, `key` and `detail` are
-    as given; the message escapes what would break the line."""
+    """Bad user input: one line naming the file and the key. `file` is shown by `shown_path`,
+    `key` and `detail` are as given; the message escapes what would break the line."""
 
     def __init__(self, file: str | Path | None, key: str | None, message: str) -> None:
-        self.file = str(file) if file is not None else None
+        self.file = shown_path(file) if file is not None else None
         self.key = key
         self.detail = message
         where = ": ".join(printable(part) for part in (self.file, key) if part)

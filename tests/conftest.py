@@ -1,4 +1,7 @@
-"""Shared fixtures: the packaged vehicle, its MuJoCo physics and small helpers."""
+"""Shared fixtures: the packaged vehicle, its MuJoCo physics and small helpers; the run
+directories the figure tests draw (tests/outputs/test_plots.py, tests/cli/test_plot.py); the
+short Monte Carlo sweep the sweep tests share (tests/study/, tests/outputs/test_sweep_files.py,
+tests/cli/test_sweep.py)."""
 
 from __future__ import annotations
 
@@ -10,6 +13,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from sim.api import sweep
+from sim.cli import main
 from sim.dynamics.vehicle import Vehicle, load_vehicle
 from sim.run.scenario import Scenario, parse_scenario
 from sim.tomlfile import dotted, read_toml
@@ -38,6 +43,20 @@ def scenario_with(path: Path, **changes: Any) -> Scenario:
         else:
             data[section] = values
     return parse_scenario(data, path)
+
+
+def short_tank_test(duration_s: float = 3.0, **changes: Any) -> Scenario:
+    """scenarios/tank_test.toml cut to its first `duration_s` seconds: its first command only
+    and no paper checks (both would fall after the end), the surface checked from the start
+    of what is left; other tables changed as `scenario_with` changes them."""
+    path = SCENARIOS / "tank_test.toml"
+    data = read_toml(path)
+    changes.setdefault("paper_checks", [])
+    changes.setdefault("commands", data["commands"][:1])
+    run = {"duration_s": duration_s, **changes.pop("run", {})}
+    checks = {"surface_from_s": min(data["checks"]["surface_from_s"], duration_s)}
+    checks.update(changes.pop("checks", {}))
+    return scenario_with(path, run=run, checks=checks, **changes)
 
 
 def tree_nodes(node: Any, prefix: tuple = ()) -> list[tuple[tuple, Any]]:
@@ -97,3 +116,93 @@ def run_open_loop(
         times.append(physics.time)
         states.append(physics.state())
     return np.array(times), np.array(states)
+
+
+# --- the figure tests' runs ------------------------------------------------------------------
+@pytest.fixture(scope="session")
+def runs(tmp_path_factory):
+    """Two run directories: the tank test (LQ) and the open-loop cruise."""
+    root = tmp_path_factory.mktemp("runs")
+    for name in ("tank_test", "open_loop_cruise"):
+        out = root / name
+        assert main(["run", str(SCENARIOS / f"{name}.toml"), "--out", str(out), "--no-rrd"]) == 0
+    return root / "tank_test", root / "open_loop_cruise"
+
+
+@pytest.fixture(scope="session")
+def written(runs, tmp_path_factory):
+    """The five figures of both runs, written by `auvsim plot`."""
+    out = tmp_path_factory.mktemp("figures") / "figs"
+    assert main(["plot", str(runs[0]), str(runs[1]), "--out", str(out)]) == 0
+    return out
+
+
+# --- the sweep tests' sweep ------------------------------------------------------------------
+# The runs are a 4 s tank test (4 runs, about 0.2 s each with the Python force law).
+SWEEP_SHORT_BASE = f"""
+extends = "{SCENARIOS / "tank_test.toml"}"
+name = "short"
+commands = [{{ t_s = 0.0, speed_mps = 1.0, depth_m = 0.5, heading_deg = 60.0 }}]
+
+[checks]
+surface_m = -0.2
+surface_from_s = 2.0
+
+[run]
+duration_s = 4.0
+
+[[paper_checks]]
+id = "speed_at_4s"
+statement = "speed within 0.5 m/s of 1 m/s at 4 s"
+kind = "error_at"
+signal = "speed"
+t_s = 4.0
+limit = 0.5
+
+[[paper_checks]]
+id = "heading_hold"
+statement = "heading within 12 deg of 60 deg over 3-4 s"
+kind = "max_error"
+signal = "heading"
+window_s = [3.0, 4.0]
+limit = 12.0
+"""
+
+SWEEP_MC = """
+schema = "auvsim.sweep/1"
+name = "mc"
+base = "short.toml"
+[sampling]
+method = "lhs"
+n = 4
+seed = 3
+[pmm]
+dist = "uniform"
+spread = 0.1
+mode = "relative"
+[coefficients.rigid_body.y_G]
+dist = "normal"
+sd = 0.0005
+mode = "absolute"
+[initial.psi_deg]
+dist = "uniform"
+spread = 8.0
+mode = "absolute"
+"""
+
+
+@pytest.fixture(scope="session")
+def sweep_dir(tmp_path_factory) -> Path:
+    """A folder with the sweep's base (short.toml) and the sweep (mc.toml)."""
+    folder = tmp_path_factory.mktemp("sweep")
+    (folder / "short.toml").write_text(SWEEP_SHORT_BASE, encoding="utf-8")
+    (folder / "mc.toml").write_text(SWEEP_MC, encoding="utf-8")
+    return folder
+
+
+@pytest.fixture(scope="session")
+def sweep_reference(sweep_dir):
+    """The sweep in this process, one chunk, written out: (out dir, table)."""
+    out = sweep_dir / "ref"
+    table = sweep(sweep_dir / "mc.toml", out=out, workers=1, chunk_size=4)
+    return out, table

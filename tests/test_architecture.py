@@ -27,6 +27,7 @@ LAYERS = {
     "sim.study": 4,
     "sim.outputs": 5,
     "sim.api": 6,
+    "sim.envs": 6,  # the Gymnasium environments: writes recordings, beside the API
     "sim.cli": 7,
     "sim": 8,  # the package's __init__: the lazy re-export of sim.api
 }
@@ -34,6 +35,7 @@ LAYERS = {
 LAZY_ALLOWED = {
     ("sim", "sim.api"): "sim/__init__.py re-exports the API lazily, so sim.dynamics stays light",
     ("sim.api", "sim.outputs.plots"): "plots import matplotlib, which only plotting needs",
+    ("sim.entry", "sim.cli"): "the console script answers a Ctrl-C during the CLI's import",
 }
 
 

@@ -1,5 +1,7 @@
-"""Every path of the project that the README, the docs, the models' README, a C comment or a
-Python docstring or comment names exists: `sim/…` and `controllers/…` files and folders,
+"""Every path of the project that the README, the docs, the models' README, a C comment, a
+comment of a data file (models/, scenarios/, .ci/run) or a Python docstring or comment names
+exists: `sim/…`, `controllers/…`, `tests/…`, `scenarios/…`, `models/…`, `benchmarks/…` and
+`docs/…` files and folders,
 `file.py::Name` (and `::Name.attr`) definitions, and dotted modules such as
 `sim.world.plugin.load_library`. A moved or renamed module breaks this test, not a reader."""
 
@@ -22,6 +24,14 @@ _TEXT_FILES = [
     *sorted((ROOT / "sim").rglob("*.md")),
 ]
 _C_FILES = sorted((ROOT / "sim").rglob("*.[ch]"))
+# Data files whose comments cite tests and docs (a provenance "tests/... checks it").
+_DATA_FILES = [
+    *sorted((ROOT / "models").glob("*.toml")),
+    *sorted((ROOT / "models").glob("*.xml")),
+    *sorted((ROOT / "scenarios").glob("*.toml")),
+    ROOT / ".ci" / "run",
+    ROOT / "pyproject.toml",
+]
 _PY_FILES = sorted(
     p
     for folder in ("sim", "controllers", "tests", "benchmarks")
@@ -30,7 +40,8 @@ _PY_FILES = sorted(
 
 # `sim/world/plugin.py::add_hydrodynamics`, `sim/run/`, `controllers/lq.py`.
 _PATH = re.compile(
-    r"(?<![\w./-])((?:sim|controllers)/[A-Za-z0-9_./-]*[A-Za-z0-9_/])"
+    r"(?<![\w./-])((?:sim|controllers|tests|scenarios|models|benchmarks|docs)/"
+    r"[A-Za-z0-9_./-]*[A-Za-z0-9_/])"
     r"(?:::([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*))?(?![\w/-])"
 )
 # `sim.world.plugin.load_library`, `controllers.lq.lq_step`.
@@ -110,8 +121,14 @@ def _has(path: Path, dotted: str) -> bool:
     return not rest or rest.split(".")[0] in names[head]
 
 
+# Files the reader makes by following a page (`scenarios/my_lqg.toml` of the tutorial).
+_READERS_OWN = re.compile(r"/my_[^/]*$")
+
+
 def _check_path(text: str, name: str | None) -> str | None:
     rel = text.rstrip(".")
+    if _READERS_OWN.search(rel):
+        return None
     target = ROOT / rel
     if not target.exists():
         return f"{rel}: no such file or folder"
@@ -174,7 +191,7 @@ def _python_prose(path: Path) -> str:
 def test_every_named_path_exists():
     modules = _modules()
     problems = []
-    for path in _TEXT_FILES + _C_FILES:
+    for path in _TEXT_FILES + _C_FILES + _DATA_FILES:
         problems += _problems(path, path.read_text(encoding="utf-8"), modules)
     for path in _PY_FILES:
         problems += _problems(path, _python_prose(path), modules)
@@ -193,6 +210,10 @@ def test_every_named_path_exists():
         ("`sim.world.plugin.load_library()`", True),
         ("`sim.run.perturbed.run_scenarios`", False),
         ("`controllers.lq.lq_step`", True),
+        ("asserted in tests/e2e/test_lq_tank_test.py", True),
+        ("asserted in tests/test_lq_tank_test.py", False),
+        ("see docs/sweeps.md and scenarios/tank_test.toml", True),
+        ("see models/nowhere.toml", False),
     ],
 )
 def test_the_check_itself(text, expected):

@@ -105,6 +105,14 @@ def _report(summary: dict) -> None:
         if related:
             line += f"  most related: {related[0]['input']} (rho {related[0]['spearman_rho']:+.2f})"
         print(line)
+    for name, groups in summary.get("by_input", {}).items():
+        for value, g in groups.items():
+            b = g["margin_broken"]
+            lo, hi = b["wilson95"]
+            print(
+                f"  {name} = {value}: a basin margin broken in {b['count']}/{b['runs']} "
+                f"{100 * b['rate']:6.1f}%  95% [{100 * lo:5.1f}, {100 * hi:5.1f}]%"
+            )
     for w in summary.get("worst", []):
         print(f"  worst of {', '.join(w['checks'])}: run {w['run']}: {w['command']}")
 

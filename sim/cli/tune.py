@@ -1,13 +1,15 @@
 """`auvsim tune SCENARIO.toml [--budget N]`: search Q and R (log space, differential
-evolution) for the largest smallest margin over the scenario's `[[paper_checks]]`. Writes
-DIR/weights.toml (ready to use), DIR/tune.json (the checks measured with it) and
-DIR/convergence.png. Exit 0 when the weights found pass every check, 1 when they do not,
-2 on bad input.
+evolution) for the largest smallest margin over the scenario's `[[paper_checks]]`, or the
+PID's gains when the scenario's controller is the PID (`type = "pid"`). Writes
+DIR/weights.toml (the PID's: DIR/gains.toml; ready to use), DIR/tune.json (the checks
+measured with it) and DIR/convergence.png. Exit 0 when the weights found pass every check,
+1 when they do not, 2 on bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +25,8 @@ def _args(p: argparse.ArgumentParser) -> None:
         "--weights",
         default=None,
         metavar="Q.u,...,R.uT",
-        help="the weights to search, comma-separated (default: every nonzero Q weight and R)",
+        help="the weights to search, comma-separated (default: every nonzero Q weight and R); "
+        "for the PID its gains, heading.kp,...,depth.pitch_limit (default: every nonzero gain)",
     )
     p.add_argument(
         "--decades",
@@ -50,12 +53,24 @@ def _args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _generation(entry: dict[str, Any]) -> None:
-    print(
-        f"  generation {entry['generation']:>3}: {entry['evaluations']:>5} simulations, best "
-        f"smallest margin {entry['best']:+.4f} (this generation {entry['generation_best']:+.4f})",
-        flush=True,
-    )
+def _progress(header: str) -> Callable[[dict[str, Any]], None]:
+    """Each generation's line, the header before the first: printed once the search runs,
+    so that bad input (checked before it) prints nothing but its one-line error."""
+    shown = False
+
+    def generation(entry: dict[str, Any]) -> None:
+        nonlocal shown
+        if not shown:
+            print(header)
+            shown = True
+        print(
+            f"  generation {entry['generation']:>3}: {entry['evaluations']:>5} simulations, "
+            f"best smallest margin {entry['best']:+.4f} "
+            f"(this generation {entry['generation_best']:+.4f})",
+            flush=True,
+        )
+
+    return generation
 
 
 def _tune(args: argparse.Namespace) -> int:
@@ -64,7 +79,9 @@ def _tune(args: argparse.Namespace) -> int:
     if out is None:
         out = default_out_dir(f"{scenario.name}_tune", scenario.path)
     weights = None if args.weights is None else [w.strip() for w in args.weights.split(",")]
-    print(f"{scenario.name}: tuning {', '.join(weights) if weights else 'Q and R'}")
+    pid = scenario.controller is not None and scenario.controller.type == "pid"
+    everything = "the PID gains" if pid else "Q and R"
+    header = f"{scenario.name}: tuning {', '.join(weights) if weights else everything}"
     with writing(out, "--out"):
         result = tune(
             scenario,
@@ -76,7 +93,7 @@ def _tune(args: argparse.Namespace) -> int:
             workers=args.workers,
             target_margin=args.target_margin,
             out=out,
-            progress=_generation,
+            progress=_progress(header),
         )
     summary = result.summary or {}
     for name in result.names:
@@ -84,7 +101,7 @@ def _tune(args: argparse.Namespace) -> int:
     print(
         f"  smallest normalised margin (dimensionless: the distance inside a statement's "
         f"bound over the bound, 0 at the bound): {result.start_margin:+.4f} with the "
-        f"scenario's weights -> "
+        f"scenario's {'gains' if pid else 'weights'} -> "
         f"{result.best_margin:+.4f} with the best"
     )
     for c in summary.get("checks", []):
@@ -95,13 +112,15 @@ def _tune(args: argparse.Namespace) -> int:
             f"  [{verdict}] {c['statement']}: measured {measured}, normalised margin "
             f"{c['margin']:+.3f}"
         )
-    print(f"  -> {summary.get('weights_file')}, {out / 'tune.json'}, {summary.get('figure')}")
+    written = summary.get("gains_file", summary.get("weights_file"))
+    print(f"  -> {written}, {out / 'tune.json'}, {summary.get('figure')}")
     return EXIT_OK if summary.get("passed") else EXIT_CHECK_FAILED
 
 
 COMMAND = Command(
     "tune",
-    "tune the LQ weights Q and R by simulation for the largest margin over [[paper_checks]]",
+    "tune the LQ weights Q and R (or the PID's gains) by simulation for the largest margin "
+    "over [[paper_checks]]",
     _args,
     _tune,
 )

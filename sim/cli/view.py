@@ -41,8 +41,9 @@ def _interrupt(signum: int, frame: FrameType | None) -> None:
 
 def _view(args: argparse.Namespace) -> int:
     if not args.web:
-        if args.web_port or args.grpc_port:
-            raise InputError(None, "--web-port", "ports apply to the web viewer: add --web")
+        for option, port in (("--web-port", args.web_port), ("--grpc-port", args.grpc_port)):
+            if port:
+                raise InputError(None, option, "ports apply to the web viewer: add --web")
         return view(args.files)
     # SIGTERM stops the server as cleanly as Ctrl-C does, instead of orphaning it.
     previous = signal.signal(signal.SIGTERM, _interrupt)

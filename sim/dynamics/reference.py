@@ -1,6 +1,6 @@
 """An independent reference: eq. (1)-(3) integrated by scipy's `solve_ivp`, no MuJoCo.
 
-Its only purpose is to verify the MuJoCo path (tests/test_reference.py). It calls the same
+Its only purpose is to verify the MuJoCo path (tests/dynamics/test_reference.py). It calls the same
 force law (`sim.dynamics.hydro`) but does its own kinematics: Euler angles through J1 and J2 of
 Appendix A, where MuJoCo integrates a quaternion. The propeller command is piecewise
 constant; integration restarts at every change so the adaptive steps never straddle one.

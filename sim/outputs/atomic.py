@@ -15,7 +15,9 @@ The rules (README, "Outputs"):
 - **Only what we wrote.** An existing target is replaced only when `replaceable(path)` says
   it is a previous output of the same kind (a run directory holding nothing but a run's
   files, a Rerun recording, ...). The current directory, its ancestors and mount points are
-  never replaced: `--out .` or `--out ~` is bad input, not a deletion.
+  never replaced: `--out .` or `--out ~` is bad input, not a deletion. Nothing a user names
+  is written inside another of our outputs (`sim.outputs.kinds.enclosing_output`: a figure
+  written into a run directory would make it no longer one).
 - **Durable.** Every file is fsync'd before the rename, and the parent directory after it.
 - **Cleaned up.** The temporary sibling is removed on any error, and on SIGINT or SIGTERM
   (the CLI turns SIGTERM into the same exception as Ctrl-C, sim/cli/__init__.py). A process
@@ -36,12 +38,13 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from sim.errors import InputError
+from sim.errors import InputError, shown_path
+from sim.outputs.kinds import PARTIAL_MARK, enclosing_output
 
 # renameat2(2) (Linux >= 3.15, glibc >= 2.28): swap two paths atomically.
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
-_PARTIAL = ".partial-"
+_PARTIAL = PARTIAL_MARK
 # Writers racing for one target retry the publication this many times.
 _PUBLISH_ATTEMPTS = 16
 
@@ -201,6 +204,14 @@ def _check_target(
                 option,
                 f"exists and is not a previous {what}: only {kind} is replaced; give another path",
             )
+    if option is not None and (inside := enclosing_output(target)):
+        kind, folder = inside
+        raise InputError(
+            target,
+            option,
+            f"lies inside a {kind} ({shown_path(folder)}): writing there would change that "
+            "output; give a path outside it",
+        )
     ancestor = target.parent
     while not ancestor.exists():
         if ancestor.is_symlink():  # a dangling link on the way

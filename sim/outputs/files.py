@@ -22,7 +22,13 @@ import numpy as np
 
 from sim.errors import InputError
 from sim.outputs.atomic import atomic_target, check_target
-from sim.outputs.recording import RRD_NAME, is_recording_file, write_recording
+from sim.outputs.kinds import (  # a run directory's names (re-exported for the CLI, tests)
+    RRD_NAME,
+    SUMMARY_NAME,
+    TRAJECTORY_NAME,
+    is_run_directory,
+)
+from sim.outputs.recording import is_recording_file, write_recording
 from sim.run.result import RunResult, key_with_unit
 from sim.run.scenario import Scenario
 from sim.run.warnings import run_warnings
@@ -30,29 +36,8 @@ from sim.tomlfile import read_toml
 
 # Enough digits that the CSV reproduces the simulation to well below the test tolerances.
 CSV_FLOAT_FORMAT = "%.12g"
-TRAJECTORY_NAME = "trajectory.csv"
-SUMMARY_NAME = "summary.json"
-# What a run directory holds; a directory holding nothing else may be replaced by a new run.
-RUN_FILES = frozenset({TRAJECTORY_NAME, SUMMARY_NAME, RRD_NAME})
 # Where `auvsim run` writes by default: out/<scenario name>.
 DEFAULT_OUT = Path("out")
-
-
-def holds_only(names: frozenset[str]) -> Callable[[Path], bool]:
-    """A test for a directory that holds nothing but regular files named in `names` (an empty
-    one too): a previous output that may be replaced whole."""
-
-    def test(path: Path) -> bool:
-        try:
-            entries = list(path.iterdir())
-        except OSError:
-            return False
-        return all(e.name in names and e.is_file() and not e.is_symlink() for e in entries)
-
-    return test
-
-
-is_run_directory = holds_only(RUN_FILES)
 
 
 def check_run_targets(out_dir: str | Path, rrd: str | Path | None = None) -> None:
@@ -233,8 +218,11 @@ def summary(result: RunResult) -> dict[str, Any]:
         out["faults"] = result.faults.as_json()
     if result.sensors is not None:
         sensors = result.sensors.as_json()
-        sensors["units"] = entry_units(sensors["parameters_file"])
+        units = entry_units(sensors["parameters_file"])
+        sensors["units"] = {k: u for k, u in units.items() if k not in result.sensors.hidden}
         out["sensors"] = sensors
+    if result.navigation is not None:
+        out["navigation"] = with_units(result.navigation.as_json())
     if result.designs:
         # Each design's digest: the same whether it was computed or read from the cache
         # (`auvsim run` prints which), so the bytes do not depend on it.
@@ -271,6 +259,11 @@ def write_outputs(
     with atomic_target(
         rrd_path, option="--rrd", replaceable=is_recording_file, what="Rerun recording"
     ) as tmp:
-        write_recording(result, tmp)
+        try:
+            write_recording(result, tmp)
+        except OSError as exc:  # the recording's place, not the run directory's: name --rrd
+            raise InputError(
+                rrd_path, "--rrd", f"cannot be written: {exc.strerror or exc}"
+            ) from None
         write_atomically(Path(out_dir), writers)
     return Path(out_dir)

@@ -13,8 +13,10 @@ heading from north in [0, 360).
 | propeller_speeds.png | n1..n4 with the saturation limits | Fig. 7, 12 |
 
 A run directory needs `trajectory.csv`; its `summary.json` (written by `auvsim run`) gives
-the propeller limits, the basin and the waypoints. Figures are written atomically, all five or
-none, into a directory that is replaced whole (sim.outputs.atomic).
+the propeller limits, the basin, the waypoints and the thruster faults' onsets and detections
+(its `events`), drawn as vertical lines on every plot against time. Runs with the same command
+share one command line. Figures are written atomically, all five or none, into a directory
+that is replaced whole (sim.outputs.atomic).
 """
 
 from __future__ import annotations
@@ -39,24 +41,18 @@ from sim.dynamics.vehicle import load_vehicle
 from sim.errors import InputError
 from sim.outputs.angles import heading_deg as wrapped_heading_deg
 from sim.outputs.atomic import check_target
-from sim.outputs.files import holds_only, read_trajectory, write_atomically
+from sim.outputs.files import read_trajectory, write_atomically
+from sim.outputs.kinds import (  # a figure directory's names (re-exported)
+    FIGURE_FORMATS,
+    FIGURE_STEMS,
+    is_figure_directory,
+)
 from sim.paths import MODELS_DIR
 from sim.tomlfile import input_error_from
 from sim.world.tank import Tank, is_basin, make_tank
 
-FIGURE_STEMS = (
-    "control_outputs",
-    "angular_velocities",
-    "attitude",
-    "trajectory_3d",
-    "propeller_speeds",
-)
-FORMATS = ("png", "pdf", "svg")
+FORMATS = FIGURE_FORMATS
 FIGURE_NAMES = tuple(f"{stem}.png" for stem in FIGURE_STEMS)
-# A figure directory holds nothing but figures: a previous one may be replaced whole.
-is_figure_directory = holds_only(
-    frozenset(f"{stem}.{fmt}" for stem in FIGURE_STEMS for fmt in FORMATS)
-)
 # Every figure has this size in pixels (width, height) at this resolution (`--dpi` scales it).
 FIGURE_SIZE_PX = (1200, 900)
 DPI = 100
@@ -89,6 +85,15 @@ _N_MAX_STYLE: dict[str, Any] = {"color": "#c0392b", "linestyle": "--", "linewidt
 _N_MIN_STYLE: dict[str, Any] = {"color": "#7d3c98", "linestyle": "-.", "linewidth": 1.2}
 _WAYPOINT_STYLE: dict[str, Any] = {"color": "black", "marker": "x", "s": 60, "linewidths": 1.5}
 _COMMAND_STYLE: dict[str, Any] = {"linestyle": "--", "linewidth": 1.2}
+# A command several runs share is one line, in none of their colours.
+_SHARED_COMMAND_COLOR = "0.25"
+# A fault's onset and its detection (summary.json's `fault` and `fault_detected` events): dark
+# vertical lines, solid and dotted, distinct from every run's colour and from the commands.
+FAULT_EVENT_KINDS = ("fault", "fault_detected")
+_FAULT_STYLE: dict[str, dict[str, Any]] = {
+    "fault": {"color": "0.15", "linestyle": "-", "linewidth": 1.0},
+    "fault_detected": {"color": "0.15", "linestyle": ":", "linewidth": 1.4},
+}
 _SURFACE_STYLE: dict[str, Any] = {"color": "#3a75c4", "linestyle": ":", "linewidth": 1.0}
 # The 3-D view exaggerates depth until the water column is at least this fraction of the
 # longest horizontal side, or a 3.5 m deep, 50 m long basin would be a flat plate.
@@ -237,6 +242,101 @@ def _data_limits(
     return lo - pad, hi + pad
 
 
+@dataclass(frozen=True)
+class FaultMark:
+    """A thruster fault's onset (`kind` "fault") or its detection ("fault_detected") at `t_s`,
+    from the run's summary.json `events`; `what` is the event's own words."""
+
+    t_s: float
+    kind: str
+    what: str
+
+
+def fault_marks(run: RunData) -> list[FaultMark]:
+    """The run's fault onsets and detections, by time; [] without a summary."""
+    events = (run.summary or {}).get("events") or []
+    if not isinstance(events, list):
+        raise InputError(run.path / "summary.json", "events", "must be a list")
+    out = []
+    for i, ev in enumerate(events):
+        if not isinstance(ev, dict) or ev.get("kind") not in FAULT_EVENT_KINDS:
+            continue
+        t_s = ev.get("t_s")
+        if not _is_number(t_s):
+            raise InputError(
+                run.path / "summary.json", f"events[{i}].t_s", f"must be a time in s, got {t_s!r}"
+            )
+        out.append(FaultMark(float(t_s), ev["kind"], str(ev.get("what", ev["kind"]))))
+    return sorted(out, key=lambda m: (m.t_s, FAULT_EVENT_KINDS.index(m.kind), m.what))
+
+
+def _mark_faults(runs: Sequence[RunData], axes: Sequence[Axes], legend_ax: Axes) -> None:
+    """A vertical line at each fault onset and detection on every axis in `axes`, in
+    `legend_ax`'s legend once; a mark several runs share is drawn once, and names its run
+    only when some runs lack it."""
+    owners: dict[FaultMark, list[str]] = {}
+    for run in runs:
+        for mark in fault_marks(run):
+            owners.setdefault(mark, []).append(run.label)
+    for mark, labels in sorted(owners.items(), key=lambda kv: kv[0].t_s):
+        whose = "" if len(labels) == len(runs) else f" ({', '.join(labels)})"
+        label = f"{mark.what}, t = {mark.t_s:g} s{whose}"
+        for ax in axes:
+            ax.axvline(
+                mark.t_s,
+                label=label if ax is legend_ax else f"_{label}",
+                gid=mark.kind,
+                **_FAULT_STYLE[mark.kind],
+            )
+
+
+def _legend(ax: Axes) -> None:
+    """The axis' legend, each label once (the first artist drawn with it)."""
+    handles: dict[str, Any] = {}
+    for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+        handles.setdefault(label, handle)
+    if not handles:
+        return
+    ax.legend(list(handles.values()), list(handles), loc="best", fontsize="small")
+
+
+def _command_lines(runs: Sequence[RunData], column: str) -> dict[int, list[int]]:
+    """The runs with a `column` command, grouped by equal commands (the same times and
+    values): {index of a group's first run: indices of its runs}."""
+    groups: dict[int, list[int]] = {}
+    for i, run in enumerate(runs):
+        if column not in run.data:
+            continue
+        for first, members in groups.items():
+            other = runs[first].data
+            if np.array_equal(other["t"], run.data["t"]) and np.array_equal(
+                other[column], run.data[column]
+            ):
+                members.append(i)
+                break
+        else:
+            groups[i] = [i]
+    return groups
+
+
+def _draw_command(
+    ax: Axes,
+    runs: Sequence[RunData],
+    members: list[int],
+    colors: Sequence[str],
+    line: Callable[[RunData], tuple[np.ndarray, np.ndarray]],
+) -> None:
+    """One dashed command line for the runs `members` (which share it): in its run's colour,
+    or, shared, in a colour of its own naming the runs."""
+    first = runs[members[0]]
+    if len(members) == 1:
+        color, label = colors[members[0]], f"{first.label} command"
+    else:
+        color = _SHARED_COMMAND_COLOR
+        label = f"command ({', '.join(runs[i].label for i in members)})"
+    ax.plot(*line(first), color=color, label=label, **_COMMAND_STYLE)
+
+
 def waypoints_of(run: RunData) -> list[tuple[float, float, float | None]]:
     """The (x, y, depth or None) waypoints of the run's scenario (summary.json), or []."""
     try:
@@ -272,19 +372,28 @@ def control_outputs(runs: Sequence[RunData], ctx: Context) -> Figure:
     fig = _new_figure()
     ax_u, ax_z, ax_h = _time_axes(fig, 3, "Control outputs: speed, depth and heading")
     depths = []
-    for run, c in zip(runs, _colors(len(runs)), strict=True):
+    colors = _colors(len(runs))
+    commands = [
+        (ax, _command_lines(runs, column), line)
+        for ax, column, line in (
+            (ax_u, "u_cmd", lambda r: (r.data["t"], r.data["u_cmd"])),
+            (ax_z, "z_cmd", lambda r: (r.data["t"], r.data["z_cmd"])),
+            (ax_h, "psi_cmd", lambda r: heading_line(r.data["t"], r.data["psi_cmd"])),
+        )
+    ]
+    for i, (run, c) in enumerate(zip(runs, colors, strict=True)):
         d = run.data
         t = d["t"]
         ax_u.plot(t, d["u"], color=c, label=run.label)
         ax_z.plot(t, d["z"], color=c, label=run.label)
         ax_h.plot(*heading_line(t, d["psi"]), color=c, label=run.label)
         depths.append(d["z"])
-        if "u_cmd" in d:
-            cmd = f"{run.label} command"
-            ax_u.plot(t, d["u_cmd"], color=c, label=cmd, **_COMMAND_STYLE)
-            ax_z.plot(t, d["z_cmd"], color=c, label=cmd, **_COMMAND_STYLE)
-            ax_h.plot(*heading_line(t, d["psi_cmd"]), color=c, label=cmd, **_COMMAND_STYLE)
+        if "z_cmd" in d:
             depths.append(d["z_cmd"])
+        # Each distinct command once, after the first run that has it.
+        for ax, groups, line in commands:
+            if i in groups:
+                _draw_command(ax, runs, groups[i], colors, line)
     # The depth axis spans the runs' depths, whatever the surface's level; it points down.
     lo, hi = _data_limits(depths)
     if ctx.tank is not None:
@@ -299,8 +408,9 @@ def control_outputs(runs: Sequence[RunData], ctx: Context) -> Figure:
     ax_h.set_ylabel("heading ψ (deg from north)")
     if _spans_north(ax_h):
         ax_h.set_ylim(0.0, 360.0)
-    ax_u.legend(loc="best", fontsize="small")
-    ax_z.legend(loc="best", fontsize="small")
+    _mark_faults(runs, (ax_u, ax_z, ax_h), ax_u)
+    _legend(ax_u)
+    _legend(ax_z)
     return fig
 
 
@@ -323,7 +433,8 @@ def angular_velocities(runs: Sequence[RunData], ctx: Context) -> Figure:
             ax.plot(run.data["t"], np.degrees(run.data[col]), color=c, label=run.label)
     for ax, (_, label) in zip(axes, names, strict=True):
         ax.set_ylabel(label)
-    axes[0].legend(loc="best", fontsize="small")
+    _mark_faults(runs, axes, axes[0])
+    _legend(axes[0])
     return fig
 
 
@@ -342,7 +453,8 @@ def attitude(runs: Sequence[RunData], ctx: Context) -> Figure:
     ax_psi.set_ylabel("heading ψ (deg from north)")
     if _spans_north(ax_psi):
         ax_psi.set_ylim(0.0, 360.0)
-    ax_phi.legend(loc="best", fontsize="small")
+    _mark_faults(runs, (ax_phi, ax_theta, ax_psi), ax_phi)
+    _legend(ax_phi)
     return fig
 
 
@@ -432,7 +544,7 @@ def trajectory_3d(runs: Sequence[RunData], ctx: Context) -> Figure:
     plan.set_ylabel("north x (m)")
     plan.set_title("plan view (o start, □ end" + (", x waypoints)" if waypoints else ")"))
     plan.grid(True, alpha=0.3)
-    plan.legend(loc="best", fontsize="small")
+    _legend(plan)
     return fig
 
 
@@ -470,7 +582,8 @@ def propeller_speeds(runs: Sequence[RunData], ctx: Context) -> Figure:
             ax.set_ylabel("propeller speed n (rev/s)")
         if i >= 2:
             ax.set_xlabel("time t (s)")
-    grid[0, 0].legend(loc="best", fontsize="small")
+    _mark_faults(runs, list(grid.ravel()), grid[0, 0])
+    _legend(grid[0, 0])
     return fig
 
 

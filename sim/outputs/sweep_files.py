@@ -32,6 +32,17 @@ from typing import Any
 from sim.errors import InputError, one_line
 from sim.lazy import lazy_import
 from sim.outputs.atomic import atomic_target, check_target
+from sim.outputs.kinds import (  # a sweep directory's names (re-exported)
+    CHUNK_PREFIX,
+    CHUNKS_DIR,
+    FIGURES_DIR,
+    RESULTS_NAME,
+    STATE_NAME,
+    SWEEP_SUMMARY_NAME,
+    WORK_DIR,
+    WORST_DIR,
+    is_sweep_directory,
+)
 from sim.outputs.sweep_plots import check_scatter, clearance_histograms
 from sim.outputs.toml_text import dumps
 from sim.study.sweep.drive import IDENTITY_KEY
@@ -42,68 +53,12 @@ from sim.study.sweep.stats import check_columns, columns
 pa = lazy_import("pyarrow")
 pq = lazy_import("pyarrow.parquet")
 
-STATE_NAME = "sweep.json"
-RESULTS_NAME = "results.parquet"
-SUMMARY_NAME = "summary.json"
-WORK_DIR = ".work"
-CHUNKS_DIR = "chunks"
-FIGURES_DIR = "figures"
-WORST_DIR = "worst"
+# The folder beside the sweep's where its worst runs' commands write (DIR_worst/).
+WORST_RUNS_SUFFIX = "_worst"
 _STATE_SCHEMA = "auvsim.sweep-state/1"
-_FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 _OPTION = "--out"
 _WHAT = "sweep directory"
-
-
-def _ours(name: str) -> bool:
-    """A temporary sibling the atomic writer makes (it may outlive a killed process)."""
-    return name.startswith(".") and ".partial-" in name
-
-
-def _holds_only(folder: Path, allowed) -> bool:
-    return (
-        folder.is_dir()
-        and not folder.is_symlink()
-        and all(_ours(e.name) or allowed(e) for e in folder.iterdir())
-    )
-
-
-def is_sweep_directory(path: Path) -> bool:
-    """A folder holding nothing but a sweep's files (or nothing): what a sweep may replace."""
-
-    def top(e: Path) -> bool:
-        if e.is_symlink():
-            return False
-        if e.name in (STATE_NAME, RESULTS_NAME, SUMMARY_NAME):
-            return e.is_file()
-        if e.name == FIGURES_DIR:
-            return _holds_only(e, lambda f: f.is_file() and f.suffix in _FIGURE_SUFFIXES)
-        if e.name == WORST_DIR:
-            return _holds_only(e, lambda f: f.is_file() and f.suffix == ".toml")
-        if e.name == WORK_DIR:
-            return _holds_only(
-                e,
-                lambda f: (
-                    (f.name == STATE_NAME and f.is_file())
-                    or (
-                        f.name == CHUNKS_DIR
-                        and _holds_only(
-                            f,
-                            lambda c: (
-                                c.is_file()
-                                and c.name.startswith("runs-")
-                                and c.suffix == ".parquet"
-                            ),
-                        )
-                    )
-                ),
-            )
-        return False
-
-    try:
-        return _holds_only(path, top)
-    except OSError:
-        return False
+SUMMARY_NAME = SWEEP_SUMMARY_NAME
 
 
 def _json_safe(value: Any) -> Any:
@@ -257,7 +212,7 @@ class SweepDir:
 
     def _chunk_files(self) -> list[Path]:
         folder = self.work / CHUNKS_DIR
-        return sorted(folder.glob("runs-*.parquet")) if folder.is_dir() else []
+        return sorted(folder.glob(f"{CHUNK_PREFIX}*.parquet")) if folder.is_dir() else []
 
     def kept_tables(self) -> list[tuple[Path, pa.Table]]:
         """The rows kept so far: the chunks of the sweep under way, or the published results
@@ -274,7 +229,7 @@ class SweepDir:
     def keep(self, plan: SweepPlan, rows: list[dict[str, Any]]) -> None:
         """Write a finished chunk's rows into `.work/chunks/`."""
         first = min(r["run"] for r in rows)
-        path = self.work / CHUNKS_DIR / f"runs-{first:07d}-{len(rows)}.parquet"
+        path = self.work / CHUNKS_DIR / f"{CHUNK_PREFIX}{first:07d}-{len(rows)}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
         write_table(with_identity(plan.table(rows), plan.spec_hash()), path)
 
@@ -327,12 +282,18 @@ class SweepDir:
                         for i in ids
                     },
                     "scenario_file": str(path),
+                    # Its run beside the sweep, not inside it: the sweep's directory holds
+                    # only the sweep's files, so that it stays replaceable and resumable.
                     "command": shlex.join(
-                        ["auvsim", "run", str(path), "--out", str(path.with_suffix(""))]
+                        ["auvsim", "run", str(path), "--out", str(self._worst_run_dir(plan, run))]
                     ),
                 }
             )
         return out
+
+    def _worst_run_dir(self, plan: SweepPlan, run: int) -> Path:
+        """Where the printed command writes a worst run: DIR_worst/<name>_<run>/."""
+        return self.out.parent / f"{self.out.name}{WORST_RUNS_SUFFIX}" / plan.run_name(run)
 
     def _figures(
         self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any], root: Path
@@ -367,6 +328,7 @@ class SweepDir:
                     title=f"{chk.statement}\nSpearman rho {top['spearman_rho']:+.2f}",
                     bounds=bounds,
                     path=folder / f"scatter_{chk.id}.png",
+                    check=checks.get(chk.id),
                 )
             )
         return [self.out / FIGURES_DIR / p.name for p in drawn]

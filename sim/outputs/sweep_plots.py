@@ -1,17 +1,82 @@
 """A sweep's figures: the minimum clearance to each boundary as a histogram with its margin,
 and for each failing check a scatter of its most related input against the check's value.
-matplotlib is imported inside the functions: only a finished sweep draws."""
+matplotlib is imported inside the functions: only a finished sweep draws.
+
+The scatter's axes are labelled from the sweep's column names (`input.initial.psi_deg`,
+`clearance.basin_floor`, a check's id) by `axis_label`: a readable name and its unit, the unit
+from the packaged parameter files where the key is theirs (the vehicle's coefficients, the
+instruments, the LQ weights), from the check's signal for a paper check, else from the name's
+suffix (`UNIT_SUFFIXES`)."""
 
 from __future__ import annotations
 
+import functools
+import textwrap
+import tomllib
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sim.outputs.atomic import atomic_target
+from sim.paths import MODELS_DIR
+from sim.run.paper_checks import SIGNAL_UNITS
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.text import Text
+
+    from sim.run.scenario import PaperCheck
 
 _DPI = 100
+# A title keeps this far (px) inside the figure's edges, so no glyph touches the border.
+_TITLE_MARGIN_PX = 4.0
+# Narrower than this (characters a line) a title is left as it is: a word would be split.
+_MIN_TITLE_CHARS = 12
+
+# The project's naming convention: a key's suffix is its unit (docs/scenarios.md: `t_s`,
+# `depth_m`, `psi_deg`, `speed_mps`, ...). Longest first: `_mps2` before `_mps` and `_s`.
+UNIT_SUFFIXES = (
+    ("_mps2", "m/s²"),
+    ("_radps", "rad/s"),
+    ("_per_s", "1/s"),
+    ("_mps", "m/s"),
+    ("_rps", "rev/s"),
+    ("_deg", "deg"),
+    ("_hz", "Hz"),
+    ("_m", "m"),
+    ("_s", "s"),
+)
+# Last words of a key that name a dimensionless quantity: the word stays in the label.
+_DIMENSIONLESS_WORDS = ("probability", "factor")
+# Where a sweep's inputs are keys of a packaged parameter file, that file gives their units
+# (every key of these files carries one): {file: {table: the inputs' name for it}}.
+_COEFFICIENT_SECTIONS = ("constants", "rigid_body", "added_mass", "damping", "thrust")
+_INSTRUMENTS = ("gyro", "accel", "dvl", "depth", "compass", "lbl", "usbl")
+_UNIT_FILES = {
+    "dusauv.toml": {s: s for s in _COEFFICIENT_SECTIONS},
+    "sensors.toml": {i: f"sensors.{i}" for i in _INSTRUMENTS},
+    "dusauv_lq.toml": {"Q": "controller.Q", "R": "controller.R"},
+}
+# Inputs that are switches (lists of booleans, sim/study/sweep/spec.py), plotted as 0 and 1.
+_SWITCHES = ("surface.", "navigation.dead_reckoning")
+# [initial]'s keys (sim/study/sweep/axes.py), as a reader names them.
+_INITIAL_NAMES = {
+    "x": "north x",
+    "y": "east y",
+    "z": "depth z",
+    "phi": "roll φ",
+    "theta": "pitch θ",
+    "psi": "heading ψ",
+    "u": "surge speed u",
+    "v": "sway speed v",
+    "w": "heave speed w",
+    "p": "roll rate p",
+    "q": "pitch rate q",
+    "r": "yaw rate r",
+}
 
 
 def _figure(width_in: float, height_in: float):
@@ -27,6 +92,135 @@ def _save(fig, path: Path) -> Path:
     with atomic_target(path) as tmp:
         fig.savefig(tmp, format="png", dpi=_DPI)
     return path
+
+
+def _inside(title: Text, fig: Figure) -> bool:
+    box, frame, m = title.get_window_extent(), fig.bbox, _TITLE_MARGIN_PX
+    return (
+        box.x0 >= frame.x0 + m
+        and box.x1 <= frame.x1 - m
+        and box.y0 >= frame.y0 + m
+        and box.y1 <= frame.y1 - m
+    )
+
+
+def fit_title(fig: Figure, ax: Axes, text: str, *, fontsize: float) -> Text:
+    """`ax`'s title, its lines wrapped at spaces until the rendered title lies inside the
+    figure: centred on the axes, a long one would be cut off at the figure's edges."""
+    lines = text.split("\n")
+    title = ax.set_title(text, fontsize=fontsize)
+    width = max(len(line) for line in lines)
+    while True:
+        fig.draw_without_rendering()  # constrained layout places the title
+        if _inside(title, fig) or width <= _MIN_TITLE_CHARS:
+            return title
+        box = title.get_window_extent()
+        frame = fig.bbox.width - 2.0 * _TITLE_MARGIN_PX
+        # The ratio of the widths is a first guess; a character less a line until it fits.
+        width = max(_MIN_TITLE_CHARS, min(width - 1, int(width * frame / box.width)))
+        wrapped = (
+            textwrap.fill(line, width, break_long_words=False, break_on_hyphens=False)
+            for line in lines
+        )
+        title.set_text("\n".join(wrapped))
+
+
+def _with_unit(name: str, unit: str | None) -> str:
+    if unit is None:
+        return name
+    return f"{name} ({'dimensionless' if unit == '1' else unit})"
+
+
+def suffix_unit(key: str) -> tuple[str, str | None]:
+    """(key without its unit suffix, the unit) by `UNIT_SUFFIXES`; (key, None) without one."""
+    for suffix, unit in UNIT_SUFFIXES:
+        if key.endswith(suffix) and len(key) > len(suffix):
+            return key[: -len(suffix)], unit
+    if key.endswith(_DIMENSIONLESS_WORDS):
+        return key, "1"
+    return key, None
+
+
+@functools.cache
+def _file_units() -> dict[str, str]:
+    """{input name without `input.`: unit} of every key of the packaged parameter files."""
+    out: dict[str, str] = {}
+    for name, tables in _UNIT_FILES.items():
+        with (MODELS_DIR / name).open("rb") as f:
+            data = tomllib.load(f)
+        for table, prefix in tables.items():
+            for key, entry in data.get(table, {}).items():
+                if isinstance(entry, dict) and isinstance(entry.get("unit"), str):
+                    out[f"{prefix}.{key}"] = entry["unit"]
+    return out
+
+
+def _words(key: str) -> str:
+    return key.replace("_", " ")
+
+
+def input_label(column: str) -> str:
+    """A sweep input column (`input.<name>`, sim/study/sweep/axes.py) as an axis label: a
+    readable name and its unit (`input.initial.psi_deg` is "initial heading ψ (deg)")."""
+    name = column.removeprefix("input.")
+    section, _, key = name.partition(".")
+    file_unit = _file_units().get(name)
+    if section == "initial":
+        base, unit = suffix_unit(key)
+        return _with_unit(f"initial {_INITIAL_NAMES.get(base, _words(base))}", unit)
+    if section in _COEFFICIENT_SECTIONS:
+        return _with_unit(f"{_words(section)} {key}", file_unit)
+    if section == "controller":
+        return _with_unit(f"LQ weight {key}", file_unit)
+    if section == "sensors":
+        instrument, _, item = key.partition(".")
+        base, unit = suffix_unit(item)
+        return _with_unit(f"{instrument} {_words(base)}", file_unit or unit)
+    if name.startswith(_SWITCHES):
+        return f"{_words(section)} {_words(key)} (off 0, on 1)"
+    if name == "run.seed":
+        return "run seed (integer)"
+    base, unit = suffix_unit(key)
+    return _with_unit(f"{_words(section)} {_words(base)}".strip(), unit)
+
+
+def check_label(check_id: str, check: PaperCheck | None = None) -> str:
+    """A check's value as an axis label, with its unit: a basin margin's clearance
+    (`clearance.<boundary>`, m), or a paper check's measured value as its kind measures it
+    (`max_error` on depth over 15-19.9 s is "largest |depth error|, 15–19.9 s (m)")."""
+    if check_id.startswith("clearance."):
+        boundary = check_id.removeprefix("clearance.")
+        # The sweep's column of it is clearance.<boundary>.min_m.
+        return _with_unit(f"minimum clearance to the {_words(boundary)}", suffix_unit("min_m")[1])
+    if check is None:
+        return f"{_words(check_id)} (measured)"
+    span = None
+    if check.window_s is not None:
+        span = f"{check.window_s[0]:g}–{check.window_s[1]:g} s"
+    if check.kind == "all_saturated":
+        return f"longest all-four saturation, {span} (s)"
+    signal, unit = check.signal, SIGNAL_UNITS[check.signal]
+    if check.kind == "error_at":
+        return _with_unit(f"|{signal} error| at t = {check.t_s:g} s", unit)
+    what = {
+        "max_error": f"largest |{signal} error|",
+        "min_in_window": f"lowest {signal}",
+        "mean_in_window": f"mean {signal}",
+    }[check.kind]
+    return _with_unit(f"{what}, {span}", unit)
+
+
+def axis_label(name: str) -> str:
+    """A sweep column's or check's name as an axis label (`input_label`, `check_label`); a
+    label already readable (anything else) as it is."""
+    if name.startswith("input."):
+        return input_label(name)
+    bare = name.removesuffix(" (measured)")
+    if bare.startswith("check.") and bare.endswith(".measured"):
+        return check_label(bare.removeprefix("check.").removesuffix(".measured"))
+    if bare.startswith("clearance."):
+        return check_label(bare.removesuffix(".min_m"))
+    return name
 
 
 def clearance_histograms(
@@ -66,9 +260,30 @@ def check_scatter(
     title: str,
     bounds: Sequence[float],
     path: Path,
+    check: PaperCheck | None = None,
 ) -> Path:
     """A check's value against one input, passing runs blue and failing ones red, with the
-    check's bound(s) as dashed lines."""
+    check's bound(s) as dashed lines (`check_scatter_figure`), written to `path`."""
+    fig = check_scatter_figure(
+        x, y, passed, xlabel=xlabel, ylabel=ylabel, title=title, bounds=bounds, check=check
+    )
+    return _save(fig, path)
+
+
+def check_scatter_figure(
+    x: np.ndarray,
+    y: np.ndarray,
+    passed: np.ndarray,
+    *,
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    bounds: Sequence[float],
+    check: PaperCheck | None = None,
+) -> Figure:
+    """The scatter's figure. Labels that are sweep names (`input.<name>`, a check's id with
+    " (measured)") become readable names with units (`axis_label`); with the paper check
+    `check`, the value's label is the check's (`check_label`)."""
     fig = _figure(6.0, 4.5)
     ax = fig.subplots()
     keep = np.isfinite(x) & np.isfinite(y)
@@ -78,11 +293,14 @@ def check_scatter(
     ax.scatter(x[bad], y[bad], s=14, color="tab:red", marker="x", label=f"fail ({int(bad.sum())})")
     for b in bounds:
         ax.axhline(b, color="k", linestyle="--", linewidth=0.8)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=9)
+    ax.set_xlabel(axis_label(xlabel))
+    if check is not None:
+        ax.set_ylabel(check_label(check.id, check))
+    else:
+        ax.set_ylabel(axis_label(ylabel))
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    fit_title(fig, ax, title, fontsize=9)
+    return fig
 
 
 def convergence(
@@ -93,8 +311,19 @@ def convergence(
     title: str,
     path: Path,
 ) -> Path:
+    """A tuner's progress (`convergence_figure`), written to `path`."""
+    return _save(convergence_figure(evaluations, best, median, title=title), path)
+
+
+def convergence_figure(
+    evaluations: Sequence[int],
+    best: Sequence[float],
+    median: Sequence[float],
+    *,
+    title: str,
+) -> Figure:
     """A tuner's progress: the best smallest normalised margin so far and each generation's
-    median, against simulations run; 0 is the pass line."""
+    median, against simulations run; 0 is the pass line; the title wrapped to fit."""
     fig = _figure(6.0, 4.0)
     ax = fig.subplots()
     ax.plot(evaluations, best, marker="o", label="best so far")
@@ -102,6 +331,6 @@ def convergence(
     ax.axhline(0.0, color="tab:red", linestyle="--", linewidth=0.8, label="pass")
     ax.set_xlabel("simulations")
     ax.set_ylabel("smallest normalised margin")
-    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    fit_title(fig, ax, title, fontsize=9)
+    return fig

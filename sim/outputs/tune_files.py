@@ -2,6 +2,8 @@
 checks measured on a run that reads that file, and the convergence plot.
 
     DIR/weights.toml      an `auvsim.lq/1` weights file: [controller] weights = "DIR/weights.toml"
+                          (a PID's tune: DIR/gains.toml, an `auvsim.pid/1` gains file,
+                          [controller] type = "pid", gains = "DIR/gains.toml")
     DIR/tune.json         start, bounds, best weights, the measured checks, each generation
     DIR/convergence.png   the best smallest margin against simulations run
 """
@@ -12,29 +14,34 @@ from pathlib import Path
 from typing import Any
 
 from controllers.config import Q_KEYS
+from controllers.pid import PID_TABLES
+from sim.errors import shown_path
 from sim.outputs.atomic import atomic_target, check_target
-from sim.outputs.files import holds_only
+from sim.outputs.kinds import (  # a tune directory's names (re-exported)
+    GAINS_NAME,
+    PLOT_NAME,
+    TUNE_NAME,
+    WEIGHTS_NAME,
+    is_tune_directory,
+)
 from sim.outputs.sweep_files import json_text
 from sim.outputs.sweep_plots import convergence
 from sim.outputs.toml_text import dumps
-from sim.run.control import load_controller_config
+from sim.run.control import load_controller_config, load_pid_config
 from sim.study.tune import TuneResult
 from sim.tomlfile import read_toml
 
-WEIGHTS_NAME = "weights.toml"
-TUNE_NAME = "tune.json"
-PLOT_NAME = "convergence.png"
 _ENTRY = ("value", "unit", "source")
 
 
 def weights_file_text(result: TuneResult) -> str:
-    """The tuned weights as a weights file: the scenario's design settings, and Q and R with
-    their units, each tuned value saying how it was found."""
+    """The tuned weights as a weights file: the scenario's design settings, Q and R with their
+    units, each tuned value saying how it was found, and the weights file's other tables."""
     sc = result.scenario
     loaded = load_controller_config(sc)
     raw = read_toml(loaded.path, what="LQ weights file")
     how = (
-        f"auvsim tune on {sc.path}: differential evolution over log10 of "
+        f"auvsim tune on {shown_path(sc.path)}: differential evolution over log10 of "
         f"{', '.join(result.names)} within {result.decades:g} decades, {result.evaluations} "
         f"simulations (seed {result.seed}); smallest normalised margin {result.best_margin:.4f}"
     )
@@ -44,7 +51,7 @@ def weights_file_text(result: TuneResult) -> str:
             "unit": raw["design"][key]["unit"],
             "source": raw["design"][key]["source"]
             if value == raw["design"][key]["value"]
-            else f"from {sc.path}",
+            else f"from {shown_path(sc.path)}",
         }
         for key, value in loaded.config.design.model_dump().items()
     }
@@ -53,25 +60,52 @@ def weights_file_text(result: TuneResult) -> str:
     for table, keys in (("Q", Q_KEYS), ("R", ("uT",))):
         for key in keys:
             name = f"{table}.{key}"
-            source = how if name in result.names else f"not tuned: as in {sc.path}"
+            source = how if name in result.names else f"not tuned: as in {shown_path(sc.path)}"
             tables[table][key] = {
                 "value": weights[table][key],
                 "unit": raw[table][key]["unit"],
                 "source": source,
             }
+    # The tables the search does not touch (the Kalman filter's, the fault designs'), as the
+    # weights file has them: the file serves the LQG and the reconfigured LQ as its base did.
+    for table, entries in raw.items():
+        if table not in tables:
+            tables[table] = entries
     head = (
-        f"# LQ weights tuned by `auvsim tune` for {sc.name} ({sc.path}).\n"
+        f"# LQ weights tuned by `auvsim tune` for {sc.name} ({shown_path(sc.path)}).\n"
         f'# Use them: [controller] weights = "<path of this file>"\n'
     )
     return head + dumps(tables, inline=_ENTRY)
 
 
-_NAMES = frozenset({WEIGHTS_NAME, TUNE_NAME, PLOT_NAME})
-
-
-def is_tune_directory(path: Path) -> bool:
-    """A folder holding nothing but a tune's files (or nothing): what a tune may replace."""
-    return holds_only(_NAMES)(path)
+def gains_file_text(result: TuneResult) -> str:
+    """The tuned PID gains as a gains file: every table of the scenario's, with its units,
+    each tuned value saying how it was found."""
+    sc = result.scenario
+    raw = read_toml(load_pid_config(sc).path, what="PID gains file")
+    how = (
+        f"auvsim tune on {shown_path(sc.path)}: differential evolution over log10 of "
+        f"{', '.join(result.names)} within {result.decades:g} decades, {result.evaluations} "
+        f"simulations (seed {result.seed}); smallest normalised margin {result.best_margin:.4f}"
+    )
+    values = result.weights()
+    tables: dict[str, Any] = {"schema": "auvsim.pid/1"}
+    for table in PID_TABLES:
+        tables[table] = {
+            key: {
+                "value": value,
+                "unit": raw[table][key]["unit"],
+                "source": how
+                if f"{table}.{key}" in result.names
+                else f"not tuned: as in {shown_path(sc.path)}",
+            }
+            for key, value in values[table].items()
+        }
+    head = (
+        f"# PID gains tuned by `auvsim tune` for {sc.name} ({shown_path(sc.path)}).\n"
+        f'# Use them: [controller] type = "pid", gains = "<path of this file>"\n'
+    )
+    return head + dumps(tables, inline=_ENTRY)
 
 
 def check_tune_target(out: str | Path) -> Path:
@@ -83,15 +117,19 @@ def check_tune_target(out: str | Path) -> Path:
 
 
 def write_tune(result: TuneResult, out: str | Path) -> dict[str, Any]:
-    """Write the weights file, tune.json (with the checks `sim.study.tune.verify` measured
-    with the best weights) and the convergence plot into `out`, all or nothing: staged beside
-    it and published whole (a previous tune's directory there is replaced)."""
+    """Write the weights file (a PID's: the gains file), tune.json (with the checks
+    `sim.study.tune.verify` measured with the best weights) and the convergence plot into
+    `out`, all or nothing: staged beside it and published whole (a previous tune's directory
+    there is replaced)."""
     out = Path(out)
-    weights_path = out / WEIGHTS_NAME
+    pid = result.controller == "pid"
+    name = GAINS_NAME if pid else WEIGHTS_NAME
+    weights_path = out / name
     with atomic_target(
         out, directory=True, option="--out", replaceable=is_tune_directory, what="tune directory"
     ) as tmp:
-        (tmp / WEIGHTS_NAME).write_text(weights_file_text(result), encoding="utf-8")
+        text = gains_file_text(result) if pid else weights_file_text(result)
+        (tmp / name).write_text(text, encoding="utf-8")
         summary = _summary(result, weights_path, out / PLOT_NAME)
         history = result.history
         convergence(
@@ -110,7 +148,7 @@ def _summary(result: TuneResult, weights_path: Path, plot: Path) -> dict[str, An
     return {
         "schema": "auvsim.tune/1",
         "scenario": result.scenario.path,
-        "weights_file": str(weights_path),
+        ("gains_file" if result.controller == "pid" else "weights_file"): str(weights_path),
         "searched": list(result.names),
         "start": {n: result.start[n] for n in result.names},
         "bounds": {n: list(b) for n, b in result.bounds.items()},

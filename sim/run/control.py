@@ -4,7 +4,8 @@
 schedule (controllers/open_loop.py), the LQ servo (controllers/servo.py) with its gain tables
 designed for each vehicle's controller model (cached: controllers/design_cache.py), its
 Kalman filters when `estimator = "kalman"` and its fault designs when `reconfigure = true`
-(given to it here, when it is built), or a user's own controller (`type = "python"`,
+(given to it here, when it is built), the PID autopilot (`type = "pid"`, controllers/pid.py)
+with its gains file, or a user's own controller (`type = "python"`,
 sim/run/user_controller.py). A controller object passed by the caller replaces the
 scenario's. What the loop gets is a `Control`: the controller, the columns it logs, and what
 it did (its events, its filters' and designs' records).
@@ -15,6 +16,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -35,7 +37,20 @@ from controllers.design_cache import (
 from controllers.estimator import FilterBank, FilterGroup, KalmanFilter
 from controllers.lq import LQController, stack_controllers
 from controllers.open_loop import OpenLoop
-from controllers.protocol import Controller, ControllerSpec, LoggingController
+from controllers.pid import (
+    PID_TABLES,
+    LoadedPIDConfig,
+    PIDAutopilot,
+    load_pid_gains,
+    pid_controller,
+    stack_pid,
+)
+from controllers.protocol import (
+    Controller,
+    ControllerSpec,
+    LoggingController,
+    RestartingController,
+)
 from controllers.reconfigure import plan_designs
 from controllers.servo import LQ_STATES, LQServo, Reconfiguration
 from sim.dynamics.faults import FaultSchedule
@@ -86,6 +101,20 @@ def load_controller_config(scenario: Scenario) -> LoadedLQConfig:
     overrides: dict[str, Any] = {k: v for k, v in sections if v}
     return load_lq_config(
         scenario.resolve(c.weights),
+        overrides=overrides,
+        overrides_source=scenario.path,
+        overrides_prefix="controller",
+    )
+
+
+def load_pid_config(scenario: Scenario) -> LoadedPIDConfig:
+    """The scenario's PID gains file with its `[controller.<table>]` overrides."""
+    c = scenario.controller
+    if c is None:
+        raise ValueError("the scenario has no [controller]")
+    overrides: dict[str, Any] = {t: getattr(c, t) for t in PID_TABLES if getattr(c, t)}
+    return load_pid_gains(
+        scenario.resolve(c.gains),
         overrides=overrides,
         overrides_source=scenario.path,
         overrides_prefix="controller",
@@ -263,6 +292,39 @@ def _lq(
     )
 
 
+def _sign_blame(scenario: Scenario, vehicle: Vehicle) -> tuple[str | Path, str]:
+    """(file, key) of thrust signs the PID cannot mix: sign_M if it is the same for all four
+    thrusters (no pitch apart from speed), else sign_N; in the scenario's [vehicle.overrides]
+    if it gives it, else in the coefficient file."""
+    t = vehicle.params.thrust
+    key = "sign_M" if len(set(t.sign_M)) == 1 else "sign_N"
+    if key in scenario.vehicle.overrides.get("thrust", {}):
+        return scenario.path, f"vehicle.overrides.thrust.{key}"
+    return vehicle.path, f"thrust.{key}"
+
+
+def _pid(scenarios: list[Scenario], vehicles: list[Vehicle]) -> Control:
+    """The PID autopilot of each vehicle: its scenario's gains, the mixer of its controller
+    vehicle's thrust signs, its propeller range."""
+    ctrls = []
+    for sc, v in zip(scenarios, vehicles, strict=True):
+        config = load_pid_config(sc).config
+        try:
+            ctrls.append(pid_controller(config, v.params.thrust, sc.run.control_dt_s))
+        except ValueError as exc:
+            raise InputError(*_sign_blame(sc, v), one_line(exc)) from None
+    autopilot = PIDAutopilot(
+        controller=stack_pid(ctrls),
+        through_water=np.array([sc.controller.speed_reference == "water" for sc in scenarios]),
+    )
+    return Control(
+        controller=autopilot,
+        columns=autopilot.columns,
+        logged=autopilot.logged,
+        restart=autopilot.restart,
+    )
+
+
 def controller_spec(scenarios: list[Scenario], vehicles: list[Vehicle]) -> ControllerSpec:
     """What a user's controller is built for: the vehicles' count, sample period, propeller
     ranges, seeds and the `[controller.params]` table (which the batch's vehicles share)."""
@@ -281,9 +343,12 @@ def controller_spec(scenarios: list[Scenario], vehicles: list[Vehicle]) -> Contr
 
 def _user(controller: Controller, name: str, spec: ControllerSpec) -> Control:
     user = UserController(controller, name=name, n_vehicles=spec.n_vehicles)
+    # runtime_checkable sees only that the attribute exists: it must also be callable.
+    keeps = isinstance(controller, RestartingController) and callable(controller.restart)
+    restart = user.restart if keeps else None
     if isinstance(controller, LoggingController):
-        return Control(user, columns=tuple(controller.columns), logged=user.logged)
-    return Control(user)
+        return Control(user, columns=tuple(controller.columns), logged=user.logged, restart=restart)
+    return Control(user, restart=restart)
 
 
 def build_control(
@@ -314,6 +379,8 @@ def build_control(
         )
     if kind == "lq":
         return _lq(scenarios, vehicles, faults)
+    if kind == "pid":
+        return _pid(scenarios, vehicles)
     entries = {sc.controller.entry for sc in scenarios}
     if len(entries) > 1:
         raise ValueError("a batch's vehicles must share [controller] entry")

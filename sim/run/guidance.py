@@ -11,7 +11,8 @@ with the lookahead distance Delta. The vehicle moves on to the next leg when it 
 the acceptance radius of p_{k+1} or has passed it along the leg. The first leg starts where
 the vehicle is when guidance starts; after the last waypoint the heading of the last leg is
 held. DUSAUV's sideslip is small, so the course command is used as the heading command.
-Pure: `LOSGuidance.update` is a function of its state and the position fix.
+Pure: `LOSGuidance.update` is a function of its state and the position fix (the
+measurement's x, y: with `[navigation]`, the navigation's estimate, not the truth).
 """
 
 from __future__ import annotations

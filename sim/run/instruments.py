@@ -18,7 +18,12 @@ attitude), with the parameters of `models/sensors.toml`:
   so that a filter can skip it. The reading is the truth at the sample instant: the latency of
   up to one update period is not modelled;
 - dropouts (DVL): loss of bottom lock as a two-state Markov chain stepped at every ping, plus
-  forced windows from the scenario; during a dropout the DVL holds its last reading, invalid.
+  forced windows from the scenario; during a dropout the DVL holds its last reading, invalid;
+- calibration residuals, drawn once per run (0 in the grades that predate them, so that their
+  readings are unchanged): the DVL's scale-factor error k and its yaw misalignment delta to
+  the compass (the DVL reports (1 + k) C_z(delta)^T v, v the body velocity), and the compass's
+  heading bias b (it reports psi + b). They are what dead reckoning integrates
+  (controllers/navigation.py, docs/navigation.md).
 
 The compass heading is reported in [0, 2 pi), as the TCM2 reports 0-359.9 deg.
 
@@ -75,8 +80,11 @@ _CHUNK_SAMPLES = 256
 # Random numbers per vehicle and sample: white noise and bias walk per channel, one uniform
 # for the DVL's dropout chain.
 _DRAWS = 2 * N_CHANNELS + 1
-# The instruments' stream of a vehicle's seed (other random streams take other keys).
+# The instruments' stream of a vehicle's seed (other random streams take other keys: 2 is the
+# navigation's, sim/run/parts/navigation.py); the calibration residuals are drawn from a stream
+# of their own, so that the noise of a run without them is the noise it always had.
 _STREAM_KEY = 1
+CALIBRATION_STREAM_KEY = 3
 
 # The largest instrument value accepted (a noise, a bias, a quantum in SI units, a rate in Hz):
 # far beyond any instrument's, and small enough that the filter design's squares and products
@@ -93,6 +101,17 @@ Positive = Annotated[
     Field(gt=0.0, allow_inf_nan=False, strict=True),
     within(0.0, MAX_INSTRUMENT_VALUE, _BOUND),
 ]
+# A set scale-factor error of the DVL (reading = (1 + k) truth): a fraction within +-50%.
+ScaleError = Annotated[float, Field(gt=-0.5, lt=0.5, allow_inf_nan=False, strict=True)]
+# The calibration residuals' keys (instrument, key): what only navigation reads; a run without
+# them reports the sensors file as it was before them (SensingRecord, summary.json).
+CALIBRATION_KEYS = (
+    ("dvl", "scale_sigma"),
+    ("dvl", "scale_error"),
+    ("dvl", "bias_sigma"),
+    ("dvl", "misalignment_sigma"),
+    ("compass", "heading_bias_sigma"),
+)
 
 
 # --- parameters (models/sensors.toml) --------------------------------------------------------
@@ -128,6 +147,13 @@ class DVLParams(_Section):
     rate_hz: Positive
     dropout_rate_per_s: NonNeg  # onsets of loss of bottom lock per second
     dropout_mean_s: Positive  # mean duration of a dropout
+    # Calibration residuals, drawn once per run: the scale-factor error k is scale_error +
+    # scale_sigma * n (reading = (1 + k) truth), the velocity offset of each axis (m/s)
+    # bias_sigma * n, the yaw misalignment to the compass (rad) misalignment_sigma * n.
+    scale_sigma: NonNeg = 0.0
+    scale_error: ScaleError = 0.0
+    bias_sigma: NonNeg = 0.0
+    misalignment_sigma: NonNeg = 0.0
 
 
 class DepthParams(_Section):
@@ -147,6 +173,8 @@ class CompassParams(_Section):
     tilt_noise_std: NonNeg  # rad
     quantum: NonNeg  # rad
     rate_hz: Positive
+    # Calibration residual: a heading bias drawn once per run (rad, 1 sigma).
+    heading_bias_sigma: NonNeg = 0.0
 
 
 class SensorParams(_Section):
@@ -169,6 +197,36 @@ class GradeScales(_Section):
     quantum: NonNeg
     dropouts: NonNeg
     update_rates: StrictBool
+    # The calibration residuals (CALIBRATION_KEYS); 0 in a grade that does not give it.
+    calibration: NonNeg = 0.0
+
+
+Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False, strict=True)]
+
+
+class LBLParams(_Section):
+    """Long-baseline ranges to beacons (sim/run/acoustics.py): each range is the slant range
+    plus white noise; with `outlier_probability` it is longer by a uniform draw in
+    (0, outlier_max_m] (a multipath arrival), with `dropout_probability` missing; one cycle
+    every 1 / rate_hz."""
+
+    range_noise_std: NonNeg  # m
+    rate_hz: Positive
+    outlier_probability: Probability
+    outlier_max_m: NonNeg  # m
+    dropout_probability: Probability
+
+
+class USBLParams(_Section):
+    """Ultra-short-baseline fixes from a transceiver: the slant range and the horizontal
+    bearing to the vehicle, each with white noise; outliers lengthen the range."""
+
+    range_noise_std: NonNeg  # m
+    bearing_noise_std: NonNeg  # rad
+    rate_hz: Positive
+    outlier_probability: Probability
+    outlier_max_m: NonNeg  # m
+    dropout_probability: Probability
 
 
 class SensorsFile(BaseModel):
@@ -181,6 +239,24 @@ class SensorsFile(BaseModel):
     depth: DepthParams
     compass: CompassParams
     grades: dict[str, GradeScales]
+    # The acoustic fixes' instruments (sim/run/acoustics.py); a file may leave them out.
+    lbl: LBLParams | None = None
+    usbl: USBLParams | None = None
+
+
+def navigation_only_keys(file: SensorsFile) -> frozenset[str]:
+    """The dotted keys of a sensors file that only navigation reads: the calibration
+    residuals, the acoustic instruments, every grade's `calibration` factor and the grades that
+    exist for them (calibration > 0). A run that uses none of them reports the file without
+    them (summary.json's `sensors`), as it was before they were added."""
+    keys = {f"{a}.{b}" for a, b in CALIBRATION_KEYS}
+    for name, table in (("lbl", LBLParams), ("usbl", USBLParams)):
+        keys |= {f"{name}.{k}" for k in table.model_fields}
+    for grade, scales in file.grades.items():
+        keys.add(f"grades.{grade}.calibration")
+        if scales.calibration > 0:
+            keys |= {f"grades.{grade}.{k}" for k in GradeScales.model_fields}
+    return frozenset(keys)
 
 
 # Which parameters each grade factor scales.
@@ -209,6 +285,7 @@ _SCALED = {
         ("compass", "quantum"),
     ),
     "dropouts": (("dvl", "dropout_rate_per_s"),),
+    "calibration": CALIBRATION_KEYS,
 }
 
 
@@ -254,7 +331,8 @@ def load_sensors(
         raise InputError(source, grade_key, f"unknown grade {grade!r} (known: {known})")
     params = grade_params(file, grade)
     prov = {
-        f"{name}.{key}": f"{provenance[f'{name}.{key}']} (grade {grade})"
+        f"{name}.{key}": f"{provenance.get(f'{name}.{key}', 'default 0: not in the file')} "
+        f"(grade {grade})"
         for name in INSTRUMENTS
         for key in type(getattr(params, name)).model_fields
     }
@@ -288,6 +366,22 @@ class InstrumentModel:
     dvl_enter_p: float  # probability per ping that bottom lock is lost
     dvl_exit_p: float  # probability per ping that a dropout ends
     dropouts_s: np.ndarray  # (W, 2) forced DVL dropout windows [start, end)
+    # The calibration residuals (DVLParams, CompassParams): 1 sigma of each draw, and the set
+    # scale-factor error.
+    dvl_scale_sigma: float = 0.0
+    dvl_scale_error: float = 0.0
+    dvl_misalignment_sigma: float = 0.0
+    heading_bias_sigma: float = 0.0
+
+    @property
+    def calibrated(self) -> bool:
+        """The instruments have calibration residuals (a run draws them)."""
+        return bool(
+            self.dvl_scale_sigma
+            or self.dvl_scale_error
+            or self.dvl_misalignment_sigma
+            or self.heading_bias_sigma
+        )
 
     @property
     def exact(self) -> bool:
@@ -300,6 +394,7 @@ class InstrumentModel:
             or self.period_s.any()
             or self.dvl_enter_p > 0
             or self.dropouts_s.size
+            or self.calibrated
         )
 
 
@@ -335,6 +430,7 @@ def instrument_model(
     for sl, p in ((_GYRO, g), (_ACCEL, a), (_DEPTH, d)):
         bias[sl] = p.bias_sigma
         walk[sl] = p.bias_random_walk * math.sqrt(dt_s)
+    bias[_DVL] = v.bias_sigma  # a calibration residual: constant, no walk
     quantum = np.zeros(N_CHANNELS)
     period = np.zeros(N_CHANNELS)
     for sl, p in ((_GYRO, g), (_ACCEL, a), (_DVL, v), (_DEPTH, d), (slice(10, 13), c)):
@@ -354,6 +450,10 @@ def instrument_model(
         dvl_enter_p=-math.expm1(-v.dropout_rate_per_s * ping_s),
         dvl_exit_p=-math.expm1(-ping_s / v.dropout_mean_s),
         dropouts_s=windows,
+        dvl_scale_sigma=v.scale_sigma,
+        dvl_scale_error=v.scale_error,
+        dvl_misalignment_sigma=v.misalignment_sigma,
+        heading_bias_sigma=c.heading_bias_sigma,
     )
 
 
@@ -388,6 +488,9 @@ class InstrumentState:
     # (N, 3) the DVL's last water-track reading (held between pings and in dropouts, as the
     # bottom-track one), when `instruments_step` is given the velocity through the water.
     held_water: np.ndarray | None = None
+    # (N, 3) each vehicle's calibration residuals [DVL scale-factor error k, DVL yaw
+    # misalignment delta (rad), compass heading bias b (rad)]; None without any.
+    calibration: np.ndarray | None = None
 
     @property
     def n_vehicles(self) -> int:
@@ -431,7 +534,23 @@ def instruments_init(model: InstrumentModel, seeds: Sequence[int]) -> Instrument
         draws=draws,
         cursor=np.zeros(n, dtype=int),
         rng_states=rng_states,
+        calibration=calibration_draws(model, seeds) if model.calibrated else None,
     )
+
+
+def calibration_draws(model: InstrumentModel, seeds: Sequence[int]) -> np.ndarray:
+    """(len(seeds), 3) each vehicle's calibration residuals [k, delta, b] (DVL scale-factor
+    error, DVL yaw misalignment and compass heading bias, rad), drawn from its own stream
+    PCG64(SeedSequence(seed, spawn_key=(CALIBRATION_STREAM_KEY,)))."""
+    sigma = np.array(
+        [model.dvl_scale_sigma, model.dvl_misalignment_sigma, model.heading_bias_sigma]
+    )
+    out = np.zeros((len(seeds), 3))
+    for i, seed in enumerate(seeds):
+        ss = np.random.SeedSequence(int(seed), spawn_key=(CALIBRATION_STREAM_KEY,))
+        out[i] = sigma * np.random.Generator(np.random.PCG64(ss)).standard_normal(3)
+    out[:, 0] += model.dvl_scale_error
+    return out
 
 
 def instruments_restart(
@@ -450,7 +569,28 @@ def instruments_restart(
     draws[which], cursor[which] = fresh_state.draws, 0
     for j, i in enumerate(which):
         rng[int(i)] = fresh_state.rng_states[j]
-    return InstrumentState(bias, held, lost, draws, cursor, tuple(rng), held_water)
+    calibration = None if state.calibration is None else state.calibration.copy()
+    if calibration is not None and fresh_state.calibration is not None:
+        calibration[which] = fresh_state.calibration
+    return InstrumentState(bias, held, lost, draws, cursor, tuple(rng), held_water, calibration)
+
+
+def calibrated_truth(truth: np.ndarray, calibration: np.ndarray) -> np.ndarray:
+    """(N, N_CHANNELS) what the instruments see of `truth` with their calibration residuals
+    (N, 3) [k, delta, b]: the DVL's velocity (1 + k) C_z(delta)^T v (its frame turned by delta
+    about the body z axis, its scale off by k), the compass's heading psi + b."""
+    out = np.array(truth, dtype=float, copy=True)
+    out[:, _DVL] = dvl_calibrated(out[:, _DVL], calibration)
+    out[:, _HEADING] += calibration[:, 2]
+    return out
+
+
+def dvl_calibrated(v: np.ndarray, calibration: np.ndarray) -> np.ndarray:
+    """(N, 3) the DVL's view (1 + k) C_z(delta)^T v of body velocities v (N, 3)."""
+    k, delta = calibration[:, 0], calibration[:, 1]
+    c, s = np.cos(delta), np.sin(delta)
+    u, w_side, w = v[:, 0], v[:, 1], v[:, 2]
+    return (1.0 + k)[:, None] * np.stack([c * u + s * w_side, -s * u + c * w_side, w], axis=1)
 
 
 def _quantise(x: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -501,6 +641,10 @@ def instruments_step(
     row = draws[np.arange(n), cursor]
     noise, walk, uniform = row[:, :N_CHANNELS], row[:, N_CHANNELS:-1], row[:, -1]
 
+    if state.calibration is not None:
+        truth = calibrated_truth(truth, state.calibration)
+        if water is not None:
+            water = dvl_calibrated(np.asarray(water, dtype=float), state.calibration)
     value = _quantise(truth + state.bias + model.noise_std * noise, model.quantum)
     value[:, _HEADING] = np.mod(value[:, _HEADING], 2.0 * math.pi)
 
@@ -545,6 +689,7 @@ def instruments_step(
         cursor=cursor + 1,
         rng_states=rng_states,
         held_water=held_water,
+        calibration=state.calibration,
     )
     return readings, valid, new_state
 

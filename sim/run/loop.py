@@ -36,6 +36,7 @@ from sim.run.parts.base import Clock, Part
 from sim.run.parts.clearance import ClearancePart
 from sim.run.parts.commands import CommandsPart
 from sim.run.parts.faults import FaultPart, fault_schedule_for
+from sim.run.parts.navigation import NavigationPart
 from sim.run.parts.sensing import SensingPart
 from sim.run.parts.surface import SurfacePart
 from sim.run.parts.water import WaterPart
@@ -190,14 +191,25 @@ class Loop:
         self.water = WaterPart.build(scenarios, self.grid.control_dt_s, plant, keep_history=log)
         kalman = self.control.kalman or [None] * N
         self.sensing = SensingPart(scenarios, kalman) if closed else None
+        # With [navigation], the vehicles steer on their estimate: it replaces the position
+        # fix after the instruments and before the commands.
+        navigating = any(sc.navigation is not None for sc in scenarios)
+        self.navigation = (
+            NavigationPart(scenarios, self.sensing, plant)
+            if navigating and self.sensing is not None
+            else None
+        )
         self.surface = SurfacePart(
             setups,
             [surface_model(model, s.vehicle.params, s.terms, s.free_surface) for s in setups],
         )
         # The stages run in this order: the current's inputs before the measurement, its
-        # water-track truth before the instruments read it, the commands last.
+        # water-track truth before the instruments read it, the navigation on their readings,
+        # the commands last.
         self.parts: list[Part] = [
-            p for p in (self.water, self.sensing, self.commands, self.faults) if p is not None
+            p
+            for p in (self.water, self.sensing, self.navigation, self.commands, self.faults)
+            if p is not None
         ]
         # What each sample logs after t, the states and n1..n4: the commands, the
         # controller's own columns, the instruments' readings.
@@ -206,6 +218,7 @@ class Loop:
             + (self.commands.columns if self.commands else ())
             + self.control.columns
             + (self.sensing.columns if self.sensing else ())
+            + (self.navigation.columns if self.navigation else ())
         )
         self.meas = Measurement.empty(N)
         self.cmd = Command.empty(N)
@@ -235,7 +248,7 @@ class Loop:
     def run_time(self) -> float | np.ndarray:
         """Each vehicle's time in its own run (s): the loop's time until a vehicle is
         started again, then an (N,) array."""
-        return self.clock.run_time(self.t)
+        return self.clock.run_time_at(self.k, self.grid.control_dt_s)
 
     def _measure(self, t: float | np.ndarray) -> None:
         """The truth at the sensors into the measurement buffer, then what the parts make of
@@ -305,6 +318,8 @@ class Loop:
             row.append(self.control.logged())
         if self.sensing is not None and self.sensing.columns:
             row.append(self.sensing.log())
+        if self.navigation is not None:
+            row.append(self.navigation.log())
         self._logged[:, k] = np.concatenate(row, axis=1)
 
     def restart(self, which: np.ndarray, seeds: np.ndarray | None = None) -> None:
@@ -324,12 +339,13 @@ class Loop:
             [frames.qvel_from_nu(self.setups[i].nu0, R) for i, R in zip(which, R_mj, strict=True)]
         )
         self.plant.place(which, qpos, qvel)
-        given = np.zeros(self.n, dtype=bool)
-        given[which] = ~self._initial[which]
-        if given.any():
-            n0 = np.array([s.scenario.initial.n_rps or [0.0] * 4 for s in self.setups])
-            self.plant.set_propellers(n0, given)
-        self.clock.start[which] = self.t
+        # The propellers as a fresh run has them before its first command: the scenario's
+        # initial speeds, else at rest (the first measurement's accelerations see them).
+        again = np.zeros(self.n, dtype=bool)
+        again[which] = True
+        n0 = np.array([s.scenario.initial.n_rps or [0.0] * 4 for s in self.setups])
+        self.plant.set_propellers(n0, again)
+        self.clock.restart(which, self.k, self.grid.control_dt_s)
         self._first[which] = True
         self.active[which] = True
         for i in which:
@@ -346,6 +362,14 @@ class Loop:
         qpos, qvel = self.plant.joint_state()
         eta, nu = frames.states_from_qpos_qvel(qpos, qvel)
         return np.concatenate([eta, nu], axis=1)
+
+    def last_logged(self) -> np.ndarray:
+        """(N, len(columns) - 13) a copy of what the last `act` logged after the states: its
+        sample's n1..n4, commands, controller's and instruments' columns. Only a loop that
+        does not log rows (`log=False`, which keeps that one sample) has it."""
+        if self.log:
+            raise ValueError("a loop that logs its rows hands them over in finish()")
+        return self._logged[:, 0].copy()
 
     def stop(self, status: str, message: str) -> None:
         """Stop every vehicle still running at the current sample (its partial log kept)."""
@@ -367,7 +391,9 @@ class Loop:
         # The events in the order the parts saw them (a stable sort by time keeps it):
         # contacts, waypoints, faults, then what the controller did.
         before = [p for p in (self.commands, self.faults) if p is not None]
-        after = [p for p in (self.sensing, self.surface, self.water) if p is not None]
+        after = [
+            p for p in (self.sensing, self.navigation, self.surface, self.water) if p is not None
+        ]
         results = []
         for i in range(self.n):
             s = self.setups[i]

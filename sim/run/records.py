@@ -75,17 +75,134 @@ class SensingRecord:
     provenance: dict[str, str]
     estimator: str  # "kalman" or "none"
     kalman: KalmanRecord | None = None
+    # Dotted keys of the sensors file left out of `values`, `provenance` and summary.json's
+    # units: what only navigation reads, in a run that uses none of it
+    # (sim.run.instruments.navigation_only_keys).
+    hidden: frozenset[str] = frozenset()
 
     def as_json(self) -> dict[str, Any]:
+        values = {
+            name: (
+                {k: v for k, v in entries.items() if f"{name}.{k}" not in self.hidden}
+                if isinstance(entries, dict)
+                else entries
+            )
+            for name, entries in self.values.items()
+        }
         out: dict[str, Any] = {
             "grade": self.grade,
             "parameters_file": str(self.parameters_file),
-            "values": self.values,
-            "provenance": self.provenance,
+            "values": values,
+            "provenance": {k: v for k, v in self.provenance.items() if k not in self.hidden},
             "estimator": self.estimator,
         }
         if self.kalman is not None:
             out["kalman"] = self.kalman.as_json()
+        return out
+
+
+@dataclass(frozen=True)
+class NavigationRecord:
+    """A vehicle's navigation (sim/run/parts/navigation.py): the filter's kind and settings,
+    the acoustic instrument's values with their provenance, what its fixes did, the
+    instruments' calibration residuals drawn for the run (the truth the filter had to find),
+    and where it thought it was against where it was: the largest horizontal error, its time
+    and both positions, the final and RMS errors, and the fraction of samples whose true x
+    (and y) lay within 2 sigma of the estimate."""
+
+    type: str
+    fixes: str
+    dead_reckoning: bool
+    states: tuple[str, ...]
+    settings: dict[str, Any]
+    acoustic_values: dict[str, Any] | None
+    acoustic_provenance: dict[str, str] | None
+    counts: dict[str, int]
+    residuals: dict[str, float] | None
+    gates: dict[str, float]
+    max_error_m: float
+    max_error_t_s: float
+    max_error_position_m: tuple[float, float]
+    max_error_estimate_m: tuple[float, float]
+    final_error_m: float
+    rms_error_m: float
+    within_2sd_x: float
+    within_2sd_y: float
+
+    @classmethod
+    def from_run(
+        cls,
+        result: Any,
+        *,
+        section: Any,
+        states: tuple[str, ...],
+        acoustic_values: dict[str, Any] | None,
+        acoustic_provenance: dict[str, str] | None,
+        counts: dict[str, int],
+        residuals: dict[str, float] | None,
+        gates: dict[str, float],
+    ) -> NavigationRecord:
+        """The record of `result` (a RunResult with the navigation's columns)."""
+        t = result.column("t")
+        x, y = result.column("x"), result.column("y")
+        xh, yh = result.column("x_hat"), result.column("y_hat")
+        sx, sy = result.column("x_hat_sd"), result.column("y_hat_sd")
+        err = np.hypot(x - xh, y - yh)
+        k = int(np.argmax(err)) if err.size else 0
+        empty = err.size == 0
+        settings = section.model_dump(mode="json", exclude={"lbl", "usbl"})
+        if section.lbl is not None:
+            settings["lbl"] = section.lbl.model_dump(mode="json", exclude_none=True)
+        if section.usbl is not None:
+            settings["usbl"] = section.usbl.model_dump(mode="json", exclude_none=True)
+        return cls(
+            type=section.type,
+            fixes=section.fixes,
+            dead_reckoning=section.dead_reckoning,
+            states=tuple(states),
+            settings=settings,
+            acoustic_values=acoustic_values,
+            acoustic_provenance=acoustic_provenance,
+            counts=dict(counts),
+            residuals=residuals,
+            gates=gates,
+            max_error_m=0.0 if empty else float(err[k]),
+            max_error_t_s=0.0 if empty else round(float(t[k]), 9),
+            max_error_position_m=(0.0, 0.0) if empty else (float(x[k]), float(y[k])),
+            max_error_estimate_m=(0.0, 0.0) if empty else (float(xh[k]), float(yh[k])),
+            final_error_m=0.0 if empty else float(err[-1]),
+            rms_error_m=0.0 if empty else float(np.sqrt(np.mean(err**2))),
+            within_2sd_x=1.0 if empty else float(np.mean(np.abs(x - xh) <= 2.0 * sx)),
+            within_2sd_y=1.0 if empty else float(np.mean(np.abs(y - yh) <= 2.0 * sy)),
+        )
+
+    def as_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "type": self.type,
+            "fixes": self.fixes,
+            "dead_reckoning": self.dead_reckoning,
+            "states": list(self.states),
+            "settings": self.settings,
+        }
+        if self.acoustic_values is not None:
+            out["acoustic"] = {
+                "values": self.acoustic_values,
+                "provenance": self.acoustic_provenance,
+            }
+        out["fixes_count"] = dict(self.counts)
+        if self.residuals is not None:
+            out["residuals"] = dict(self.residuals)
+        out["gates_nis"] = dict(self.gates)
+        out["error"] = {
+            "max_m": self.max_error_m,
+            "t_s": self.max_error_t_s,
+            "position_m": list(self.max_error_position_m),
+            "estimate_m": list(self.max_error_estimate_m),
+            "final_m": self.final_error_m,
+            "rms_m": self.rms_error_m,
+            "within_2sd_x_frac": self.within_2sd_x,
+            "within_2sd_y_frac": self.within_2sd_y,
+        }
         return out
 
 

@@ -16,7 +16,13 @@ import numpy as np
 from controllers.design_cache import Provenance
 from sim.dynamics.vehicle import Vehicle
 from sim.events import Event
-from sim.run.records import FaultsRecord, GuidanceRecord, SensingRecord, SurfaceRecord
+from sim.run.records import (
+    FaultsRecord,
+    GuidanceRecord,
+    NavigationRecord,
+    SensingRecord,
+    SurfaceRecord,
+)
 from sim.run.scenario import Scenario
 from sim.world.clearance import ClearanceReport
 from sim.world.tank import Tank
@@ -38,7 +44,16 @@ COLUMN_UNITS: dict[str, str] = {
     **dict.fromkeys(("p", "q", "r"), "rad/s"),
     **dict.fromkeys(("n1", "n2", "n3", "n4"), "rev/s"),
     **dict.fromkeys(("uT1", "uT2", "uT3", "uT4"), "1"),  # u_Ti = eta_i - 1 (eq. 10)
+    # The PID autopilot's (controllers/pid.py): its pitch command, its loops' outputs, the
+    # integral of its speed error (those of depth, m s, and heading, rad s, have no suffix).
+    "theta_cmd": "rad",
+    **dict.fromkeys(("n_speed", "n_pitch", "n_yaw"), "rev/s"),
+    "int_e_u": "m",
     **dict.fromkeys(SURFACE_COLUMNS, "1"),
+    # The navigation's estimate (sim/run/parts/navigation.py): where it thought it was.
+    **dict.fromkeys(("x_hat", "y_hat", "x_hat_sd", "y_hat_sd"), "m"),
+    **dict.fromkeys(("xy_hat_corr", "dvl_scale_hat", "fixes_used", "fixes_rejected"), "1"),
+    "heading_error_hat": "rad",
 }
 # How a unit is written at the end of a key in summary.json (`t_s`, `u_mps`, `phi_rad`);
 # a dimensionless value keeps its bare name.
@@ -92,6 +107,9 @@ class RunResult:
     sensors: SensingRecord | None = None
     # The scenario's thruster faults and the controller's designs for them; None without.
     faults: FaultsRecord | None = None
+    # The navigation and its largest error (sim/run/parts/navigation.py); None without
+    # [navigation].
+    navigation: NavigationRecord | None = None
     # Where each design of the controller came from (computed or cached, and a digest of its
     # arrays: controllers/design_cache.py); empty for a controller without designs.
     designs: list[Provenance] = field(default_factory=list)

@@ -6,7 +6,7 @@ waypoints), which surface effects are on, whether the water moves (`[current]`),
 it runs and which clearance margins `auvsim check` holds it to. Units are in the key names
 (`depth_m`, `heading_deg`). Unknown keys, wrong types, non-finite numbers, impossible values
 and times out of order are `InputError`s naming the file and the key; `parse_scenario`
-raises nothing else, for any TOML-like input (tests/test_scenario_fuzz.py). Paths are
+raises nothing else, for any TOML-like input (tests/run/test_scenario_fuzz.py). Paths are
 relative to the scenario file.
 
 `extends = "other.toml"` makes a scenario a variant of another (which must be valid on its
@@ -67,6 +67,7 @@ _PATH_KEYS = (
     ("vehicle", "model"),
     ("vehicle", "coefficients"),
     ("controller", "weights"),
+    ("controller", "gains"),
     ("surface", "parameters"),
     ("sensors", "parameters"),
 )
@@ -200,6 +201,22 @@ class ChecksSection(_Table):
     surface_from_s: NonNegative = 0.0
 
 
+class RewardSection(_Table):
+    """The weights of the reward of the step-by-step environment (sim/envs/reward.py,
+    docs/controllers.md): per step, `alive` minus each weight times its term (the squared
+    speed, depth and wrapped heading errors in SI units, the mean squared propeller speed as
+    a fraction of the largest, 1 for a contact and 1 for a broken `[checks]` margin). A run
+    (`auvsim run`, `check`, `sweep`) does not read it."""
+
+    alive: NonNegative = 1.0
+    speed: NonNegative = 1.0
+    depth: NonNegative = 1.0
+    heading: NonNegative = 1.0
+    effort: NonNegative = 0.1
+    contact: NonNegative = 100.0
+    margin: NonNegative = 10.0
+
+
 # The white-noise keys that `[sensors]` had before the instrument models replaced them.
 _OLD_SENSOR_KEYS = (
     "gyro_radps",
@@ -261,6 +278,84 @@ class SensorsSection(_Table):
         }
 
 
+# A probability (outliers, dropouts of the acoustic fixes).
+Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False, strict=True)]
+# The most beacons an LBL may have (each is one scalar update of the filter per cycle).
+MAX_BEACONS = 64
+# The largest noise, outlier length or speed a navigation key takes (m, m/s, m/s^2): far beyond
+# any instrument's, and small enough that the filter's squares of them stay finite.
+_NAV_MAX = 1.0e6
+NavValue = Annotated[
+    NonNegative, within(0.0, _NAV_MAX, "(far beyond any acoustic instrument or vehicle)")
+]
+NavPositive = Annotated[
+    Positive, within(0.0, _NAV_MAX, "(far beyond any acoustic instrument or vehicle)")
+]
+
+
+class Beacon(_Table):
+    """An LBL beacon (NED, m): inside the basin, its walls and floor included."""
+
+    x_m: Position
+    y_m: Position
+    z_m: Position
+
+
+class LBLSection(_Table):
+    """Long-baseline ranging (sim/run/acoustics.py): the beacons, and any value of the sensors
+    file's [lbl] at the run's grade replaced (each the value used, SI units)."""
+
+    beacons: list[Beacon] = Field(min_length=1, max_length=MAX_BEACONS)
+    range_noise_std: NavValue | None = None
+    rate_hz: NavPositive | None = None
+    outlier_probability: Probability | None = None
+    outlier_max_m: NavValue | None = None
+    dropout_probability: Probability | None = None
+
+
+class USBLSection(_Table):
+    """An ultra-short-baseline fix from a transceiver at (x_m, y_m, z_m), NED: the slant range
+    and the bearing to the vehicle; any value of the sensors file's [usbl] replaced."""
+
+    x_m: Position
+    y_m: Position
+    z_m: Position
+    range_noise_std: NavValue | None = None
+    bearing_noise_std: NavValue | None = None  # rad
+    rate_hz: NavPositive | None = None
+    outlier_probability: Probability | None = None
+    outlier_max_m: NavValue | None = None
+    dropout_probability: Probability | None = None
+
+
+class NavigationSection(_Table):
+    """Where the vehicle thinks it is (docs/navigation.md): guidance and the controller read
+    the estimate as the measurement's x, y. `type = "ekf"`: dead reckoning on the run's
+    instruments ([sensors]: the DVL's bottom track rotated by the compass's and the gyros'
+    attitude) fused with acoustic fixes (`fixes`) in an extended Kalman filter
+    (controllers/navigation.py); `type = "ideal"`: the estimate is the truth, as without
+    [navigation] (only its columns are added)."""
+
+    type: Literal["ekf", "ideal"] = "ekf"
+    dead_reckoning: StrictBool = True
+    # Which acoustic fixes the filter fuses; a table of the other kind may be given unused.
+    fixes: Literal["none", "lbl", "usbl"] = "none"
+    lbl: LBLSection | None = None
+    usbl: USBLSection | None = None
+    # How well the start is known (1 sigma per axis, m): the estimate starts off the truth by a
+    # draw of this (seeded by [run] seed), and the filter's variance starts at its square.
+    initial_sd_m: NavValue = 0.1
+    # A fix whose normalised innovation squared exceeds the chi-square quantile of this
+    # probability is rejected (innovation gating).
+    gate_probability: float = Field(default=0.999, gt=0.0, lt=1.0, allow_inf_nan=False, strict=True)
+    # While the DVL has no bottom lock its last reading is held; the filter's velocity
+    # uncertainty grows with this unknown acceleration (1 sigma per axis).
+    dropout_accel_sd_mps2: NavValue = 0.1
+    # Without dead reckoning the filter knows no velocity: the position walks with this speed
+    # (1 sigma per axis).
+    speed_sd_mps: NavPositive = 1.0
+
+
 class Waypoint(_Table):
     x_m: Position
     y_m: Position
@@ -303,11 +398,12 @@ class OpenLoopSection(_Table):
 class ControllerSection(_Table):
     """What drives the vehicle: the LQ servo (`type = "lq"`: its weights file plus
     per-scenario overrides of its tables; with `reconfigure`, the LQ is redesigned for each
-    fault when it is detected, controllers/reconfigure.py), or a user's own controller
-    (`type = "python"`: `entry` names it, `params` is handed to it; sim/run/user_controller.py,
-    docs/controllers.md)."""
+    fault when it is detected, controllers/reconfigure.py), the PID autopilot (`type =
+    "pid"`: its gains file plus per-scenario overrides of its tables, controllers/pid.py), or
+    a user's own controller (`type = "python"`: `entry` names it, `params` is handed to it;
+    sim/run/user_controller.py, docs/controllers.md)."""
 
-    type: Literal["lq", "python"] = "lq"
+    type: Literal["lq", "pid", "python"] = "lq"
     # type = "python": "FILE.py:NAME" (the file relative to the scenario) or
     # "package.module:NAME"; NAME(spec) returns the controller.
     entry: str | None = Field(default=None, min_length=3, max_length=4096)
@@ -336,6 +432,12 @@ class ControllerSection(_Table):
     reconfigured_Q: dict[str, Any] = {}
     reconfigured_R: dict[str, Any] = {}
     reconfiguration: dict[str, Any] = {}
+    # type = "pid": the gains file and [controller.<table>] overrides of its tables.
+    gains: str = str(MODELS_DIR / "dusauv_pid.toml")
+    speed: dict[str, Any] = {}
+    depth: dict[str, Any] = {}
+    pitch: dict[str, Any] = {}
+    heading: dict[str, Any] = {}
 
 
 # The keys each fault kind needs (sim/dynamics/faults.py); the others must be absent.
@@ -427,7 +529,7 @@ class RunSection(_Table):
     seed: int = Field(default=0, ge=0, strict=True)
     # Which force-law path steps the vehicle: the native plugin (fast, mujoco.batch) or the
     # readable Python law injected through MuJoCo's control callback (the reference, to debug
-    # with). The two agree to 1e-10 (tests/test_plugin.py).
+    # with). The two agree to 1e-10 (tests/world/test_plugin.py).
     physics: Literal["plugin", "python"] = "plugin"
 
     @model_validator(mode="after")
@@ -482,7 +584,9 @@ class Scenario(_Table):
     commands: list[CommandEntry] = []
     guidance: GuidanceSection | None = None
     checks: ChecksSection = ChecksSection()
+    reward: RewardSection = RewardSection()
     sensors: SensorsSection = SensorsSection()
+    navigation: NavigationSection | None = None
     paper_checks: list[PaperCheck] = []
     faults: list[FaultEntry] = []
     run: RunSection
@@ -542,6 +646,8 @@ def _cross_checks(sc: Scenario, path: Path) -> None:
                     raise InputError(path, f"controller.{key}", 'needs estimator = "kalman"')
     if sc.guidance is not None:
         _check_guidance(sc, path, tank)
+    if sc.navigation is not None:
+        _check_navigation(sc, path, tank)
     _check_faults(sc, path)
     if sc.current is not None:
         _check_current(sc.current, path)
@@ -553,8 +659,21 @@ def _cross_checks(sc: Scenario, path: Path) -> None:
             raise InputError(path, f"paper_checks[{i}]", "refers to a time after the run ends")
 
 
-# The [controller] keys of each type (besides `type`); the others are errors.
+# The [controller] keys of each type (besides `type`); the others are errors. Every key
+# not named here is the LQ's.
 _PYTHON_KEYS = ("entry", "params")
+_PID_KEYS = ("gains", "speed", "depth", "pitch", "heading")
+# The speed loop's reference and the vehicle the controller is built for: the LQ's and the PID's.
+_LQ_AND_PID_KEYS = ("speed_reference", "design_vehicle")
+
+
+def _types_of(key: str) -> tuple[str, ...]:
+    """The controller types that take the [controller] key `key`."""
+    if key in _PYTHON_KEYS:
+        return ("python",)
+    if key in _PID_KEYS:
+        return ("pid",)
+    return ("lq", "pid") if key in _LQ_AND_PID_KEYS else ("lq",)
 
 
 def _check_controller_keys(c: ControllerSection, path: Path) -> None:
@@ -570,12 +689,11 @@ def _check_controller_keys(c: ControllerSection, path: Path) -> None:
                 f"{c.entry!r} is not 'FILE.py:NAME' (a file relative to the scenario) or "
                 "'package.module:NAME'",
             )
-        for key in sorted(given - set(_PYTHON_KEYS)):
-            raise InputError(path, f"controller.{key}", 'applies to type = "lq" only')
-    else:
-        for key in _PYTHON_KEYS:
-            if key in given:
-                raise InputError(path, f"controller.{key}", 'applies to type = "python" only')
+    for key in sorted(given):
+        types = _types_of(key)
+        if c.type not in types:
+            names = " or ".join(f'"{t}"' for t in types)
+            raise InputError(path, f"controller.{key}", f"applies to type = {names} only")
 
 
 def _check_faults(sc: Scenario, path: Path) -> None:
@@ -668,6 +786,53 @@ def _check_guidance(sc: Scenario, path: Path, tank: Any) -> None:
                 )
         if wp.depth_m is not None:
             _check_depth(wp.depth_m, tank, path, f"{key}.depth_m")
+
+
+def _check_navigation(sc: Scenario, path: Path, tank: Any) -> None:
+    """[navigation]: a vehicle with a controller, something to navigate with, the tables its
+    fixes need, and every beacon or transceiver inside the basin."""
+    nav = sc.navigation
+    assert nav is not None
+    if sc.controller is None:
+        raise InputError(path, "navigation", "only a [controller] steers on an estimate")
+    given = nav.model_fields_set - {"type"}
+    if nav.type == "ideal":
+        for key in sorted(given):
+            raise InputError(path, f"navigation.{key}", 'applies to type = "ekf" only')
+        return
+    if nav.fixes == "none" and not nav.dead_reckoning:
+        raise InputError(
+            path,
+            "navigation.fixes",
+            "no instrument to navigate with: dead_reckoning = false and no acoustic fixes "
+            '(fixes = "lbl" or "usbl")',
+        )
+    if nav.fixes == "lbl" and nav.lbl is None:
+        raise InputError(path, "navigation.lbl", 'missing: fixes = "lbl" needs its beacons')
+    if nav.fixes == "usbl" and nav.usbl is None:
+        raise InputError(path, "navigation.usbl", 'missing: fixes = "usbl" needs its transceiver')
+    places = (
+        [(f"navigation.lbl.beacons[{i}]", b) for i, b in enumerate(nav.lbl.beacons)]
+        if (nav.lbl is not None)
+        else []
+    )
+    if nav.usbl is not None:
+        places.append(("navigation.usbl", nav.usbl))
+    if tank.is_basin:
+        bounds = (
+            ("x_m", tank.north_min_m, tank.north_max_m),
+            ("y_m", tank.east_min_m, tank.east_max_m),
+            ("z_m", tank.surface_z_m, tank.floor_z_m),
+        )
+        for key, where in places:
+            for name, lo, hi in bounds:
+                value = getattr(where, name)
+                if not lo <= value <= hi:
+                    raise InputError(
+                        path,
+                        f"{key}.{name}",
+                        f"{value} m is outside the basin ({name[0]} in [{lo:g}, {hi:g}] m)",
+                    )
 
 
 def _check_current(c: CurrentSection, path: Path) -> None:

@@ -140,12 +140,13 @@ class UserController:
         self.controller = controller
         self.name = name
         self.n_vehicles = n_vehicles
+        self._t = float("nan")  # the last call's sample time, for what logged() reports
 
     def _fail(self, t: float, what: str) -> ControllerError:
         return ControllerError(f"{self.name} {what}", time_s=t)
 
     def __call__(self, measurement: Measurement, command: Command) -> np.ndarray:
-        t = float(measurement.t[0])
+        t = self._t = float(measurement.t[0])
         try:
             out: Any = self.controller(measurement, command)
         except Exception as exc:
@@ -164,6 +165,14 @@ class UserController:
             raise self._fail(t, f"returned {n[i, j]} for vehicle {i} thruster {j + 1}")
         return n
 
+    def restart(self, which: np.ndarray) -> None:
+        """The user's `restart(which)`; an exception is a `ControllerError` naming it."""
+        try:
+            self.controller.restart(np.asarray(which, dtype=int))  # type: ignore[attr-defined]
+        except Exception as exc:
+            what = f"restart raised {type(exc).__name__}: {one_line(exc)}"
+            raise self._fail(self._t, what) from exc
+
     def logged(self) -> np.ndarray:
         values = np.asarray(self.controller.logged(), dtype=float)  # type: ignore[attr-defined]
         columns = self.controller.columns  # type: ignore[attr-defined]
@@ -171,6 +180,6 @@ class UserController:
             raise ControllerError(
                 f"{self.name} logged shape {values.shape}, expected "
                 f"{(self.n_vehicles, len(columns))} (its columns {', '.join(columns)})",
-                time_s=float("nan"),
+                time_s=self._t,
             )
         return values

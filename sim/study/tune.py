@@ -1,7 +1,10 @@
-"""Tuning Q and R by repeated simulation, as the paper's authors did (section 6).
+"""Tuning Q and R by repeated simulation, as the paper's authors did (section 6), or the PID
+autopilot's gains the same way.
 
-`tune` searches the log10 of chosen LQ weights (by default every nonzero Q weight and R)
-within `decades` of the scenario's own, maximising the smallest normalised margin over the
+`tune` searches the log10 of chosen LQ weights (by default every nonzero Q weight and R) or,
+when the scenario's controller is the PID (`type = "pid"`, controllers/pid.py), of its gains
+(by default every nonzero kp, ki and kd; the pitch limit only when named) within `decades` of
+the scenario's own, maximising the smallest normalised margin over the
 scenario's `[[paper_checks]]` (`sim.run.paper_checks.normalised_margin`: 0 is a check's
 bound, positive inside it, so a smallest margin >= 0 passes every check). The optimiser is
 scipy's `differential_evolution` with `vectorized=True`: each generation is one call, run as
@@ -21,9 +24,10 @@ from typing import Any
 import numpy as np
 
 from controllers.config import Q_KEYS
+from controllers.pid import GAIN_NAMES, PID_TABLES
 from sim.errors import InputError
 from sim.lazy import lazy_import
-from sim.run.control import load_controller_config
+from sim.run.control import load_controller_config, load_pid_config
 from sim.run.paper_checks import normalised_margin
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario, standalone_content, with_overrides
@@ -35,6 +39,10 @@ optimize = lazy_import("scipy.optimize")
 stats = lazy_import("scipy.stats")
 
 WEIGHT_NAMES = (*(f"Q.{k}" for k in Q_KEYS), "R.uT")
+# The PID's values a search may vary: its gains (the default, those > 0) and its pitch limit.
+PID_NAMES = (*GAIN_NAMES, "depth.pitch_limit")
+# The [controller] tables the searched values go in, by controller type.
+TABLES = {"lq": ("Q", "R"), "pid": PID_TABLES}
 # The score of a run that diverged or could not be built, and the floor of any margin.
 FAILED_MARGIN = -1000.0
 # Differential evolution needs at least this many members.
@@ -72,6 +80,8 @@ class TuneResult:
     check_status: str = ""
     # What `sim.outputs.tune_files.write_tune` wrote (tune.json's content), once written.
     summary: dict[str, Any] | None = None
+    # The controller tuned: "lq" (Q and R) or "pid" (its gains).
+    controller: str = "lq"
 
     @property
     def passed(self) -> bool:
@@ -81,8 +91,9 @@ class TuneResult:
         return self.best_margin >= 0.0 and self.best_outputs.get("status") == "ok"
 
     def weights(self) -> dict[str, dict[str, float]]:
-        """The best Q and R tables: the tuned weights, the others as the scenario had them."""
-        out: dict[str, dict[str, float]] = {"Q": {}, "R": {}}
+        """The best Q and R tables (the PID: its gains' tables): the tuned values, the others
+        as the scenario had them."""
+        out: dict[str, dict[str, float]] = {t: {} for t in TABLES[self.controller]}
         for name, value in {**self.start, **self.best}.items():
             table, key = name.split(".")
             out[table][key] = value
@@ -99,17 +110,22 @@ def smallest_margin(scenario: Scenario, outputs: dict[str, Any]) -> float:
     return max(FAILED_MARGIN, min(margins))
 
 
-def _names(scenario: Scenario, start: dict[str, float], weights: Sequence[str] | None) -> list[str]:
+def _names(
+    scenario: Scenario,
+    start: dict[str, float],
+    weights: Sequence[str] | None,
+    *,
+    default: Sequence[str] = WEIGHT_NAMES,
+    what: str = "weight",
+) -> list[str]:
     if weights is None:
-        return [n for n in WEIGHT_NAMES if start[n] > 0.0]
+        return [n for n in default if start[n] > 0.0]
     names = list(dict.fromkeys(weights))
     if not names:
-        raise InputError(None, "--weights", "names no weight")
+        raise InputError(None, "--weights", f"names no {what}")
     for n in names:
         if n not in start:
-            raise InputError(
-                None, "--weights", f"unknown weight {n!r} (known: {', '.join(WEIGHT_NAMES)})"
-            )
+            raise InputError(None, "--weights", f"unknown {what} {n!r} (known: {', '.join(start)})")
         if not start[n] > 0.0:
             raise InputError(
                 scenario.path, f"controller.{n}", "is 0: a search in log space needs a weight > 0"
@@ -135,8 +151,13 @@ def tune(
         raise InputError(
             scenario.path, "paper_checks", "tune maximises the [[paper_checks]] margins: none given"
         )
-    if scenario.controller is None:
-        raise InputError(scenario.path, "controller", "tune needs the LQ [controller]")
+    kind = None if scenario.controller is None else scenario.controller.type
+    if kind not in TABLES:
+        raise InputError(
+            scenario.path,
+            "controller",
+            'tune needs the LQ [controller] (type = "lq") or the PID (type = "pid")',
+        )
     if not 0 < decades <= MAX_DECADES:
         raise InputError(
             None,
@@ -146,9 +167,15 @@ def tune(
         )
     if target_margin is not None and not math.isfinite(target_margin):
         raise InputError(None, "--target-margin", f"must be a finite number, got {target_margin}")
-    config = load_controller_config(scenario).config
-    start = {f"Q.{k}": float(getattr(config.Q, k)) for k in Q_KEYS} | {"R.uT": float(config.R.uT)}
-    names = _names(scenario, start, weights)
+    if kind == "pid":
+        gains = load_pid_config(scenario).config
+        start = {n: gains.value(n) for n in PID_NAMES}
+        names = _names(scenario, start, weights, default=GAIN_NAMES, what="gain")
+    else:
+        config = load_controller_config(scenario).config
+        start = {f"Q.{k}": float(getattr(config.Q, k)) for k in Q_KEYS}
+        start["R.uT"] = float(config.R.uT)
+        names = _names(scenario, start, weights)
     d = len(names)
     size = population if population is not None else max(2 * d, 6)
     if size < MIN_POPULATION:
@@ -175,6 +202,7 @@ def tune(
         population=size,
         seed=seed,
         decades=decades,
+        controller=kind,
     )
     content = standalone_content(scenario)
     folder = str(Path(scenario.path).parent)
@@ -184,10 +212,11 @@ def tune(
         runs = []
         for j, member in enumerate(members):
             values = {n: float(10.0**v) for n, v in zip(names, member, strict=True)}
-            over: dict[str, Any] = {"controller": {"Q": {}, "R": {}}}
+            tables: dict[str, Any] = {t: {} for t in ("Q", "R")} if kind == "lq" else {}
             for n, v in values.items():
                 table, key = n.split(".")
-                over["controller"][table][key] = v
+                tables.setdefault(table, {})[key] = v
+            over = {"controller": tables}
             runs.append((j, f"{scenario.name}_tune_{result.evaluations + j:05d}", over, values))
         outputs = _run_generation(content, folder, runs, executor)
         scores = np.array([smallest_margin(scenario, o) for o in outputs])
@@ -237,8 +266,9 @@ def tune(
 
 
 def weights_overrides(result: TuneResult) -> dict[str, Any]:
-    """The scenario tables that give its controller the best weights: every Q and R weight,
-    the tuned ones and the others as the scenario had them (what the weights file holds)."""
+    """The scenario tables that give its controller the best weights: every Q and R weight
+    (the PID: every gain), the tuned ones and the others as the scenario had them (what the
+    written file holds)."""
     return {"controller": result.weights()}
 
 

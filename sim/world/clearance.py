@@ -1,18 +1,19 @@
-"""Clearance of the hull from the basin: MuJoCo's own distance queries, every physics step.
+"""Clearance of the hull from the basin at every physics step.
 
-`ClearanceMonitor` runs after every physics step (`AUVPhysics.step(monitor=...)`). It brings
-the kinematics up to the step's end state (`mj_kinematics`: after an RK4 step MuJoCo's
-positions are those of its last stage) and asks `mj_geomDistance` for the signed distance
+`ClearanceTracker` takes the poses the plant recorded at each physics step of N vehicles
+(the loop's clearance part feeds it, sim/run/parts/clearance.py) and gives the signed distance
 from the `hull` geom (the capsule, not its centre) to the floor, each wall and the free
-surface, with the closest points. It records a contact event when the hull reaches a basin
-geom (distance below zero, which is when MuJoCo's collision makes a contact) and when it
+surface, in closed form against each face (vectorised numpy; tests/world/test_clearance.py
+holds it to MuJoCo's `mj_geomDistance`). It records a contact event when the hull reaches a
+basin geom (distance below zero, which is when MuJoCo's collision makes a contact) and when it
 leaves it again. Signs: positive is clear of the geom; the surface's distance is positive
 when the hull is entirely below the free surface (the surface plane's empty side is the
 water, sim/world/tank.py), and minus the height of the hull's highest point above it otherwise.
 
-`report_from_monitor` turns the log into the minimum clearance to each geom over the run, with
-its time and place, against the `Margins`; `sim.run.checks` runs a scenario for it (and has the
-static checks). What `auvsim check` prints is `ClearanceReport.lines()`.
+`ClearanceTracker.report` turns the minima into a `ClearanceReport`: the minimum clearance to
+each geom over the run, with its time and place, against the `Margins`; `sim.run.checks` runs
+a scenario for it (and has the static checks, `distances_at` asking MuJoCo at one pose). What
+`auvsim check` prints is `ClearanceReport.lines()`.
 
 Sampling: per physics step (dt = 0.01 s by default: 1 cm at 1 m/s); a contact's time is the
 linear interpolation of the zero crossing between two steps.
@@ -80,6 +81,40 @@ def basin_faces(tank: Tank) -> list[_Face]:
     return faces
 
 
+def _face_forms(ends: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(16, 2G) the quadratic forms of a MuJoCo quaternion q (w, x, y, z), flattened as q q^T:
+    column g is n_g . R_ned(q) c, column G + g is n_g . R_ned(q) h a, for the capsule with
+    segment ends `ends` (2, 3) = c -+ h a (body FRD) and the faces' NED normals n_g (G, 3)."""
+    centre, half = 0.5 * (ends[0] + ends[1]), 0.5 * (ends[1] - ends[0])
+
+    def rotated(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        # R_mj(q) v without normalising (homogeneous quadratic in q), for MuJoCo-frame v.
+        w, x, y, z = q
+        R = np.array(
+            [
+                [w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z],
+            ]
+        )
+        return R @ v
+
+    eye = np.eye(4)
+    cols = []
+    for v in (centre, half):
+        v_mj = frames.FLIP * v
+        for n in normals:
+            n_mj = frames.FLIP * n  # n . R_ned v = (F n) . R_mj (F v)
+            f = lambda q, n_mj=n_mj, v_mj=v_mj: float(n_mj @ rotated(q, v_mj))  # noqa: E731
+            S = np.empty((4, 4))
+            for i in range(4):
+                S[i, i] = f(eye[i])
+                for j in range(i):
+                    S[i, j] = S[j, i] = 0.5 * (f(eye[i] + eye[j]) - f(eye[i]) - f(eye[j]))
+            cols.append(S.reshape(16))
+    return np.array(cols).T
+
+
 class ClearanceTracker:
     """Signed distances from the hull capsule to the floor, the walls and the surface at every
     physics step of N vehicles, computed from their recorded poses (vectorised numpy), with
@@ -87,7 +122,7 @@ class ClearanceTracker:
 
     The capsule's distance from a face is the smaller of its two segment ends' distances minus
     its radius: the distance MuJoCo's `mj_geomDistance` gives for the capsule against the face
-    of a box that spans the basin (tests/test_clearance.py holds the two together). Memory is
+    of a box that spans the basin (tests/world/test_clearance.py holds the two together). Memory is
     constant in the run's length unless `keep_series` keeps every step's distances (for a
     single run's plots and tests)."""
 
@@ -140,10 +175,23 @@ class ClearanceTracker:
         self.events: list[list[Contact | ContactEnd]] = [[] for _ in range(nsim)]
         self._series: list[tuple[np.ndarray, np.ndarray]] | None = [] if keep_series else None
         self._from0 = self._from.copy()
+        # `may_matter`'s quadratic forms and thresholds, made at its first use.
+        self._quadratic: np.ndarray | None = None
+        self._thresholds: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
+        self._faces_mj: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
 
-    def restart(self, which: np.ndarray, t0: float) -> None:
+    def restart(
+        self,
+        which: np.ndarray,
+        t0: float,
+        pos: np.ndarray | None = None,
+        R: np.ndarray | None = None,
+    ) -> None:
         """Forget what the vehicles `which` (indices) did: their runs start again at time t0
-        (s, the steps' clock), and their margins' windows with them."""
+        (s, the steps' clock), and their margins' windows with them. With their poses at t0
+        (body-origin NED positions pos (n, 3), body-to-NED rotations R (n, 3, 3)), those are
+        their runs' first sample, as a fresh tracker's first `update` makes it (a pose at
+        its start is clear of every wall: no contact starts there)."""
         self.min_d[which] = np.inf
         self.min_t[which] = 0.0
         self.min_hull[which] = 0.0
@@ -156,6 +204,59 @@ class ClearanceTracker:
         self._from[which] = self._from0[which] + t0
         for i in which:
             self.events[i] = []
+        if pos is not None and R is not None:
+            self._first_pose(np.asarray(which), t0, pos, R)
+
+    def _first_pose(self, which: np.ndarray, t0: float, pos: np.ndarray, R: np.ndarray) -> None:
+        """The minima, margins and contact history of the vehicles `which` from their pose
+        at t0 alone: `update` of that one step, on those vehicles."""
+        ends = pos[:, None, None, :] + np.einsum("nsij,ej->nsei", R[:, None], self._ends)
+        dist_ends = ends @ self._normals.T + self._offsets  # (n, 1, 2, G)
+        nearer = np.argmin(dist_ends, axis=2)  # (n, 1, G)
+        near = np.take_along_axis(dist_ends, nearer[:, :, None, :], axis=2)[:, :, 0, :]
+        d = (near - self._radius)[:, 0, :]  # (n, G)
+        inwin = t0 >= self._from[which] - 1e-9
+        G = len(self.names)
+        rows = np.arange(len(which))[:, None]
+        hull = ends[:, 0][rows, nearer[:, 0]] - self._radius * self._normals
+        self.min_d[which] = np.where(inwin, d, np.inf)
+        self.min_t[which] = np.where(inwin, t0, 0.0)
+        self.min_hull[which] = np.where(inwin[..., None], hull, 0.0)
+        body = np.repeat(pos[:, None, :], G, axis=1)
+        self.min_body[which] = np.where(inwin[..., None], body, 0.0)
+        below = inwin & (np.round(d, _DIGITS) < self._margin[which])
+        self.first_below[which] = np.where(below, t0, np.nan)
+        self._prev[0, which], self._prev[1, which] = np.nan, d
+
+    def may_matter(self, t: np.ndarray, qpos: np.ndarray, valid: np.ndarray) -> bool:
+        """Whether steps at times t (S,) with free-joint poses qpos (N, S, 7) (MuJoCo's;
+        `valid` (N, S): the steps taken) may start a contact or break a margin within its
+        window: the clearances `update` would find, without its bookkeeping. False means
+        that, fed to `update`, they would change neither `in_contact` (unless a vehicle is in
+        contact now), `margin_broken` nor the events."""
+        if self._quadratic is None:
+            self._quadratic = _face_forms(self._ends, self._normals)
+            # What a step must stay above (-inf: anything): in a geom's window its margin and
+            # zero for the walls and the floor, outside it zero for those only; the slack
+            # covers the rounding `update` compares at.
+            zero = np.where(self._basin, 0.0, -np.inf)
+            inside = np.fmax(np.nan_to_num(self._margin, nan=-np.inf), zero)
+            self._thresholds = (inside + 1e-6, np.broadcast_to(zero + 1e-6, inside.shape))
+            # The faces in MuJoCo's world frame, the capsule's radius taken off their offsets.
+            self._faces_mj = ((self._normals * frames.FLIP).T, self._offsets - self._radius)
+        # The capsule's ends are c -+ h a (body): a face's distance from the nearer one is
+        # n . p + offset + n . R c - |n . R h a|, each n . R v a quadratic form of the unit q
+        # (MuJoCo keeps free-joint quaternions normalised).
+        q = qpos[..., 3:7]
+        outer = (q[..., :, None] * q[..., None, :]).reshape(*q.shape[:-1], 16)
+        forms = outer @ self._quadratic
+        G = len(self.names)
+        normals, offsets = self._faces_mj
+        d = qpos[..., :3] @ normals + offsets + forms[..., :G] - np.abs(forms[..., G:])
+        inside, outside = self._thresholds
+        inwin = t[None, :, None] >= self._from[:, None, :] - 1e-9
+        hit = (d <= np.where(inwin, inside[:, None, :], outside[:, None, :])) & valid[..., None]
+        return bool(np.count_nonzero(hit))
 
     @property
     def in_contact(self) -> np.ndarray:

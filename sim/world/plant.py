@@ -172,6 +172,10 @@ class PythonPlant:
         said: list[list[str]] = [[] for _ in range(N)]
         for i, ph in enumerate(self.physics):
             if not active[i]:
+                # Held where it is, as the batch records a vehicle it does not step (a zero
+                # quaternion would mean no pose to whatever reads the records).
+                qpos[i, :] = ph.data.qpos[ph.qpos_adr : ph.qpos_adr + 7]
+                qvel[i, :] = ph.data.qvel[ph.dof_adr : ph.dof_adr + 6]
                 continue
             try:
                 with mujoco_messages() as said[i]:

@@ -1,24 +1,25 @@
-"""`auvsim run`: the files it writes, determinism, and clean failures on bad input."""
+"""`auvsim run` (sim/cli/run.py): the files it writes, determinism, the recording options
+(`--rrd`, `--no-rrd`), the progress bar, and clean failures on bad input."""
 
 from __future__ import annotations
 
+import copy
+import io
 import json
-import os
-import shutil
-import subprocess
 import sys
 import time
-import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sim.cli import main
+from sim.errors import InputError
 from sim.outputs.files import read_trajectory
-from sim.run.scenario import MAX_PHYSICS_STEPS, parse_scenario
-
-from .conftest import SCENARIOS
+from sim.outputs.kinds import RRD_NAME
+from sim.outputs.recording import read_recording
+from sim.run.scenario import parse_scenario
+from sim.tomlfile import read_toml
+from tests.conftest import SCENARIOS
 
 REQUIRED = "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,n1,n2,n3,n4".split(",")
 
@@ -73,6 +74,8 @@ def _scenario(tmp_path, text: str):
 
 
 GOOD = (SCENARIOS / "open_loop_cruise.toml").read_text()
+
+
 GOOD_PATH = str(SCENARIOS / "open_loop_cruise.toml")
 
 
@@ -133,7 +136,7 @@ GOOD_PATH = str(SCENARIOS / "open_loop_cruise.toml")
         ("a = " + "[" * 17 + "]" * 17 + "\n", "bad.toml: tables and arrays nest deeper than 16"),
         ("# " + "x" * (1 << 20) + "\n", "bad.toml: is over 1048576 bytes, the largest scenario"),
         (
-            # Found by tests/test_cli_fuzz.py: the roll bias's y_G made the inertia about the
+            # Found by tests/e2e/test_cli_fuzz.py: the roll bias's y_G made the inertia about the
             # centre of gravity break A + B >= C, and pydantic's error escaped as a traceback.
             GOOD.replace(
                 "[initial]\n",
@@ -143,7 +146,7 @@ GOOD_PATH = str(SCENARIOS / "open_loop_cruise.toml")
             "bad.toml: vehicle.roll_bias_deg: y_G = 0.002953 m: rigid_body: the principal moments",
         ),
         (
-            # Found by tests/test_cli_fuzz.py: a key holding a carriage return split the line.
+            # Found by tests/e2e/test_cli_fuzz.py: a key holding a carriage return split the line.
             GOOD.replace("[initial]\n", '[initial]\n"a\\r" = 1\n'),
             "bad.toml: initial.a\\r: unknown key",
         ),
@@ -179,35 +182,6 @@ def test_bad_input_exits_2_naming_the_key_and_writes_nothing(tmp_path, capsys, t
     assert len(err.splitlines()) == 1
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir()] == ["bad.toml"]
-
-
-def test_the_step_limit_itself_is_accepted():
-    data = tomllib.loads(
-        GOOD.replace("duration_s = 30.0", f"duration_s = {MAX_PHYSICS_STEPS * 0.01}")
-    )
-    assert parse_scenario(data, "s.toml").run.samples * 10 == MAX_PHYSICS_STEPS
-
-
-@pytest.mark.parametrize(
-    ("make", "needle"),
-    [
-        (
-            lambda d: (os.mkfifo(d / "fifo.toml"), d / "fifo.toml")[1],
-            "is not a regular file (a device, FIFO or socket)",
-        ),
-        (lambda d: Path("/dev/zero"), "is not a regular file (a device, FIFO or socket)"),
-        (
-            lambda d: ((d / "dir.toml").mkdir(), d / "dir.toml")[1],
-            "is a directory, not a scenario file",
-        ),
-    ],
-    ids=["fifo", "device", "directory"],
-)
-def test_a_scenario_that_is_not_a_regular_file_is_bad_input(tmp_path, capsys, make, needle):
-    path = make(tmp_path)  # reading a FIFO would block, a device would never end
-    assert run_cli("run", str(path), "--out", str(tmp_path / "out")) == 2
-    assert capsys.readouterr().err.strip() == f"auvsim: error: {path}: {needle}"
-    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize(
@@ -265,63 +239,115 @@ def test_diverging_run_keeps_a_partial_log(tmp_path, capsys):
     assert np.all(np.isfinite(traj["u"]))
 
 
-ROLL_CHECK = """
-[[paper_checks]]
-id = "roll_late"
-statement = "The mean roll over 20-30 s is 0 +- 1 deg"
-kind = "mean_in_window"
-signal = "roll"
-window_s = [20.0, 30.0]
-target = 0.0
-limit = 1.0
-
-[[paper_checks]]
-id = "saturated"
-statement = "All four propellers saturated together for 1 s"
-kind = "all_saturated"
-window_s = [0.0, 30.0]
-min_duration_s = 1.0
-"""
+TANK_TEST = SCENARIOS / "tank_test.toml"
 
 
-def test_paper_checks_of_a_run_that_ended_early_are_not_measured(tmp_path, capsys):
-    """The run diverges in its first step: a statement about 20-30 s has nothing to measure
-    (it neither passes nor breaks the run's outputs with NaN), and a saturation that lasted
-    no time has no start time (null, not NaN)."""
-    text = GOOD.replace(
-        "[initial]\n", "[vehicle.overrides.thrust]\nu_low = 1e-9\n\n[initial]\n"
-    ).replace("n_rps = [2.6, 2.6, 2.6, 2.6]", "n_rps = [5.2, 5.2, 5.2, 5.2]")
-    out = tmp_path / "out"
-    assert run_cli("run", str(_scenario(tmp_path, text + ROLL_CHECK)), "--out", str(out)) == 3
-    assert (
-        "  [FAIL] The mean roll over 20-30 s is 0 +- 1 deg: measured none (not reached) "
-        "(target 0 +- 1 deg)" in (capsys.readouterr().out.splitlines())
+MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
+
+
+def scenario(path, *, current=None, **sections):
+    data = copy.deepcopy(read_toml(path))
+    if current is not None:
+        data["current"] = copy.deepcopy(current)
+    for section, values in sections.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    return parse_scenario(data, path)
+
+
+def test_bad_current_input_exits_2(tmp_path, capsys):
+    text = (
+        MANOEUVRE.read_text(encoding="utf-8")
+        + "\n[current]\nspeed_mps = -1.0\ndirection_deg = 0.0\n"
     )
-    roll, saturated = json.loads((out / "summary.json").read_text())["paper_checks"]
-    assert (roll["measured"], roll["pass"]) == (None, False)
-    assert saturated["measured"] == 0.0 and saturated["start_s"] is None
-    assert saturated["pass"] is False
+    path = tmp_path / "bad.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "current.speed_mps" in err and len(err.splitlines()) == 1
+    with pytest.raises(InputError, match=r"controller\.speed_reference"):
+        scenario(TANK_TEST, controller={"speed_reference": "air"})
 
 
-def test_console_script_is_installed(tmp_path):
-    exe = shutil.which("auvsim")
-    cmd = [exe] if exe else [sys.executable, "-m", "sim.cli"]
-    done = subprocess.run([*cmd, "--help"], capture_output=True, text=True, check=False)
-    assert done.returncode == 0
-    assert "run" in done.stdout
+# --- auvsim run: --rrd, --no-rrd, progress -------------------------------------------------------
+def test_run_rrd_option_writes_there_and_not_in_the_run_dir(tmp_path, capsys):
+    out, rrd = tmp_path / "run", tmp_path / "elsewhere" / "cruise.rrd"
+    code = main(
+        ["run", str(SCENARIOS / "open_loop_cruise.toml"), "--out", str(out), "--rrd", str(rrd)]
+    )
+    assert code == 0
+    assert f"recording: {rrd}" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.csv"]
+    assert len(read_recording(rrd)["/series/depth/z"].rows("Scalars:scalars")) == 301
+    assert not [p for p in rrd.parent.iterdir() if p.name != "cruise.rrd"]  # no temp file left
 
 
-def test_a_closed_pipe_is_not_an_error(monkeypatch):
-    """`auvsim gains | head -1`: the reader is gone, so writing fails with EPIPE; the CLI
-    stops quietly with exit code 0 instead of a traceback."""
-    import os
+def test_a_diverged_run_is_recorded_up_to_where_it_stopped(tmp_path, capsys):
+    # As in test_diverging_run_keeps_a_partial_log: without the low-speed guard, eq. (10)'s
+    # 1/u makes the start explode.
+    text = (
+        (SCENARIOS / "open_loop_cruise.toml")
+        .read_text()
+        .replace("[initial]\n", "[vehicle.overrides.thrust]\nu_low = 1e-9\n\n[initial]\n")
+        .replace("n_rps = [2.6, 2.6, 2.6, 2.6]", "n_rps = [5.2, 5.2, 5.2, 5.2]")
+    )
+    scenario = tmp_path / "diverging.toml"
+    scenario.write_text(text)
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--out", str(out)]) == 3
+    traj = read_trajectory(out / "trajectory.csv")
+    rec = read_recording(out / RRD_NAME)
+    assert 1 <= traj["t"].size < 301
+    assert len(rec["/series/depth/z"].rows("Scalars:scalars")) == traj["t"].size
+    assert rec["/__properties/scenario"].static["status"] == [["diverged"]]
 
-    read_end, write_end = os.pipe()
-    os.close(read_end)
-    closed = os.fdopen(write_end, "w", buffering=1)  # line-buffered: the first print fails
-    monkeypatch.setattr(sys, "stdout", closed)
+
+def test_no_rrd_writes_no_recording(tmp_path):
+    out = tmp_path / "run"
+    assert (
+        main(["run", str(SCENARIOS / "open_loop_cruise.toml"), "--out", str(out), "--no-rrd"]) == 0
+    )
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.csv"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--rrd", "{tmp}/run.txt"], "--rrd: must end in .rrd"),
+        (["--rrd", "{tmp}/a.rrd", "--no-rrd"], "not allowed with argument"),
+    ],
+    ids=["not-rrd", "both"],
+)
+def test_bad_rrd_option_exits_2_and_writes_nothing(tmp_path, capsys, extra, needle):
+    out = tmp_path / "run"
+    args = [a.replace("{tmp}", str(tmp_path)) for a in extra]
     try:
-        assert main(["gains"]) == 0
-    finally:
-        monkeypatch.undo()
-        closed.close()
+        code = main(["run", str(SCENARIOS / "open_loop_cruise.toml"), "--out", str(out), *args])
+    except SystemExit as exc:  # argparse's usage errors exit with 2 themselves
+        code = exc.code
+    assert code == 2
+    assert needle in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_progress_bar_is_silent_off_a_terminal(monkeypatch):
+    from sim.cli.run import _progress_printer
+
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert _progress_printer() is None
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty = Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    show = _progress_printer()
+    assert show is not None
+    show(22.5, 45.0)
+    show(45.0, 45.0)
+    lines = tty.getvalue().split("\r")[1:]
+    assert lines[0] == "[" + "#" * 15 + " " * 15 + "]   22.5 / 45.0 s"
+    assert lines[1] == "[" + "#" * 30 + "]   45.0 / 45.0 s\n"

@@ -1,5 +1,6 @@
-"""`auvsim view`: the viewer command binds 127.0.0.1; `--web` serves only on loopback,
-prints its URL and stops cleanly."""
+"""`auvsim view` (sim/cli/view.py): bad files and ports are exit 2 with one line; `--web`
+serves only on loopback, prints its URL and stops cleanly, and a killed auvsim leaves no
+server running."""
 
 from __future__ import annotations
 
@@ -14,12 +15,17 @@ import pytest
 
 from sim.cli import main
 from sim.outputs.recording import record_run
-from sim.outputs.viewer import rerun_executable, viewer_command, web_url
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario
-
-from .conftest import ROOT, SCENARIOS
-from .rerun_env import URL, listening_of, listening_sockets, process_tree, read_line, viewer_env
+from tests.conftest import ROOT, SCENARIOS
+from tests.rerun_env import (
+    URL,
+    listening_of,
+    listening_sockets,
+    process_tree,
+    read_line,
+    viewer_env,
+)
 
 linux_only = pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="reads /proc/net")
 
@@ -28,30 +34,6 @@ linux_only = pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="rea
 def rrd(tmp_path_factory):
     result = run_scenario(load_scenario(SCENARIOS / "open_loop_cruise.toml"))
     return record_run(result, tmp_path_factory.mktemp("rrd") / "cruise.rrd")
-
-
-def test_native_viewer_command_binds_loopback(rrd):
-    cmd = viewer_command([rrd, rrd])
-    assert cmd == [rerun_executable(), "--bind", "127.0.0.1", str(rrd), str(rrd)]
-    assert os.access(cmd[0], os.X_OK)
-
-
-def test_web_viewer_command_serves_on_loopback_without_a_browser(rrd):
-    cmd = viewer_command([rrd], web=True, web_port=9101, grpc_port=9102)
-    assert cmd[1:] == [
-        "--bind",
-        "127.0.0.1",
-        "--serve-web",
-        "--web-viewer-port",
-        "9101",
-        "--port",
-        "9102",
-        str(rrd),
-    ]
-    assert "--web-viewer" not in cmd  # that one would open a browser here
-    assert web_url(9101, 9102) == (
-        "http://127.0.0.1:9101/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9102%2Fproxy"
-    )
 
 
 def _view(*args: str) -> int:
@@ -85,8 +67,9 @@ def test_bad_ports_exit_2(rrd, capsys):
     assert "is not a TCP port" in capsys.readouterr().err
     assert _view("--web", "--web-port", "9105", "--grpc-port", "9105", str(rrd)) == 2
     assert "--web-port: must differ from --grpc-port" in capsys.readouterr().err
-    assert _view("--grpc-port", "9105", str(rrd)) == 2
-    assert "ports apply to the web viewer: add --web" in capsys.readouterr().err
+    for option in ("--grpc-port", "--web-port"):
+        assert _view(option, "9105", str(rrd)) == 2
+        assert f"{option}: ports apply to the web viewer: add --web" in capsys.readouterr().err
 
 
 @linux_only

@@ -11,6 +11,8 @@ from scipy import stats
 
 from controllers.config import build_controller, load_lq_config
 from controllers.estimator import (
+    FilterBank,
+    FilterGroup,
     applied_input,
     design_kalman,
     estimation_error,
@@ -30,8 +32,7 @@ from sim.run.instruments import (
     truth_channels,
 )
 from sim.world.python_physics import AUVPhysics
-
-from .conftest import MODELS, VEHICLE_XML
+from tests.conftest import MODELS, VEHICLE_XML
 
 DT = 0.1
 
@@ -204,8 +205,14 @@ def test_nees_in_the_linear_regime_lies_in_the_chi_square_interval(lq):
 # the hull in surge, pitch and yaw. The filter's process noise is that disturbance (the densities
 # it gives on u_dot, q_dot, r_dot) plus the heave velocity w that the paper's model leaves out.
 _DISTURBANCE = np.array([20.0, 20.0, 20.0])  # N, N m, N m: 1 sigma per sample
+
+
 _HEAVE_DENSITY = 0.003  # m/sqrt(s)
+
+
 _KINEMATIC_DENSITY = 1e-5  # rad/sqrt(s): theta_dot = q, psi_dot = r hold at zero roll
+
+
 _RUN_S = 120.0
 
 
@@ -270,3 +277,29 @@ def test_on_the_full_plant_the_filter_is_not_overconfident(vehicle, lq):
     assert abs(lagged) < 0.3
     per_state = z2[round(_BURN_S / DT) :].mean(axis=0)
     assert np.all(per_state < 1.3) and np.all(per_state[1:4] > 0.7), per_state
+
+
+def test_a_bank_started_again_before_its_first_sample_is_a_fresh_bank(lq):
+    """An environment's first reset restarts its vehicles before the filters have seen any
+    reading: the first sample initialises them as a fresh bank's, and no later one again."""
+    _ctrl, designs = lq
+    f = _filter(designs, "paper")
+    fresh = FilterBank(2, [FilterGroup(np.arange(2), f, "paper")])
+    again = FilterBank(2, [FilterGroup(np.arange(2), f, "paper")])
+    again.restart(np.array([0, 1]))
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        y = rng.normal(size=(2, 6)) * 0.1
+        valid = rng.random((2, 6)) > 0.3
+        speed = np.array([1.0, 1.2])
+        a, b = fresh.estimate(y, valid, speed), again.estimate(y, valid, speed)
+        np.testing.assert_array_equal(a, b)
+        u = rng.normal(size=(2, 4)) * 0.2
+        for bank in (fresh, again):
+            bank.groups[0].u_applied = u
+    # A restart after the first sample does start that vehicle's estimate again.
+    again.restart(np.array([1]))
+    y = rng.normal(size=(2, 6))
+    a, b = fresh.estimate(y, valid, speed), again.estimate(y, valid, speed)
+    np.testing.assert_array_equal(a[0], b[0])
+    assert not np.array_equal(a[1], b[1])

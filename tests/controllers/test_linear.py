@@ -14,6 +14,8 @@ DIAGONAL_M = {
     "Y_rdot": 0.0, "N_vdot": 0.0, "Z_qdot": 0.0, "M_wdot": 0.0,
     "K_vdot": 0.0, "K_rdot": 0.0, "Y_pdot": 0.0, "N_pdot": 0.0,
 }  # fmt: skip
+
+
 SHARED = [(1, 1), (1, 4), (2, 2), (3, 4), (4, 1), (5, 2)]  # non-zero entries of the paper's A
 
 

@@ -1,4 +1,5 @@
-"""The LQ servo: design, the pure runtime step, decoupling, and bad controller input."""
+"""The LQ servo (controllers/lq.py): design, the pure runtime step, decoupling, and bad
+weights."""
 
 from __future__ import annotations
 
@@ -10,8 +11,7 @@ from controllers.linear import paper_model
 from controllers.lq import design_lq, gains_at, lq_step
 from sim.dynamics.hydro import ForceLaw, thruster_loads
 from sim.world.python_physics import AUVPhysics
-
-from .conftest import MODELS, VEHICLE_XML
+from tests.conftest import MODELS, VEHICLE_XML
 
 WEIGHTS = MODELS / "dusauv_lq.toml"
 

@@ -28,11 +28,12 @@ from controllers.reconfigure import (
     with_lost,
 )
 from sim.dynamics.faults import Fault, Health, schedule_from_faults
-from sim.study.fault_study import X0, format_linear, linear_table
-
-from .conftest import MODELS, ROOT
+from sim.study.fault_study import X0
+from tests.conftest import MODELS
 
 WEIGHTS = MODELS / "dusauv_lq.toml"
+
+
 N_MIN, N_MAX = -2.6, 5.2
 
 
@@ -81,11 +82,6 @@ def test_reconfigured_cost_is_at_most_the_nominal_gains_cost(vehicle, config, th
     assert rec <= nom and np.trace(c.P_reconfigured) <= np.trace(c.P_nominal)
     # Not a tie: the nominal gain, which still counts on the dead thruster, is worse.
     assert nom > 1.05 * rec
-
-
-def test_the_linear_cost_table_in_the_docs_is_the_computed_one():
-    text = (ROOT / "docs" / "faults.md").read_text()
-    assert format_linear(linear_table()) in text
 
 
 def test_the_riccati_cost_is_the_lyapunov_cost_of_the_reconfigured_gain(vehicle, config):

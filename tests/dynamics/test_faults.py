@@ -1,12 +1,12 @@
-"""Thruster faults as data (sim/dynamics/faults.py), the per-thruster thrust factor of the physics,
-and bad `[[faults]]` input."""
+"""Thruster faults as data (sim/dynamics/faults.py): what a lost, stuck, degraded or limited
+thruster does with its command, over a batch of vehicles; what the controller knows and when;
+the fault events; and the schedule's own checks."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sim.cli import main
 from sim.dynamics.faults import (
     Fault,
     apply_faults,
@@ -16,13 +16,9 @@ from sim.dynamics.faults import (
     no_faults,
     schedule_from_faults,
 )
-from sim.dynamics.hydro import ForceLaw, thrust_wrench, thruster_loads
-from sim.world.python_physics import AUVPhysics
-
-from .conftest import SCENARIOS, VEHICLE_XML
+from sim.dynamics.hydro import ForceLaw, thruster_loads
 
 N_MIN, N_MAX = -2.6, 5.2
-TANK = (SCENARIOS / "tank_test.toml").read_text()
 
 
 def _schedule():
@@ -114,22 +110,6 @@ def test_a_lost_propeller_still_gives_the_eq10_resistance(vehicle):
     assert X[0] == pytest.approx(0.0, abs=1e-9)  # the others at eta = 1: no net force
 
 
-def test_degraded_thrust_factor_scales_the_injected_loads(vehicle):
-    """AUVPhysics.thrust_factor multiplies one thruster's eq. (10) loads in the injection."""
-    ph = AUVPhysics.from_files(VEHICLE_XML, vehicle)
-    ph.set_state(np.array([0, 0, 1.0, 0, 0, 0]), np.array([1.0, 0, 0, 0, 0, 0]), n=np.full(4, 4.0))
-    a_full = ph.body_acceleration()
-    ph.thrust_factor = np.array([1.0, 1.0, 0.25, 1.0])
-    ph.forward()
-    a_deg = ph.body_acceleration()
-    law = ph.law
-    only3 = np.array([0.0, 0.0, 1.0, 0.0])
-    w3 = thrust_wrench(law, 1.0, np.full(4, 4.0), scale=only3)
-    # The change in M nu_dot is -0.75 of thruster 3's wrench, to the injection's accuracy.
-    np.testing.assert_allclose(law.M @ (a_deg - a_full), -0.75 * w3, atol=1e-6 * np.abs(w3).max())
-    assert abs(w3[0]) > 100.0
-
-
 def test_fault_events_and_schedule_checks():
     s = _schedule()
     ev = fault_events(s, 1)
@@ -159,67 +139,3 @@ def test_fault_events_and_schedule_checks():
             n_min=N_MIN,
             n_max=N_MAX,
         )
-
-
-# --- bad input: exit 2, one line naming the file and the key ---------------------------------
-def _run(tmp_path, text: str, capsys) -> tuple[int, str]:
-    path = tmp_path / "s.toml"
-    path.write_text(text)
-    code = main(["run", str(path), "--out", str(tmp_path / "out"), "--no-rrd"])
-    err = capsys.readouterr().err.strip()
-    assert not (tmp_path / "out").exists()
-    assert len(err.splitlines()) == 1
-    return code, err
-
-
-def _with_fault(body: str, controller: str = "") -> str:
-    text = TANK.replace('[controller]\ntype = "lq"\n', f'[controller]\ntype = "lq"\n{controller}')
-    return text + "\n[[faults]]\n" + body
-
-
-@pytest.mark.parametrize(
-    ("body", "needle"),
-    [
-        ('thruster = 5\nkind = "lost"\nt_s = 15.0\n', "faults[0].thruster"),
-        ('thruster = 0\nkind = "lost"\nt_s = 15.0\n', "faults[0].thruster"),
-        ('thruster = 2\nkind = "lost"\nt_s = -1.0\n', "faults[0].t_s"),
-        ('thruster = 2\nkind = "lost"\nt_s = 15.0\ndetection_delay_s = -0.5\n', "detection_delay"),
-        ('thruster = 1\nkind = "stuck"\nt_s = 15.0\nn_rps = 6.0\n', "faults[0].n_rps"),
-        ('thruster = 1\nkind = "stuck"\nt_s = 15.0\nn_rps = -3.0\n', "faults[0].n_rps"),
-        ('thruster = 1\nkind = "stuck"\nt_s = 15.0\n', "kind 'stuck' needs 'n_rps'"),
-        ('thruster = 1\nkind = "lost"\nt_s = 15.0\nn_rps = 1.0\n', "'n_rps' does not apply"),
-        ('thruster = 1\nkind = "degraded"\nt_s = 15.0\nthrust_factor = 1.2\n', "thrust_factor"),
-        (
-            'thruster = 1\nkind = "limited"\nt_s = 15.0\nn_min_rps = 0.0\nn_max_rps = 9.0\n',
-            "faults[0].n_max_rps",
-        ),
-        ('thruster = 1\nkind = "bent"\nt_s = 15.0\n', "faults[0].kind"),
-        ('thruster = 1\nkind = "lost"\nt_s = 15.05\n', "faults[0].t_s"),
-        ('thruster = 1\nkind = "lost"\nt_s = 50.0\n', "faults[0].t_s: is after the run ends"),
-        ('thruster = 1\nkind = "lost"\nt_s = 15.0\ncolour = 1\n', "faults[0].colour: unknown"),
-        (
-            'thruster = 1\nkind = "lost"\nt_s = 15.0\n[[faults]]\nthruster = 1\nkind = "lost"\n'
-            "t_s = 16.0\n",
-            "faults[1].thruster: thruster 1 already has faults[0]",
-        ),
-    ],
-)
-def test_bad_fault_input(tmp_path, capsys, body, needle):
-    code, err = _run(tmp_path, _with_fault(body), capsys)
-    assert code == 2
-    assert needle in err and "s.toml" in err
-
-
-def test_reconfigure_must_be_a_bool_and_two_lost_thrusters_cannot_be_reconfigured(tmp_path, capsys):
-    code, err = _run(
-        tmp_path,
-        _with_fault('thruster = 1\nkind = "lost"\nt_s = 15.0\n', 'reconfigure = "yes"\n'),
-        capsys,
-    )
-    assert code == 2 and "controller.reconfigure" in err
-    two = (
-        'thruster = 1\nkind = "lost"\nt_s = 15.0\n[[faults]]\nthruster = 2\nkind = "lost"\n'
-        "t_s = 16.0\n"
-    )
-    code, err = _run(tmp_path, _with_fault(two, "reconfigure = true\n"), capsys)
-    assert code == 2 and "s.toml: faults:" in err and "not stabilisable" in err

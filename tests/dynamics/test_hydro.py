@@ -1,4 +1,8 @@
-"""The force law against the paper's printed equations, term by term."""
+"""The force law (sim/dynamics/hydro.py) against the paper's printed equations, term by term,
+and in relative motion through a current. The current's comparison prints what it measured:
+
+    python -m pytest tests/dynamics/test_hydro.py -q -s | grep measured
+"""
 
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ from hypothesis import strategies as st
 from sim.dynamics.hydro import (
     ForceLaw,
     Terms,
+    Water,
     generalized_force,
     rotor_rate,
     saturate,
@@ -22,6 +27,35 @@ from sim.dynamics.hydro import (
     thruster_site_wrenches,
 )
 from sim.dynamics.kinematics import rotation_ned
+
+
+# --- the force law in relative motion ----------------------------------------------------------
+def test_force_law_uses_the_relative_velocity_and_the_waters_acceleration(vehicle):
+    """generalized_force with a current = the still-water law at nu_r, plus F_CC(nu) -
+    F_CC(nu_r), plus M_A [v_c_dot; 0]; and F_CC(nu) - F_CC(nu_r) = M_RB [-omega x v_c; 0], the
+    identity that makes a constant current Galilean."""
+    law = ForceLaw.from_params(vehicle.params, terms=Terms(added_mass_coriolis=True))
+    cc_only = law.with_terms(
+        damping=False, restoring=False, thrust=False, added_mass_coriolis=False
+    )
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for _ in range(20):
+        nu = np.concatenate([rng.normal([1.0, 0, 0], 0.3), rng.normal(0, 0.2, 3)])
+        R = rotation_ned(*rng.normal(0, [0.3, 0.3, 2.0]))
+        n = rng.uniform(-2.6, 5.2, 4)
+        vc, ac = rng.normal(0, 0.3, 3), rng.normal(0, 0.05, 3)
+        wet = Water(tuple(vc), tuple(ac))
+        nu_r = nu - np.concatenate([vc, np.zeros(3)])
+        got = generalized_force(law, nu, R, n, water=wet)
+        cc = generalized_force(cc_only, nu, R, n) - generalized_force(cc_only, nu_r, R, n)
+        want = generalized_force(law, nu_r, R, n) + cc + law.M_A[:, :3] @ ac
+        worst = max(worst, float(np.abs(got - want).max() / np.abs(want).max()))
+        identity = law.M_RB[:, :3] @ -np.cross(nu[3:], vc)
+        np.testing.assert_allclose(cc, identity, rtol=1e-12, atol=1e-10)
+    print(f"measured force law in a current against its parts: max rel {worst:.3g}")
+    assert worst < 1e-13
+
 
 ONLY = {
     name: Terms(**{k: k == name for k in ("coriolis", "damping", "restoring", "thrust")})

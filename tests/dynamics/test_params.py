@@ -1,19 +1,17 @@
-"""The coefficient file loads into validated values, and bad files fail naming the key."""
+"""The coefficient file's schema (sim/dynamics/params.py): Appendix B's values with their
+provenance, bad values naming the key, the top speed, and `VehicleParams.replace`."""
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from sim.dynamics.matrices import added_mass_matrix, mass_matrix
-from sim.dynamics.vehicle import load_vehicle, roll_trim_y_G
+from sim.dynamics.vehicle import load_vehicle
 from sim.errors import InputError
-
-from .conftest import VEHICLE_TOML
+from tests.conftest import VEHICLE_TOML
 
 APPENDIX_B = {
     ("rigid_body", "m"): 652.8,
@@ -40,29 +38,6 @@ def test_appendix_b_values_and_provenance(vehicle):
     for key, source in vehicle.provenance.items():
         assert source.strip(), key
         assert re.match(r"^(Appendix [AB]|Table 1|decision:)", source), (key, source)
-
-
-def test_mass_matrix_layout(vehicle):
-    p = vehicle.params
-    h, l = 0.5 * p.constants.rho, p.constants.l
-    M = mass_matrix(p)
-    # Diagonal and couplings as READING.md's Appendix A rows.
-    assert M[0, 0] == pytest.approx(652.8 - h * l**3 * -0.0024, rel=1e-14)
-    assert M[2, 4] == pytest.approx(-h * l**4 * -0.00477980, rel=1e-14)  # Z_qdot
-    assert M[4, 2] == pytest.approx(-h * l**4 * -0.00632000, rel=1e-14)  # M_wdot
-    assert M[1, 5] == pytest.approx(-h * l**4 * 0.00750169, rel=1e-14)  # Y_rdot
-    assert M[5, 1] == pytest.approx(-h * l**4 * 0.00523318, rel=1e-14)  # N_vdot
-    assert M[3, 1] == pytest.approx(-h * l**4 * 0.00154146, rel=1e-14)  # K_vdot
-    assert M[3, 3] == pytest.approx(29.16 - h * l**5 * -0.01, rel=1e-14)
-    # Measured (PMM) added mass is not symmetric, but M is well conditioned.
-    A = added_mass_matrix(p)
-    assert abs(A[1, 5] - A[5, 1]) > 10.0
-    assert np.linalg.cond(M) < 100.0
-
-
-def test_roll_trim_gives_section5_y_G(vehicle):
-    assert roll_trim_y_G(vehicle.params, 8.4) == pytest.approx(0.02 * math.tan(math.radians(8.4)))
-    assert roll_trim_y_G(vehicle.params, 8.4) == pytest.approx(2.953e-3, abs=1e-6)
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -150,63 +125,6 @@ def test_bad_coefficient_file_names_the_key(tmp_path, edit, key, phrase):
     assert "\n" not in msg
 
 
-def test_singular_mass_matrix_is_rejected(tmp_path):
-    # X_udot such that m - rho/2 l^3 X_udot = 0: surge has no inertia at all.
-    x_udot = 652.8 / (500.0 * 2.5**3)
-    text = BASE.replace("X_udot = { value = -0.0024", f"X_udot = {{ value = {x_udot!r}")
-    with pytest.raises(InputError, match=r"added_mass: .*not invertible"):
-        load_vehicle(_write(tmp_path, text))
-
-
-def test_malformed_and_missing_files(tmp_path):
-    with pytest.raises(InputError, match="malformed TOML"):
-        load_vehicle(_write(tmp_path, "schema = \n"))
-    with pytest.raises(InputError, match="not found"):
-        load_vehicle(tmp_path / "nope.toml")
-
-
-def test_overrides_apply_and_name_the_scenario(tmp_path, vehicle):
-    v = load_vehicle(
-        VEHICLE_TOML, overrides={"rigid_body": {"y_G": 0.003}}, overrides_source="s.toml"
-    )
-    assert v.params.rigid_body.y_G == 0.003
-    assert v.provenance["rigid_body.y_G"] == "override: s.toml"
-    with pytest.raises(InputError, match=r"s.toml: vehicle.overrides.rigid_body.nope: unknown key"):
-        load_vehicle(
-            VEHICLE_TOML, overrides={"rigid_body": {"nope": 1.0}}, overrides_source="s.toml"
-        )
-    with pytest.raises(
-        InputError, match=r"s.toml: vehicle.overrides.rigid_body.m: must be within \[0.001, "
-    ):
-        load_vehicle(VEHICLE_TOML, overrides={"rigid_body": {"m": -1.0}}, overrides_source="s.toml")
-
-
-@pytest.mark.parametrize(
-    ("overrides", "key", "phrase"),
-    [
-        ({"rigid_body": {"m": True}}, "vehicle.overrides.rigid_body.m", "valid number, got True"),
-        ({"rigid_body": {"m": "652.8"}}, "vehicle.overrides.rigid_body.m", "valid number"),
-        ({"rigid_body": {"m": [652.8]}}, "vehicle.overrides.rigid_body.m", "valid number"),
-        ({"options": {"added_mass_coriolis": 1}}, "vehicle.overrides.options", "valid boolean"),
-        # A mass MuJoCo's compiler would reject (it blamed the MJCF): the scenario's key.
-        ({"rigid_body": {"m": 1e-300}}, "vehicle.overrides.rigid_body.m", "physically sensible"),
-        # A section-level check that only the override breaks: the scenario, not the file.
-        ({"rigid_body": {"I_x": 800.0}}, "vehicle.overrides.rigid_body", "triangle inequality"),
-        (
-            {"added_mass": {"X_udot": 652.8 / (500.0 * 2.5**3)}},
-            "vehicle.overrides",
-            "not invertible",
-        ),
-    ],
-)
-def test_bad_overrides_name_the_scenario_and_its_key(overrides, key, phrase):
-    with pytest.raises(InputError) as info:
-        load_vehicle(VEHICLE_TOML, overrides=overrides, overrides_source="s.toml")
-    assert info.value.file == "s.toml"
-    assert info.value.key.startswith(key)
-    assert phrase in info.value.detail
-
-
 def test_an_integer_is_a_valid_number(vehicle):
     v = load_vehicle(VEHICLE_TOML, overrides={"rigid_body": {"m": 652}}, overrides_source="s")
     assert v.params.rigid_body.m == 652.0 and isinstance(v.params.rigid_body.m, float)
@@ -217,3 +135,34 @@ def test_the_top_speed_is_n_max_u0_over_n0(vehicle):
     assert t.top_speed_mps == pytest.approx(5.2 * 2.0 / 5.2)
     v = load_vehicle(VEHICLE_TOML, overrides={"thrust": {"n_max": 3.9}}, overrides_source="s")
     assert v.params.thrust.top_speed_mps == pytest.approx(3.9 * 2.0 / 5.2)
+
+
+def test_replace_validates_again_and_names_the_first_bad_key(vehicle):
+    p = vehicle.params
+    q = p.replace("damping", Z_w=-0.2)
+    assert q.damping.Z_w == -0.2 and p.damping.Z_w == -0.0899944  # a copy: p is unchanged
+    assert q.damping.model_dump(exclude={"Z_w"}) == p.damping.model_dump(exclude={"Z_w"})
+    with pytest.raises(ValueError, match=r"^rigid_body\.m: must be within \[0\.001, 1e\+08\] kg"):
+        p.replace("rigid_body", m=-1.0)
+    with pytest.raises(ValueError, match=r"^thrust: n_min \(6\.0\) must be below n_max \(5\.2\)"):
+        p.replace("thrust", n_min=6.0)
+    with pytest.raises(ValueError, match=r"^thrust: u_low \(3\.0\) must not exceed u0 \(2\.0\)"):
+        p.replace("thrust", u_low=3.0)
+
+
+def test_the_inertia_about_the_centre_of_gravity_is_the_parallel_axis_theorem(vehicle):
+    rb = vehicle.params.replace("rigid_body", x_G=0.05, y_G=0.01, z_G=-0.02, I_xz=2.0).rigid_body
+    r = np.array([rb.x_G, rb.y_G, rb.z_G])
+    # Independently: I_o = I_G + m (|r|^2 1 - r r^T), entry by entry.
+    I_G = rb.inertia_about_cg()
+    for i in range(3):
+        for j in range(3):
+            shift = rb.m * ((r @ r) * (i == j) - r[i] * r[j])
+            expected = I_G[i, j] + shift
+            assert rb.inertia_tensor()[i, j] == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    np.testing.assert_allclose(I_G, I_G.T, atol=0)
+
+
+def test_an_inertia_that_is_not_positive_definite_is_refused(vehicle):
+    with pytest.raises(ValueError, match=r"rigid_body: the inertia tensor .* not positive"):
+        vehicle.params.replace("rigid_body", I_xz=400.0)

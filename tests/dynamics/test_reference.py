@@ -1,16 +1,105 @@
-"""MuJoCo against the independent scipy reference of eq. (1)-(3)."""
+"""MuJoCo against the independent scipy reference of eq. (1)-(3) (sim/dynamics/reference.py),
+in still water and in a current that varies in time and with depth. The current's comparison
+prints what it measured:
+
+    python -m pytest tests/dynamics/test_reference.py -q -s | grep measured
+"""
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 import pytest
 
+from sim.dynamics.current import (
+    CurrentHistory,
+)
 from sim.dynamics.kinematics import wrap_angle
 from sim.dynamics.reference import simulate_reference
 from sim.dynamics.vehicle import Vehicle
+from sim.run.parts.water import current_field
+from sim.run.result import STATE_COLUMNS
+from sim.run.runner import run_scenario
+from sim.run.scenario import parse_scenario
+from sim.run.setup import prepare
+from sim.tomlfile import read_toml
 from sim.world.python_physics import AUVPhysics
+from tests.conftest import SCENARIOS, VEHICLE_XML, run_open_loop, table1
 
-from .conftest import VEHICLE_XML, run_open_loop, table1
+MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
+
+
+# A current that varies in time and with depth (not round numbers: every component counts).
+VARYING = {
+    "speed_mps": 0.3,
+    "direction_deg": 120.0,
+    "down_mps": 0.01,
+    "variation": {
+        "speed_std_mps": 0.05,
+        "speed_tau_s": 20.0,
+        "direction_std_deg": 15.0,
+        "direction_tau_s": 30.0,
+        "seed": 3,
+    },
+}
+
+
+# The table's nodes lie inside the depths the manoeuvre below crosses (0.9 to 2.1 m).
+TABLE = {"kind": "table", "depths_m": [0.0, 1.0, 2.0, 3.0], "factors": [1.2, 1.0, 0.6, 0.3]}
+
+
+LINEAR = {"kind": "linear", "shear_per_m": -0.3, "z_ref_m": 1.5}
+
+
+def scenario(path, *, current=None, **sections):
+    data = copy.deepcopy(read_toml(path))
+    if current is not None:
+        data["current"] = copy.deepcopy(current)
+    for section, values in sections.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    return parse_scenario(data, path)
+
+
+def states(result) -> np.ndarray:
+    return np.column_stack([result.column(c) for c in STATE_COLUMNS])
+
+
+def state_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    err = a - b
+    err[:, 3:6] = wrap_angle(err[:, 3:6])
+    return np.abs(err)
+
+
+@pytest.mark.parametrize(("profile", "bound"), [("linear", 1e-6), ("table", 5e-5)])
+def test_plugin_agrees_with_the_reference_in_a_varying_current(vehicle, profile, bound):
+    """The open-loop manoeuvre from 1.5 m deep in a current varying in time and with depth,
+    against the scipy reference of the same field (the same knots, the same profile), 12
+    states over 60 s. With the linear shear: 1e-6. A table's slope jumps at its nodes, so the
+    added-mass force of the water's acceleration jumps where the vehicle crosses one, and
+    RK4 is first order over that step: measured 2.0e-5 m (the reference itself changes by
+    2e-8 with tighter tolerances); a linear shear has no such jump."""
+    current = {**VARYING, "profile": {"linear": LINEAR, "table": TABLE}[profile]}
+    sc = scenario(MANOEUVRE, current=current, initial={"z_m": 1.5})
+    result = run_scenario(sc)
+    prep = prepare(sc)
+    history = CurrentHistory.of(current_field(sc), sc.run.control_dt_s, sc.run.samples)
+    schedule = [(s.t_s, s.n_rps) for s in sc.open_loop.steps]
+    ref = simulate_reference(
+        prep.physics.law, prep.eta0, prep.nu0, schedule, result.column("t"), current=history
+    )
+    err = state_error(states(result), np.hstack([ref.eta, ref.nu]))
+    print(f"measured plugin vs reference in a varying current [{profile}]: max {err.max():.3g}")
+    assert err.max() < bound, err.max(axis=0)
+    depth = result.column("z")
+    assert depth.min() < 1.0 and depth.max() > 2.0  # the table's nodes are crossed
+    # The current mattered: the same run in still water ends metres away.
+    still = run_scenario(scenario(MANOEUVRE, initial={"z_m": 1.5}))
+    assert np.hypot(*(states(still)[-1, :2] - states(result)[-1, :2])) > 5.0
+
 
 # Common mode, yaw differential, pitch differential, reversed port thrusters, common mode.
 SCHEDULE = [

@@ -9,8 +9,7 @@ import pytest
 
 from sim.dynamics.vehicle import Vehicle, roll_trim_y_G
 from sim.world.python_physics import AUVPhysics
-
-from .conftest import VEHICLE_XML, run_open_loop
+from tests.conftest import VEHICLE_XML, run_open_loop
 
 U0, N0 = 2.0, 5.2
 

@@ -7,7 +7,7 @@ is missing and runs it on every landing (with AUVSIM_REQUIRE_CHROMIUM=1, so that
 browser fails instead of skipping). By hand:
 
     apt-get install -y chromium
-    python -m pytest -m browser -q tests/test_browser.py
+    python -m pytest -m browser -q tests/e2e/test_browser.py
 
 and set AUVSIM_SCREENSHOT=path.png to keep the screenshot. Chromium gets no network but
 loopback: host names other than 127.0.0.1 do not resolve and every other address goes to a
@@ -39,19 +39,30 @@ from matplotlib.image import imread
 
 from sim.cli import main
 from sim.outputs.recording import RRD_NAME
-
-from .conftest import ROOT, SCENARIOS
-from .rerun_env import URL, read_line, viewer_env
+from tests.conftest import ROOT, SCENARIOS
+from tests.rerun_env import URL, read_line, viewer_env
 
 pytestmark = pytest.mark.browser
 
+
 CHROMIUM = os.environ.get("AUVSIM_CHROMIUM") or shutil.which("chromium")
+
+
 REQUIRE_CHROMIUM = os.environ.get("AUVSIM_REQUIRE_CHROMIUM") == "1"
+
+
 WINDOW = (1600, 1000)
+
+
 RENDER_TIMEOUT_S = 120.0
-# The recording's colours (sim/outputs/recording.py): the measured signals of the time series, and
-# the saturated propellers (markers in the propeller plot, red arrows in the 3-D view).
+
+
+# The recording's colours (sim/outputs/recording/layout.py): the measured signals of the time
+# series, and the saturated propellers (markers in the propeller plot, red arrows in the 3-D
+# view).
 SIGNAL_RGB = (31, 119, 180)
+
+
 SATURATED_RGB = (230, 30, 30)
 
 

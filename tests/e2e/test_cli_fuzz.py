@@ -11,7 +11,7 @@ and `check` are cut to their first `SHORT_S` seconds (the later commands and ste
 the paper's statements scaled into them); `check --static` takes them whole. A mutation that
 asks for more than `MAX_FUZZ_STEPS` physics steps is checked with `--static` instead of run.
 CI runs `EXAMPLES` examples (about 10 s); `AUVSIM_FUZZ_EXAMPLES=5000 python -m pytest
-tests/test_cli_fuzz.py` fuzzes deeper.
+tests/e2e/test_cli_fuzz.py` fuzzes deeper.
 """
 
 from __future__ import annotations
@@ -37,18 +37,25 @@ from sim.dynamics.params import VehicleParams
 from sim.errors import InputError
 from sim.run.scenario import MAX_PHYSICS_STEPS, parse_scenario
 from sim.tomlfile import dotted, read_toml
-
-from .conftest import SCENARIOS, has_key, tree_nodes
+from tests.conftest import SCENARIOS, has_key, tree_nodes
 
 SHORT_S = 2.0
+
+
 MAX_FUZZ_STEPS = 1500
+
+
 EXAMPLES = int(os.environ.get("AUVSIM_FUZZ_EXAMPLES", "300"))
+
+
 # The shipped scenarios (a sweep file, schema auvsim.sweep/1, is not one).
 SHIPPED = {
     p.stem: data
     for p in sorted(SCENARIOS.glob("*.toml"))
     if (data := read_toml(p)).get("schema") != "auvsim.sweep/1"
 }
+
+
 for _data in SHIPPED.values():
     if "extends" in _data:  # the copy is written elsewhere: make the base path absolute
         _data["extends"] = str(SCENARIOS / _data["extends"])
@@ -79,6 +86,7 @@ def _short(data: dict) -> dict:
 # `extends` variants keep their base's later commands: they are only checked statically.
 SHORT = {k: _short(v) for k, v in SHIPPED.items() if "extends" not in v}
 
+
 # Values of every kind TOML can hold, and the extremes that broke the CLI before.
 scalars = st.one_of(
     st.booleans(),
@@ -90,6 +98,8 @@ scalars = st.one_of(
     st.dates(),
     st.times(),
 )
+
+
 values = st.recursive(
     scalars,
     lambda inner: st.one_of(
@@ -97,17 +107,23 @@ values = st.recursive(
     ),
     max_leaves=8,
 )
+
+
 # Scale factors for a number: powers of ten near 1 most often, and the extremes.
 factors = st.one_of(
     st.sampled_from([-1.0, 0.0, 0.5, 1.5, 2.0, 1e-300, 1e300]),
     st.integers(-12, 12).map(lambda k: 10.0**k),
 )
+
+
 # Numbers for a data file's entry: ordinary ones, and the extremes a parser must refuse.
 numbers = st.one_of(
     st.floats(-1e3, 1e3),
     st.integers(-12, 12).map(lambda k: 10.0**k),
     st.sampled_from([0, -1, 1e-300, -1e-300, 1e300, -1e300, math.inf, math.nan, 2**63 - 1]),
 )
+
+
 # Tables a data file defines, which the scenario only passes on: where coercion hid.
 VEHICLE_KEYS = [
     (section, key)
@@ -115,12 +131,16 @@ VEHICLE_KEYS = [
     if section not in ("schema_", "name", "initial_states")
     for key in field.annotation.model_fields
 ]
+
+
 # The entries that size the vehicle, drawn more often than the rest.
 SIZING = (
     [("constants", k) for k in ("rho", "g", "l")]
     + [("rigid_body", k) for k in ("m", "I_x", "I_y", "x_G", "z_B", "B_over_W")]
     + [("thrust", k) for k in ("u0", "n0", "n_min", "n_max", "u_low", "rotor_tau", "sign_M")]
 )
+
+
 DATA_TABLES = st.one_of(
     st.tuples(st.just(("vehicle", "overrides")), st.sampled_from(SIZING)),
     st.tuples(st.just(("vehicle", "overrides")), st.sampled_from(VEHICLE_KEYS)),

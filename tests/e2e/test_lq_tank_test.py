@@ -14,8 +14,7 @@ from sim.run.paper_checks import saturation_mask
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.tomlfile import read_toml
-
-from .conftest import SCENARIOS
+from tests.conftest import SCENARIOS
 
 TANK = SCENARIOS / "tank_test.toml"
 

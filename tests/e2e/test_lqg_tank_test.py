@@ -15,12 +15,17 @@ from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.run.setup import setup
 from sim.tomlfile import read_toml
-
-from .conftest import SCENARIOS
+from tests.conftest import SCENARIOS
 
 TANK = SCENARIOS / "tank_test.toml"
+
+
 NOISY = SCENARIOS / "tank_test_noisy.toml"
+
+
 DEGRADED = SCENARIOS / "tank_test_degraded.toml"
+
+
 STATES = ("u", "q", "r", "z", "theta", "psi")
 
 

@@ -3,16 +3,11 @@ exactly passes. (Scenarios built to fail, such as the wall strike, live in tests
 
 from __future__ import annotations
 
-import copy
-
 import pytest
 
 from sim.cli import main
-from sim.run.checks import static_check
-from sim.run.scenario import parse_scenario
 from sim.tomlfile import read_toml
-
-from .conftest import SCENARIOS
+from tests.conftest import SCENARIOS
 
 # The scenarios (a sweep file, `schema = "auvsim.sweep/1"`, is checked through its runs).
 SHIPPED = sorted(
@@ -22,6 +17,15 @@ SHIPPED = sorted(
 
 def test_there_are_shipped_scenarios():
     assert len(SHIPPED) >= 5
+
+
+def test_every_file_of_scenarios_is_in_the_docs_table():
+    """docs/scenarios.md's table names every shipped file, scenario or sweep."""
+    text = (SCENARIOS.parent / "docs" / "scenarios.md").read_text(encoding="utf-8")
+    rows = [line for line in text.splitlines() if line.startswith("| `")]
+    named = {name for line in rows for name in line.split("|")[1].replace("`", "").split(", ")}
+    files = {p.name for p in SCENARIOS.glob("*.toml")}
+    assert files <= {n.strip() for n in named}, sorted(files - {n.strip() for n in named})
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
@@ -34,28 +38,6 @@ def test_static_check_passes(path, capsys):
 def test_full_check_passes(path, capsys):
     assert main(["check", str(path)]) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1] == "PASS"
-
-
-def test_a_margin_met_exactly_passes():
-    """A waypoint 1.5 m deep in the 2.8 m basin puts the 0.3 m hull radius exactly 1 m off
-    the floor (0.9999999999999996 m in floating point): the 1 m floor margin holds."""
-    path = SCENARIOS / "tank_waypoints.toml"
-    data = copy.deepcopy(read_toml(path))
-    data["guidance"]["waypoints"][1]["depth_m"] = 1.5
-    report = static_check(parse_scenario(data, path))
-    [item] = [
-        s
-        for s in report.static
-        if s.key == "guidance.waypoints[1].depth_m" and s.geom == "basin_floor"
-    ]
-    assert item.clearance_m == pytest.approx(1.0, abs=1e-12)
-    assert item.margin_m == 1.0 and item.ok
-    # 1 mm deeper is a violation.
-    data["guidance"]["waypoints"][1]["depth_m"] = 1.501
-    report = static_check(parse_scenario(data, path))
-    assert [(v.key, v.geom) for v in report.violations] == [
-        ("guidance.waypoints[1].depth_m", "basin_floor")
-    ]
 
 
 def test_the_turn_limits_the_docs_state():

@@ -16,11 +16,14 @@ from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.study.fault_study import format_measured, measured_table
 from sim.tomlfile import read_toml
-
-from .conftest import ROOT, SCENARIOS
+from tests.conftest import ROOT, SCENARIOS
 
 TANK_FAULT = SCENARIOS / "tank_fault.toml"
+
+
 NOMINAL = SCENARIOS / "tank_fault_nominal.toml"
+
+
 FAULT_S, DETECT_S = 15.0, 15.5
 
 

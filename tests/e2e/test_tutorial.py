@@ -1,9 +1,11 @@
-"""docs/tutorial.md holds: its first scenario runs with no warning and passes its check, and
-what it says about the limits (the start from rest, the top speed) is what a run gives."""
+"""docs/tutorial.md holds: its first scenario runs with no warning and passes its check, what it
+says about the limits (the start from rest, the top speed) is what a run gives, and its
+cross current makes the course and speed it states."""
 
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import numpy as np
@@ -11,8 +13,25 @@ import pytest
 
 from sim.cli import main
 from sim.outputs.files import read_trajectory
+from sim.run.runner import run_scenario
+from sim.run.scenario import load_scenario
+from tests.conftest import ROOT, SCENARIOS
 
-from .conftest import ROOT
+
+def test_the_cross_current_the_tutorial_describes():
+    """docs/tutorial.md, "Currents": scenarios/cross_current.toml holds 90 deg and 1 m/s
+    through the water; over the ground it makes 1.044 m/s on a course of 73.3 deg and ends
+    18.0 m north of the line it points along."""
+    result = run_scenario(load_scenario(SCENARIOS / "cross_current.toml"))
+    assert result.status == "ok"
+    np.testing.assert_allclose(np.degrees(result.column("psi")), 90.0, atol=1e-3)
+    np.testing.assert_allclose(result.column("u_r"), 1.0, atol=1e-3)
+    x, y, t = result.column("x"), result.column("y"), result.column("t")
+    course = math.degrees(math.atan2(y[-1] - y[0], x[-1] - x[0]))
+    speed = math.hypot(x[-1] - x[0], y[-1] - y[0]) / (t[-1] - t[0])
+    print(f"measured cross current: course {course:.2f} deg, {speed:.4f} m/s, {x[-1]:.2f} m N")
+    assert round(course, 1) == 73.3 and round(speed, 3) == 1.044 and round(x[-1], 1) == 18.0
+
 
 TUTORIAL = ROOT / "docs" / "tutorial.md"
 

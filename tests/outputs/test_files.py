@@ -1,33 +1,40 @@
-"""Outputs are all-or-nothing and stay where they belong (sim/outputs/atomic.py): the target is
-checked before the run, a run directory is replaced whole, `--rrd` is part of the same
-all-or-nothing, concurrent writers leave one complete set, files are fsync'd before the
-rename, SIGTERM cleans up like SIGINT, names stay inside out/, and the same scenario gives
-the same bytes of summary.json however its path was typed."""
+"""Run directories (sim/outputs/files.py): the target is checked before the run, a run
+directory is replaced whole, `--rrd` is part of the same all-or-nothing, names stay inside
+out/, the same scenario gives the same bytes of summary.json however its path was typed, and
+summary.json carries the contacts, the sensors and a unit for every number."""
 
 from __future__ import annotations
 
 import json
 import os
-import signal
-import subprocess
-import sys
-import textwrap
-import threading
-import time
+import re
 from pathlib import Path
 
 import pytest
 
 import sim.cli.run as cli_run
-import sim.outputs.atomic as atomic
 import sim.outputs.files as files
+from controllers.servo import HAT_COLUMNS
 from sim.cli import main
-from sim.errors import InputError
-from sim.outputs.files import write_atomically
+from sim.run.parts.sensing import MEAS_COLUMNS
+from tests.conftest import MODELS, SCENARIOS, TEST_SCENARIOS
 
-from .conftest import MODELS, ROOT, SCENARIOS
+WALL_STRIKE = TEST_SCENARIOS / "wall_strike.toml"
+
+
+def test_contacts_are_in_summary_json(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(WALL_STRIKE), "--out", str(out), "--no-rrd"]) in (0,)
+    summary = json.loads((out / "summary.json").read_text())
+    kinds = [(e["kind"], e["geom"]) for e in summary["events"]]
+    assert ("contact", "basin_wall_east") in kinds
+    east = {c["geom"]: c for c in summary["clearance"]["clearances"]}["basin_wall_east"]
+    assert east["min_m"] < 0.0 and east["ok"] is False
+
 
 CRUISE = SCENARIOS / "open_loop_cruise.toml"
+
+
 SHORT = (
     CRUISE.read_text()
     .replace("duration_s = 30.0", "duration_s = 1.0")
@@ -152,17 +159,6 @@ def test_the_current_directory_and_home_are_never_replaced(
     assert cwd.is_dir() and list(cwd.iterdir()) == []
 
 
-def test_check_json_target_is_checked_before_the_run(tmp_path, capsys, monkeypatch):
-    import sim.cli.check as cli_check
-
-    monkeypatch.setattr(cli_check, "check_scenario", lambda s: pytest.fail("the run started"))
-    report = tmp_path / "notes.json"
-    report.write_text('{"mine": true}')
-    assert main(["check", str(CRUISE), "--json", str(report)]) == 2
-    assert "--json: exists and is not a previous check report" in capsys.readouterr().err
-    assert report.read_text() == '{"mine": true}'
-
-
 # --- a run directory is replaced whole ------------------------------------------------------
 def test_a_no_rrd_run_replaces_the_old_run_directory_whole(tmp_path, short):
     out = tmp_path / "run"
@@ -234,124 +230,6 @@ def test_rrd_elsewhere_replaces_a_previous_recording(tmp_path, short):
     assert main(["run", str(short), "--out", str(out), "--rrd", str(rrd)]) == 0
     assert rrd.read_bytes()[:3] == b"RRF"
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.csv"]
-
-
-def test_concurrent_writers_leave_one_complete_set(tmp_path):
-    out = tmp_path / "run"
-    names = ("trajectory.csv", "summary.json", "recording.rrd")
-    start = threading.Barrier(8)
-    errors: list[BaseException] = []
-
-    def writer(k: int) -> None:
-        def write(path: Path) -> None:
-            time.sleep(0.01 * (k % 3))
-            path.write_text(f"writer {k}\n" * (1000 * (k + 1)))
-
-        try:
-            start.wait()
-            for _ in range(5):
-                write_atomically(out, dict.fromkeys(names, write))
-        except BaseException as exc:
-            errors.append(exc)
-
-    threads = [threading.Thread(target=writer, args=(k,)) for k in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert errors == []
-    assert sorted(p.name for p in out.iterdir()) == sorted(names)
-    contents = {(out / n).read_text() for n in names}
-    assert len(contents) == 1  # all three from one writer
-    [text] = contents
-    k = int(text.split()[1])
-    assert text == f"writer {k}\n" * (1000 * (k + 1))
-    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary left
-
-
-def test_files_are_fsynced_before_the_rename(tmp_path, monkeypatch):
-    synced: list[str] = []
-    events: list[tuple[str, str]] = []
-    real_fsync, real_exchange, real_rename = os.fsync, atomic._exchange, os.rename
-
-    def fsync(fd: int) -> None:
-        synced.append(os.readlink(f"/proc/self/fd/{fd}"))
-        real_fsync(fd)
-
-    def publish(kind, real):
-        def wrapped(a, b, *rest):
-            events.append((kind, str(a)))
-            # What has been flushed from the temporary directory when it is published.
-            events.append(("synced", ",".join(sorted(Path(s).name for s in synced))))
-            return real(a, b, *rest)
-
-        return wrapped
-
-    monkeypatch.setattr(os, "fsync", fsync)
-    monkeypatch.setattr(atomic, "_exchange", publish("exchange", real_exchange))
-    monkeypatch.setattr(os, "rename", publish("rename", real_rename))
-    out = tmp_path / "run"
-    write_atomically(
-        out, {"a.csv": lambda p: p.write_text("a"), "b.json": lambda p: p.write_text("b")}
-    )
-    kind, _ = events[0]
-    assert kind == "rename"  # the first publication: a plain rename
-    flushed = events[1][1].split(",")
-    assert {"a.csv", "b.json"} <= set(flushed)
-    assert any(Path(s).name.startswith(".run.partial-") for s in synced)  # the directory too
-    events.clear()
-    synced.clear()
-    write_atomically(out, {"a.csv": lambda p: p.write_text("c")}, replaceable=lambda p: True)
-    assert events[0][0] == "exchange"  # a replacement: one atomic swap
-    assert "a.csv" in events[1][1].split(",")
-    assert (out / "a.csv").read_text() == "c" and not (out / "b.json").exists()
-
-
-# --- signals ------------------------------------------------------------------------------------
-_BLOCKED_WRITER = textwrap.dedent(
-    """
-    import sys, time
-    from pathlib import Path
-    import sim.outputs.files as files
-    from sim.cli import main
-
-    def slow(result, path):
-        Path(path).write_bytes(b"RRF2 part of a recording")
-        print("writing", flush=True)
-        time.sleep(120)
-
-    files.write_recording = slow
-    sys.exit(main(["run", sys.argv[1], "--out", sys.argv[2]]))
-    """
-)
-
-
-@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_a_signal_while_writing_removes_the_temporary_directory(tmp_path, short, signum, code):
-    out = tmp_path / "work" / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-c", _BLOCKED_WRITER, str(short), str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd=ROOT,
-        # Whatever the parent ignores, the child gets the default disposition of SIGINT.
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-        start_new_session=True,
-    )
-    try:
-        assert proc.stdout.readline().strip() == "writing"
-        partial = [p.name for p in out.parent.iterdir()]
-        assert len(partial) == 1 and partial[0].startswith(".run.partial-")
-        proc.send_signal(signum)
-        assert proc.wait(timeout=60) == code
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    # No temporary left, and not even the folder made for the target.
-    assert not out.parent.exists() and list(tmp_path.iterdir()) == [short]
-    assert ("terminated" if signum == signal.SIGTERM else "interrupted") in proc.stderr.read()
 
 
 # --- names stay inside out/ ----------------------------------------------------------------------
@@ -430,7 +308,102 @@ def test_errors_still_name_the_path_as_typed(tmp_path, capsys, monkeypatch):
     assert capsys.readouterr().err.strip() == "auvsim: error: bad.toml: run.speed: unknown key"
 
 
-def test_check_target_from_python_names_the_option(tmp_path):
-    (tmp_path / "f").write_text("x")
-    with pytest.raises(InputError, match="--out: exists and is not a directory"):
-        atomic.check_target(tmp_path / "f", directory=True, option="--out")
+def test_summary_and_csv_carry_the_sensors(tmp_path):
+    path = tmp_path / "noisy.toml"
+    path.write_text(
+        f'extends = "{(SCENARIOS / "tank_test_noisy.toml").as_posix()}"\nname = "short"\n'
+        "[run]\nduration_s = 2.0\n[checks]\nsurface_from_s = 0.0\n"
+        "[[commands]]\nt_s = 0.0\nspeed_mps = 1.0\ndepth_m = 0.5\nheading_deg = 60.0\n"
+        "[[paper_checks]]\nid = 'roll'\nstatement = 'x'\nkind = 'mean_in_window'\n"
+        "signal = 'roll'\nwindow_s = [0.0, 2.0]\ntarget = 8.4\nlimit = 5.0\n"
+    )
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-rrd"]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["sensors"]["values"]["dvl"]["rate_hz"] == 5.0
+    header = (tmp_path / "o" / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[-18:] == [*HAT_COLUMNS, *MEAS_COLUMNS]
+
+
+CORNER = TEST_SCENARIOS / "corner_chatter.toml"
+
+
+# --- units ------------------------------------------------------------------------------------
+_SUFFIX = re.compile(r"_(s|m|rad|deg|mps|radps|rps|frac)$")
+
+
+# Counts, indices and dimensionless values (README, "Units").
+_BARE = {"steps", "rows", "count", "index", "seed", "B_frac"} | {
+    f"{p}{i}" for p in ("uT", "kT") for i in range(1, 5)
+}
+
+
+def _unitless(value, path: str, key: str | None, has_unit: bool) -> list[str]:
+    """Paths of the numbers in `value` whose unit is neither in their key nor in a `unit`."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return []
+    if isinstance(value, int | float):
+        ok = has_unit or (key is not None and (_SUFFIX.search(key) or key in _BARE))
+        return [] if ok else [path]
+    if isinstance(value, list):
+        return [p for i, v in enumerate(value) for p in _unitless(v, f"{path}[{i}]", key, has_unit)]
+    has_unit = has_unit or isinstance(value.get("unit"), str)
+    return [p for k, v in value.items() for p in _unitless(v, f"{path}.{k}", k, has_unit)]
+
+
+@pytest.mark.parametrize("name", ["tank_test_surface", "tank_waypoints", "corner"])
+def test_every_number_in_summary_json_names_its_unit(tmp_path, name):
+    path = CORNER if name == "corner" else SCENARIOS / f"{name}.toml"
+    out = tmp_path / name
+    assert main(["run", str(path), "--out", str(out), "--no-rrd"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    missing = []
+    for key, value in summary.items():
+        if key == "scenario":  # the scenario file as written (its keys name their units)
+            continue
+        if key in ("parameters", "surface_effects"):
+            # Coefficients keep their files' names; `units` gives each one's unit.
+            units = value["units"]
+
+            def leaves(v, where):
+                if isinstance(v, dict):
+                    return [x for k, s in v.items() for x in leaves(s, f"{where}.{k}".lstrip("."))]
+                numeric = isinstance(v, int | float) and not isinstance(v, bool)
+                return [where] if numeric or isinstance(v, list) else []
+
+            missing += [f"{key}.values.{d}" for d in leaves(value["values"], "") if d not in units]
+            rest = {k: v for k, v in value.items() if k not in ("values", "units")}
+            missing += _unitless(rest, key, key, False)
+        else:
+            missing += _unitless(value, key, key, False)
+    assert missing == []
+    if "paper_checks" in summary:
+        assert {c["unit"] for c in summary["paper_checks"]} <= {"m", "m/s", "deg", "s"}
+
+
+def test_summary_separates_where_it_thought_it_was_from_where_it_was(tmp_path):
+    """With [navigation], trajectory.csv has the estimate and its sigmas beside the truth and
+    summary.json the navigation record (the largest error with both positions); the units
+    of a navigating run list the navigation's entries of the sensors file, those of a
+    paper-grade run do not."""
+    from sim.run.runner import run_scenario
+    from sim.run.scenario import load_scenario, with_overrides
+
+    sc = with_overrides(load_scenario(SCENARIOS / "tank_nav.toml"), {"run": {"duration_s": 3.0}})
+    result = run_scenario(sc)
+    out = files.write_outputs(result, tmp_path / "nav", recording=False)
+    table = files.read_trajectory(out / files.TRAJECTORY_NAME)
+    for c in ("x", "y", "x_hat", "y_hat", "x_hat_sd", "y_hat_sd"):
+        assert c in table
+    summary = json.loads((out / files.SUMMARY_NAME).read_text())
+    err = summary["navigation"]["error"]
+    assert err["max_m"] == result.navigation.max_error_m > 0.0
+    assert len(err["position_m"]) == len(err["estimate_m"]) == 2
+    assert summary["final_state"]["x_hat_sd_m"] > 0.0
+    assert "lbl.range_noise_std" in summary["sensors"]["units"]
+    assert summary["navigation"]["acoustic"]["values"]["range_noise_std"] == 0.05
+    paper = with_overrides(
+        load_scenario(SCENARIOS / "tank_test_noisy.toml"), {"run": {"duration_s": 1.0}}
+    )
+    units = files.summary(run_scenario(paper))["sensors"]["units"]
+    assert "lbl.range_noise_std" not in units and "dvl.scale_sigma" not in units
+    assert not any(k.startswith("grades.navigation") for k in units)

@@ -1,8 +1,9 @@
-"""`auvsim plot`: five paper-style PNGs, the right size, with the runs drawn on them."""
+"""The paper-style figures (sim/outputs/plots.py): each curve is its run's column in the
+paper's units, the basin, the limits and the waypoints are drawn, the formats and sizes, a
+figure directory replaced whole, and bad run data refused."""
 
 from __future__ import annotations
 
-import io
 import json
 
 import numpy as np
@@ -12,9 +13,7 @@ from matplotlib.image import imread
 
 from sim.cli import main
 from sim.outputs.plots import (
-    DPI,
     FIGURE_NAMES,
-    FIGURE_SIZE_PX,
     FIGURE_STEMS,
     figures,
     heading_deg,
@@ -22,50 +21,11 @@ from sim.outputs.plots import (
     load_runs,
 )
 from sim.world.tank import make_tank
-
-from .conftest import SCENARIOS
-
-
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """Two run directories: the tank test (LQ) and the open-loop cruise."""
-    root = tmp_path_factory.mktemp("runs")
-    for name in ("tank_test", "open_loop_cruise"):
-        out = root / name
-        assert main(["run", str(SCENARIOS / f"{name}.toml"), "--out", str(out), "--no-rrd"]) == 0
-    return root / "tank_test", root / "open_loop_cruise"
-
-
-@pytest.fixture(scope="module")
-def written(runs, tmp_path_factory):
-    out = tmp_path_factory.mktemp("figures") / "figs"
-    assert main(["plot", str(runs[0]), str(runs[1]), "--out", str(out)]) == 0
-    return out
+from tests.conftest import SCENARIOS
 
 
 def _pixels_near(img: np.ndarray, color: str, tol: float = 0.08) -> int:
     return int((np.abs(img[..., :3] - np.array(to_rgb(color))).max(axis=-1) < tol).sum())
-
-
-def test_plot_writes_the_five_figures_of_the_runs(runs, written):
-    """The files are the five figures of these runs, pixel for pixel, at the stated size (and
-    `test_every_figure_plots_the_runs_columns` holds what the figures show)."""
-    assert sorted(p.name for p in written.iterdir()) == sorted(FIGURE_NAMES)
-    figs = figures(load_runs(runs))
-    alone = figures(load_runs(runs[:1]))
-    for name in FIGURE_NAMES:
-        img = imread(written / name)
-        assert img.shape[:2] == (FIGURE_SIZE_PX[1], FIGURE_SIZE_PX[0]) == (900, 1200), name
-        np.testing.assert_array_equal(img, _rendered(figs[name]), err_msg=name)
-        # The second run is in the picture: without it the pixels differ.
-        assert not np.array_equal(img, _rendered(alone[name])), name
-
-
-def _rendered(fig) -> np.ndarray:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    buf.seek(0)
-    return imread(buf)
 
 
 def _of(ax, label: str):
@@ -275,21 +235,6 @@ def test_a_figure_directory_is_replaced_whole(runs, tmp_path, capsys):
     assert (out / "notes.txt").read_text() == "mine"
 
 
-@pytest.mark.parametrize(
-    ("args", "needle"),
-    [
-        (["--format", "gif"], "invalid choice: 'gif'"),
-        (["--dpi", "0"], "--dpi: must be a resolution in 10..1200"),
-        (["--dpi", "nan"], "--dpi: must be a resolution"),
-    ],
-)
-def test_bad_format_or_dpi_exits_2(runs, tmp_path, capsys, args, needle):
-    out = tmp_path / "figs"
-    assert _run_plot(str(runs[1]), "--out", str(out), *args) == 2
-    assert needle in capsys.readouterr().err
-    assert not out.exists()
-
-
 def test_labels_name_the_runs(runs, tmp_path):
     loaded = load_runs(runs, labels=["tank", "sim"])
     ax_u = figures(loaded)["control_outputs.png"].axes[0]
@@ -341,13 +286,6 @@ def test_bad_run_dir_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, 
     assert _run_plot(str(run_dir), "--out", str(out)) == 2
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1
-    assert not out.exists()
-
-
-def test_label_count_must_match(runs, tmp_path, capsys):
-    out = tmp_path / "figs"
-    assert _run_plot(str(runs[0]), str(runs[1]), "--out", str(out), "--label", "a") == 2
-    assert "--label: give one label per run directory (2); got 1" in capsys.readouterr().err
     assert not out.exists()
 
 
@@ -406,18 +344,76 @@ def test_bad_run_data_exits_2_and_writes_nothing(runs, tmp_path, capsys, csv, su
     assert not out.exists()
 
 
-@pytest.mark.parametrize(
-    ("out", "needle"),
-    [
-        (lambda d: d / "file", "file: --out: exists and is not a directory"),
-        (lambda d: d / "file" / "figs", "figs: --out: cannot be created: "),
-    ],
-    ids=["a-file", "under-a-file"],
+@pytest.fixture(scope="module")
+def fault_run(tmp_path_factory):
+    """scenarios/tank_fault.toml run: thruster 2 lost at 15 s, detected 0.5 s later."""
+    out = tmp_path_factory.mktemp("fault") / "fault"
+    assert main(["run", str(SCENARIOS / "tank_fault.toml"), "--out", str(out), "--no-rrd"]) == 0
+    return out
+
+
+TIME_FIGURES = (
+    "control_outputs.png",
+    "angular_velocities.png",
+    "attitude.png",
+    "propeller_speeds.png",
 )
-def test_a_bad_out_exits_2_and_writes_nothing(runs, tmp_path, capsys, out, needle):
-    (tmp_path / "file").write_text("x")
-    assert _run_plot(str(runs[1]), "--out", str(out(tmp_path))) == 2
-    err = capsys.readouterr().err.strip()
-    assert needle in err and len(err.splitlines()) == 1, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
-    assert (tmp_path / "file").read_text() == "x"
+
+
+def _legend_texts(fig) -> list[str]:
+    return [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+
+
+def test_a_faults_onset_and_detection_are_marked_on_every_time_axis(fault_run, runs):
+    """Every plot against time has a vertical line at the fault's onset and one at its
+    detection, at the times of summary.json's events, each named once in the figure's
+    legends; a run without the fault adds none."""
+    events = json.loads((fault_run / "summary.json").read_text())["events"]
+    [onset] = [e["t_s"] for e in events if e["kind"] == "fault"]
+    [detected] = [e["t_s"] for e in events if e["kind"] == "fault_detected"]
+    assert (onset, detected) == (15.0, 15.5)
+    figs = figures(load_runs([fault_run, runs[0]]))
+    for name in TIME_FIGURES:
+        for ax in figs[name].axes:
+            for gid, t_s in (("fault", onset), ("fault_detected", detected)):
+                [line] = [ln for ln in ax.lines if ln.get_gid() == gid]
+                assert list(line.get_xdata()) == [t_s, t_s], (name, gid)
+        texts = _legend_texts(figs[name])
+        # Only the fault run has it: its label names the run.
+        assert texts.count("thruster 2 lost, t = 15 s (fault)") == 1, (name, texts)
+        assert texts.count("thruster 2 lost detected, t = 15.5 s (fault)") == 1, (name, texts)
+    plain = figures(load_runs(runs))
+    for name in TIME_FIGURES:
+        assert not [ln for ax in plain[name].axes for ln in ax.lines if ln.get_gid()], name
+
+
+def _series(ax) -> set[tuple[bytes, bytes]]:
+    """The distinct series drawn on `ax` with a legend label: lines that lie on top of each
+    other (the same points) are one series to a reader, whatever their colours."""
+    out = set()
+    for ln in ax.lines:
+        if not ln.get_label().startswith("_"):
+            x = np.asarray(ln.get_xdata(), dtype=float)
+            y = np.asarray(ln.get_ydata(), dtype=float)
+            out.add((x.tobytes(), y.tobytes()))
+    return out
+
+
+def test_legend_entries_are_unique_one_per_drawn_series(fault_run, runs):
+    """The fault run and the tank test share their commands: one dashed command line names
+    both runs, and every legend lists each distinct series once."""
+    figs = figures(load_runs([fault_run, runs[0]]))
+    for name, fig in figs.items():
+        for ax in fig.axes:
+            if ax.get_legend() is None:
+                continue
+            texts = [t.get_text() for t in ax.get_legend().get_texts()]
+            assert len(texts) == len(set(texts)), (name, texts)
+            if name != "trajectory_3d.png":
+                assert len(texts) == len(_series(ax)), (name, texts)
+    ax_u, _, ax_h = figs["control_outputs.png"].axes
+    texts = [t.get_text() for t in ax_u.get_legend().get_texts()]
+    assert texts[:3] == ["fault", "command (fault, tank_test)", "tank_test"]
+    assert [ln.get_label() for ln in ax_h.lines if ln.get_linestyle() == "--"] == [
+        "command (fault, tank_test)"
+    ]

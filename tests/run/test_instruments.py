@@ -20,18 +20,33 @@ from sim.run.instruments import (
     load_sensors,
     reading_std,
 )
-
-from .conftest import MODELS
+from tests.conftest import MODELS
 
 SENSORS = MODELS / "sensors.toml"
+
+
 DT = 0.1
+
+
 CH = {c: i for i, c in enumerate(CHANNELS)}
+
+
 # A static vehicle: 0.5 m deep, heading 1 rad, pitched 2 deg, moving at 1 m/s.
 TRUTH = np.zeros(N_CHANNELS)
+
+
 TRUTH[CH["dvl_u"]] = 1.0
+
+
 TRUTH[CH["depth"]] = 0.5
+
+
 TRUTH[CH["compass_pitch"]] = math.radians(2.0)
+
+
 TRUTH[CH["compass_heading"]] = 1.0
+
+
 TRUTH[CH["accel_z"]] = -9.81
 
 
@@ -227,4 +242,68 @@ def test_bad_sensors_file_names_the_file_and_the_key(tmp_path):
     assert err.value.file == str(bad) and err.value.key == "dvl.rate_hz"
     with pytest.raises(InputError) as err:
         load_sensors(SENSORS, "consumer", overrides_source="x.toml")
-    assert err.value.key == "sensors.grade" and "degraded, ideal, paper" in str(err.value)
+    assert err.value.key == "sensors.grade" and "degraded, ideal, navigation, paper" in str(
+        err.value
+    )
+
+
+def _calibrated_readings(grade: str, seeds, steps: int = 50, **overrides):
+    params = load_sensors(SENSORS, grade, overrides=overrides or None).params
+    model = instrument_model(params, dt_s=DT)
+    state = instruments_init(model, seeds)
+    out = []
+    for k in range(steps):
+        truth = np.tile(TRUTH, (len(seeds), 1))
+        readings, _, state = instruments_step(model, truth, state, round(k * DT, 9))
+        out.append(readings)
+    return model, state, np.array(out)
+
+
+def test_calibration_residuals_are_off_in_the_grades_that_predate_them():
+    """The paper, degraded and ideal grades draw no calibration residuals (their readings are
+    what they always were); the navigation grade draws them, from a stream of their own, so
+    its noise is the paper grade's."""
+    for grade in ("paper", "degraded", "ideal"):
+        model = instrument_model(load_sensors(SENSORS, grade).params, dt_s=DT)
+        assert not model.calibrated and instruments_init(model, [0]).calibration is None
+    paper = instrument_model(load_sensors(SENSORS, "paper").params, dt_s=DT)
+    nav = instrument_model(load_sensors(SENSORS, "navigation").params, dt_s=DT)
+    assert nav.calibrated
+    assert np.array_equal(nav.noise_std, paper.noise_std)
+    s_paper, s_nav = instruments_init(paper, [3]), instruments_init(nav, [3])
+    assert np.array_equal(s_nav.draws, s_paper.draws)  # the noise: the same numbers
+    assert s_nav.calibration is not None and s_nav.calibration.shape == (1, 3)
+
+
+def test_calibration_residuals_scale_rotate_and_offset_the_readings():
+    """The DVL reads (1 + k) C_z(delta)^T v plus its offset, the compass psi + b, each drawn
+    once per run at its sigma (1000 vehicles); a set scale error adds to the draw."""
+    seeds = list(range(1000))
+    params = load_sensors(SENSORS, "navigation").params
+    model = instrument_model(params, dt_s=DT)
+    cal = instruments_init(model, seeds).calibration
+    np.testing.assert_allclose(np.std(cal, axis=0), [0.004, 0.008727, 0.017453], rtol=0.06)
+    exact = load_sensors(
+        SENSORS,
+        "ideal",
+        overrides={
+            "dvl": {"scale_error": 0.03, "misalignment_sigma": 0.01},
+            "compass": {"heading_bias_sigma": 0.02},
+        },
+    ).params
+    model = instrument_model(exact, dt_s=DT)
+    state = instruments_init(model, [0, 1])
+    k, delta, b = state.calibration.T
+    assert np.all(k == 0.03) and np.all(delta != 0.0) and np.all(b != 0.0)
+    truth = np.tile(TRUTH, (2, 1))
+    readings, _, _ = instruments_step(model, truth, state, 0.0)
+    u, v = TRUTH[CH["dvl_u"]], TRUTH[CH["dvl_v"]]
+    np.testing.assert_allclose(
+        readings[:, CH["dvl_u"]], 1.03 * (np.cos(delta) * u + np.sin(delta) * v), rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        readings[:, CH["dvl_v"]], 1.03 * (-np.sin(delta) * u + np.cos(delta) * v), rtol=1e-12
+    )
+    np.testing.assert_allclose(readings[:, CH["compass_heading"]], TRUTH[CH["compass_heading"]] + b)
+    _, s, _ = _calibrated_readings("navigation", list(range(400)), steps=1)
+    np.testing.assert_allclose(np.std(s.bias[:, CH["dvl_u"]]), 0.002, rtol=0.1)

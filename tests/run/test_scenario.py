@@ -1,23 +1,114 @@
-"""The scenario schema: sections, cross-checks naming the key, `extends`, waypoint guidance."""
+"""The scenario schema (sim/run/scenario.py): sections, cross-checks naming the key,
+`extends`, the step limit, and the `[current]`, `[sensors]` and estimator keys."""
 
 from __future__ import annotations
 
 import copy
-import math
+import os
+import tomllib
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from sim.errors import InputError
-from sim.run.guidance import LOSGuidance
-from sim.run.runner import run_scenario
-from sim.run.scenario import load_scenario, parse_scenario
+from sim.errors import InputError, shown_path
+from sim.run.scenario import MAX_PHYSICS_STEPS, load_scenario, parse_scenario
 from sim.tomlfile import read_toml
+from tests.conftest import SCENARIOS
 
-from .conftest import SCENARIOS
+GOOD = (SCENARIOS / "open_loop_cruise.toml").read_text()
+
+
+def test_the_step_limit_itself_is_accepted():
+    data = tomllib.loads(
+        GOOD.replace("duration_s = 30.0", f"duration_s = {MAX_PHYSICS_STEPS * 0.01}")
+    )
+    assert parse_scenario(data, "s.toml").run.samples * 10 == MAX_PHYSICS_STEPS
+
+
+MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
+
+
+def scenario(path, *, current=None, **sections):
+    data = copy.deepcopy(read_toml(path))
+    if current is not None:
+        data["current"] = copy.deepcopy(current)
+    for section, values in sections.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    return parse_scenario(data, path)
+
+
+# --- bad input ----------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("current", "key"),
+    [
+        ({"speed_mps": -0.1, "direction_deg": 0.0}, "current.speed_mps"),
+        ({"speed_mps": 0.1}, "current.direction_deg"),
+        ({"speed_mps": 0.1, "direction_deg": 0.0, "north_mps": 0.1}, "current.north_mps"),
+        ({}, "current"),
+        ({"north_mps": 0.1, "profile": {"kind": "log"}}, "current.profile.kind"),
+        (
+            {"north_mps": 0.1, "profile": {"kind": "linear", "z_ref_m": 0.0}},
+            "current.profile.shear_per_m",
+        ),
+        (
+            {"north_mps": 0.1, "profile": {"kind": "uniform", "factors": [1.0]}},
+            "current.profile.factors",
+        ),
+        (
+            {
+                "north_mps": 0.1,
+                "profile": {"kind": "table", "depths_m": [0.0, 2.0, 1.0], "factors": [1, 1, 1.0]},
+            },
+            "current.profile.depths_m[2]",
+        ),
+        (
+            {
+                "north_mps": 0.1,
+                "profile": {"kind": "table", "depths_m": [0.0, 2.0], "factors": [1.0]},
+            },
+            "current.profile.factors",
+        ),
+        (
+            {"north_mps": 0.1, "variation": {"speed_std_mps": 0.1, "speed_tau_s": 0.0}},
+            "current.variation.speed_tau_s",
+        ),
+        (
+            {"north_mps": 0.1, "variation": {"direction_std_deg": 5.0}},
+            "current.variation.direction_tau_s",
+        ),
+        ({"north_mps": 0.1, "variation": {"seed": -1}}, "current.variation.seed"),
+        ({"north_mps": "fast"}, "current.north_mps"),
+        ({"north_mps": 0.1, "swirl": 1.0}, "current.swirl"),
+    ],
+    ids=[
+        "negative-speed",
+        "speed-without-direction",
+        "both-forms",
+        "empty",
+        "unknown-profile",
+        "linear-without-shear",
+        "key-of-another-kind",
+        "depths-not-increasing",
+        "factors-short",
+        "zero-time-constant",
+        "std-without-time-constant",
+        "negative-seed",
+        "string",
+        "unknown-key",
+    ],
+)
+def test_bad_current_input_names_the_key(current, key):
+    with pytest.raises(InputError) as info:
+        scenario(MANOEUVRE, current=current)
+    assert info.value.key == key, str(info.value)
+
 
 TANK = SCENARIOS / "tank_test.toml"
+
+
 WAYPOINTS = SCENARIOS / "tank_waypoints.toml"
 
 
@@ -70,7 +161,7 @@ def test_bad_values_name_their_key(path, value, key, needle):
         parse_scenario(with_(tank_data(), path, value), TANK)
     assert err.value.key == key
     assert needle in err.value.detail
-    assert str(err.value).startswith(f"{TANK}: {key}: ")
+    assert str(err.value).startswith(f"{shown_path(TANK)}: {key}: ")
     assert "\n" not in str(err.value)
 
 
@@ -138,7 +229,6 @@ def test_extends_resolves_the_base_paths_against_the_base(tmp_path):
 
 
 def _rel_weights(base: Path) -> str:
-    import os
 
     return os.path.relpath(SCENARIOS.parent / "models" / "dusauv_lq.toml", base.parent)
 
@@ -159,31 +249,185 @@ def test_extends_cycles_and_missing_names_are_bad_input(tmp_path):
         load_scenario(d)
 
 
-# --- waypoint guidance -------------------------------------------------------------------
-def test_los_heading_is_the_path_angle_plus_the_lookahead_correction():
-    g = LOSGuidance(
-        waypoints=[(10.0, 0.0, None)], lookahead_m=5.0, acceptance_radius_m=1.0, from_s=0.0
+@pytest.mark.parametrize(
+    ("base", "change", "key"),
+    [
+        ("open_loop_cruise", {"sensors": {"grade": "paper"}}, "sensors"),
+        ("tank_test", {"controller": {"estimator_grade": "paper"}}, "controller.estimator_grade"),
+        ("tank_test", {"controller": {"kalman": {"Z": 0.01}}}, "controller.kalman"),
+        ("tank_test", {"controller": {"estimator": "extended"}}, "controller.estimator"),
+    ],
+)
+def test_sensor_and_estimator_keys_that_do_not_fit_are_bad_input(base, change, key):
+    path = SCENARIOS / f"{base}.toml"
+    data = copy.deepcopy(read_toml(path))
+    for table, values in change.items():
+        data.setdefault(table, {}).update(values)
+    with pytest.raises(InputError) as err:
+        parse_scenario(data, path)
+    assert err.value.key == key
+
+
+# --- [controller] type = "pid" -----------------------------------------------------------------
+def _controller(change: dict) -> tuple[dict, Path]:
+    path = SCENARIOS / "tank_test.toml"
+    data = copy.deepcopy(read_toml(path))
+    data["controller"] = dict(change)
+    return data, path
+
+
+def test_the_pid_scenario_reads_its_gains_relative_to_itself(tmp_path):
+    sc = load_scenario(SCENARIOS / "tank_test_pid.toml")
+    assert sc.controller.type == "pid"
+    assert (
+        sc.resolve(sc.controller.gains).resolve() == SCENARIOS.parent / "models" / "dusauv_pid.toml"
     )
-    psi, _ = g.update(0.0, 0.0, 0.0)
-    assert psi == pytest.approx(0.0)  # on the path, pointing at the waypoint (north)
-    psi, _ = g.update(0.1, 2.0, 1.0)  # 1 m east of the leg: steer back west
-    assert psi == pytest.approx(-math.atan(1.0 / 5.0))
-    psi, _ = g.update(0.2, 9.5, 0.0)  # within the acceptance radius: done, heading held
-    assert g.finished and psi == pytest.approx(0.0)
-    assert [e.index for e in g.events] == [0]
+    (tmp_path / "g").mkdir()
+    variant = tmp_path / "v.toml"
+    variant.write_text(
+        f'extends = "{SCENARIOS / "tank_test_pid.toml"}"\nname = "v"\n'
+        '[controller]\ngains = "g/mine.toml"\nspeed_reference = "ground"\n'
+        'design_vehicle = "perturbed"\n[controller.heading]\nkp = 3.0\n'
+    )
+    sc = load_scenario(variant)
+    assert sc.resolve(sc.controller.gains) == tmp_path / "g" / "mine.toml"
+    assert sc.controller.heading == {"kp": 3.0} and sc.controller.speed_reference == "ground"
 
 
-def test_waypoint_run_reaches_every_waypoint_in_order():
-    result = run_scenario(load_scenario(WAYPOINTS))
-    sc = result.scenario
-    reached = [e for e in result.events if e.kind == "waypoint_reached"]
-    assert [e.index for e in reached] == [0, 1, 2]
-    radius = sc.guidance.acceptance_radius_m
-    for e in reached:
-        wp = sc.guidance.waypoints[e.index]
-        assert math.hypot(e.position[0] - wp.x_m, e.position[1] - wp.y_m) <= radius + 0.1
-    # On the way to waypoint 1 the depth command is that waypoint's.
-    t = result.column("t")
-    leg1 = (t > reached[0].t_s + 0.05) & (t < reached[1].t_s - 0.05)
-    np.testing.assert_allclose(result.column("z_cmd")[leg1], sc.guidance.waypoints[1].depth_m)
-    assert np.all(np.isfinite(result.column("psi_cmd")))
+@pytest.mark.parametrize(
+    ("controller", "key", "types"),
+    [
+        ({"type": "pid", "weights": "w.toml"}, "controller.weights", '"lq"'),
+        ({"type": "pid", "Q": {"u": 1.0}}, "controller.Q", '"lq"'),
+        ({"type": "pid", "R": {"uT": 1.0}}, "controller.R", '"lq"'),
+        ({"type": "pid", "design": {"model": "paper"}}, "controller.design", '"lq"'),
+        ({"type": "pid", "estimator": "kalman"}, "controller.estimator", '"lq"'),
+        ({"type": "pid", "kalman": {"u": 0.1}}, "controller.kalman", '"lq"'),
+        ({"type": "pid", "estimator_grade": "paper"}, "controller.estimator_grade", '"lq"'),
+        ({"type": "pid", "reconfigure": True}, "controller.reconfigure", '"lq"'),
+        ({"type": "pid", "reconfigured_Q": {"u": 1.0}}, "controller.reconfigured_Q", '"lq"'),
+        ({"type": "pid", "entry": "a.py:f"}, "controller.entry", '"python"'),
+        ({"type": "pid", "params": {"k": 1.0}}, "controller.params", '"python"'),
+        ({"type": "lq", "gains": "g.toml"}, "controller.gains", '"pid"'),
+        ({"type": "lq", "heading": {"kp": 1.0}}, "controller.heading", '"pid"'),
+        ({"speed": {"kp": 1.0}}, "controller.speed", '"pid"'),  # type defaults to "lq"
+        ({"type": "lq", "depth": {"kp": 1.0}}, "controller.depth", '"pid"'),
+        ({"type": "lq", "pitch": {"kp": 1.0}}, "controller.pitch", '"pid"'),
+        ({"type": "python", "entry": "a.py:f", "pitch": {}}, "controller.pitch", '"pid"'),
+        (
+            {"type": "python", "entry": "a.py:f", "speed_reference": "water"},
+            "controller.speed_reference",
+            '"lq" or "pid"',
+        ),
+    ],
+)
+def test_a_controller_key_of_another_type_is_an_error_naming_it(controller, key, types):
+    data, path = _controller(controller)
+    with pytest.raises(InputError) as err:
+        parse_scenario(data, path)
+    assert err.value.key == key
+    assert err.value.detail == f"applies to type = {types} only"
+
+
+@pytest.mark.parametrize(
+    ("controller", "key"),
+    [
+        ({"type": "pid", "roll": {"kp": 1.0}}, "controller.roll"),
+        ({"type": "pid", "heading": 1.0}, "controller.heading"),
+        ({"type": "pid", "gains": 3}, "controller.gains"),
+        ({"type": "PID"}, "controller.type"),
+    ],
+)
+def test_bad_pid_keys_are_errors_naming_them(controller, key):
+    data, path = _controller(controller)
+    with pytest.raises(InputError) as err:
+        parse_scenario(data, path)
+    assert err.value.key == key
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "needle"),
+    [
+        ("reward.depth", -1.0, "greater than or equal to 0"),
+        ("reward.speed", float("nan"), "finite"),
+        ("reward.alive", "1", "valid number"),
+        ("reward.heading", True, "valid number"),
+        ("reward.bonus", 1.0, "unknown key"),
+    ],
+)
+def test_the_reward_table_holds_nonnegative_weights_of_its_terms(path, value, needle):
+    """`[reward]` (the environment's weights, sim/envs/reward.py): its defaults, an int is a
+    number, and anything else names its key."""
+    assert parse_scenario(tank_data(), TANK).reward.model_dump() == {
+        "alive": 1.0, "speed": 1.0, "depth": 1.0, "heading": 1.0, "effort": 0.1,
+        "contact": 100.0, "margin": 10.0,
+    }  # fmt: skip
+    assert parse_scenario(with_(tank_data(), "reward.depth", 4), TANK).reward.depth == 4.0
+    with pytest.raises(InputError) as err:
+        parse_scenario(with_(tank_data(), path, value), TANK)
+    assert err.value.key == path and needle in err.value.detail
+
+
+_BEACON = {"x_m": -2.5, "y_m": -2.5, "z_m": 2.5}
+
+
+@pytest.mark.parametrize(
+    ("navigation", "key", "needle"),
+    [
+        (
+            {"fixes": "lbl", "lbl": {"beacons": [{**_BEACON, "x_m": 30.0}]}},
+            "navigation.lbl.beacons[0].x_m",
+            "outside the basin",
+        ),
+        (
+            {"fixes": "lbl", "lbl": {"beacons": [{**_BEACON, "z_m": 3.0}]}},
+            "navigation.lbl.beacons[0].z_m",
+            "outside the basin",
+        ),
+        (
+            {"fixes": "usbl", "usbl": {**_BEACON, "y_m": -4.0}},
+            "navigation.usbl.y_m",
+            "outside the basin",
+        ),
+        (
+            {"fixes": "lbl", "lbl": {"beacons": [_BEACON], "range_noise_std": -0.1}},
+            "navigation.lbl.range_noise_std",
+            "greater than or equal",
+        ),
+        (
+            {"fixes": "usbl", "usbl": {**_BEACON, "bearing_noise_std": -1.0}},
+            "navigation.usbl.bearing_noise_std",
+            "greater than or equal",
+        ),
+        (
+            {"fixes": "lbl", "lbl": {"beacons": [_BEACON], "outlier_probability": 1.5}},
+            "navigation.lbl.outlier_probability",
+            "less than or equal",
+        ),
+        ({"fixes": "lbl", "lbl": {"beacons": []}}, "navigation.lbl.beacons", "at least 1"),
+        ({"dead_reckoning": False}, "navigation.fixes", "no instrument to navigate with"),
+        ({"fixes": "lbl"}, "navigation.lbl", "needs its beacons"),
+        ({"fixes": "usbl"}, "navigation.usbl", "needs its transceiver"),
+        ({"type": "ideal", "fixes": "none"}, "navigation.fixes", 'type = "ekf" only'),
+        ({"initial_sd_m": -1.0}, "navigation.initial_sd_m", "greater than or equal"),
+        ({"gate_probability": 1.0}, "navigation.gate_probability", "less than"),
+        ({"gate_probability": "0.5"}, "navigation.gate_probability", "valid number"),
+        ({"fixes": "gps"}, "navigation.fixes", "'none', 'lbl' or 'usbl'"),
+        ({"kalman": True}, "navigation.kalman", "unknown key"),
+    ],
+)
+def test_bad_navigation_names_the_key(navigation, key, needle):
+    with pytest.raises(InputError) as err:
+        scenario(SCENARIOS / "tank_waypoints.toml", navigation=navigation)
+    assert err.value.key == key, str(err.value)
+    assert needle in str(err.value)
+
+
+def test_navigation_needs_a_controller_and_keeps_its_tables():
+    with pytest.raises(InputError) as err:
+        scenario(MANOEUVRE, navigation={})
+    assert err.value.key == "navigation"
+    # A table of the other kind may stay, unused (a sweep switches `fixes` by one key).
+    sc = scenario(SCENARIOS / "tank_nav.toml", navigation={"fixes": "none"})
+    assert sc.navigation.fixes == "none" and sc.navigation.lbl is not None
+    assert load_scenario(SCENARIOS / "tank_nav.toml").navigation.fixes == "lbl"

@@ -28,7 +28,7 @@ from pydantic import BaseModel
 from controllers.config import LQConfig
 from sim.dynamics.params import VehicleParams
 from sim.dynamics.surface import SurfaceParams
-from sim.errors import InputError
+from sim.errors import InputError, shown_path
 from sim.run.control import load_controller_config
 from sim.run.scenario import (
     ChecksSection,
@@ -50,15 +50,22 @@ from sim.run.scenario import (
 )
 from sim.run.setup import load_surface_for, load_vehicle_for, prepare
 from sim.tomlfile import dotted, read_toml
-
-from .conftest import SCENARIOS, TEST_SCENARIOS, has_key, tree_nodes
+from tests.conftest import SCENARIOS, TEST_SCENARIOS, has_key, tree_nodes
 
 PATH = SCENARIOS / "fuzzed.toml"
+
+
 SHIPPED = sorted(
     p.stem for p in SCENARIOS.glob("*.toml") if read_toml(p).get("schema") != "auvsim.sweep/1"
 )
+
+
 SEEDS = {name: read_toml(SCENARIOS / f"{name}.toml") for name in SHIPPED}
+
+
 SEEDS["wall_strike"] = read_toml(TEST_SCENARIOS / "wall_strike.toml")
+
+
 # The tank test with one entry in each table that a data file reads, at the shipped values:
 # the fuzz reaches the loaders' validation too.
 SEEDS["tank_test_overrides"] = {
@@ -69,12 +76,16 @@ SEEDS["tank_test_overrides"] = {
     },
     "surface": {"overrides": {"damping": {"time_constant_s": 0.1}}},
 }
+
+
 SEEDS["tank_test_overrides"]["controller"] = {
     "type": "lq",
     "Q": {"u": 400.0, "psi": 3000.0},
     "R": {"uT": 1.0},
     "design": {"restoring": True, "sample_s": 0.1},
 }
+
+
 # Every key the schema knows, so random tables often hit real fields with wrong values.
 KEYS = sorted(
     {"schema", "name", "extends", "steps", "overrides", "rigid_body", "B_over_W"}
@@ -100,6 +111,7 @@ KEYS = sorted(
     - {"schema_", "path", "raw", "bases"}
 )
 
+
 # The pydantic model behind each table of a scenario, by its path with list indices dropped.
 MODELS: dict[tuple[str, ...], type[BaseModel]] = {
     (): Scenario,
@@ -118,6 +130,8 @@ MODELS: dict[tuple[str, ...], type[BaseModel]] = {
     ("paper_checks",): PaperCheck,
     ("run",): RunSection,
 }
+
+
 # Tables whose keys a data file defines, read when the scenario is built: (path, schema).
 LOADED: dict[tuple[str, ...], type[BaseModel]] = {
     ("vehicle", "overrides"): VehicleParams,
@@ -243,7 +257,7 @@ def _error(data: dict, path: tuple = ()) -> InputError:
         _build(data, path)
     err = info.value
     assert "\n" not in str(err)
-    assert str(err).startswith(f"{PATH}: "), str(err)
+    assert str(err).startswith(f"{shown_path(PATH)}: "), str(err)
     return err
 
 
@@ -271,8 +285,14 @@ def test_reserved_top_level_names_are_unknown_keys(reserved):
 
 # --- wrong types -------------------------------------------------------------------------------
 _WRONG_FOR_NUMBER = [True, False, "1.0", "652.8", [1.0], {"value": 1.0}, dt.date(2005, 1, 1)]
+
+
 _WRONG_FOR_BOOL = [0, 1, 1.0, "true", [True], {"value": True}]
+
+
 _WRONG_FOR_STR = [1, 2.5, True, ["lq"], {"value": "lq"}, dt.time(12, 0)]
+
+
 _WRONG_FOR_ARRAY = [1.0, "[1, 2]", True, {"value": [1.0]}]
 
 
@@ -289,7 +309,9 @@ def _wrong_types(value: Any) -> list[Any]:
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(sorted(SEEDS)), st.data())
 def test_mistyped_values_are_named(seed, data):
-    path, value = data.draw(st.sampled_from(_leaves(seed)), label="leaf")
+    # `[controller.params]` is the user's own table, handed to their code as it is: any type.
+    typed = [(p, v) for p, v in _leaves(seed) if _shape(p)[:2] != ("controller", "params")]
+    path, value = data.draw(st.sampled_from(typed), label="leaf")
     wrong = data.draw(st.sampled_from(_wrong_types(value)), label="wrong")
     err = _error(_set(SEEDS[seed], path, wrong), path)
     assert err.key == dotted(path), (str(err), wrong)
@@ -346,7 +368,7 @@ def test_well_typed_values_parse_as_written(seed, data):
     try:
         sc = _build(mutated, path)
     except InputError as exc:
-        assert "\n" not in str(exc) and str(exc).startswith(f"{PATH}: ")
+        assert "\n" not in str(exc) and str(exc).startswith(f"{shown_path(PATH)}: ")
         assert exc.key is not None
         return
     assert _same(_parsed(sc, path), new), (dotted(path), _parsed(sc, path), new)
@@ -377,8 +399,14 @@ scalars = st.one_of(
     st.datetimes(),
     st.times(),
 )
+
+
 KEYS = sorted({k for model in MODELS.values() for k in model.model_fields} | {"schema"})
+
+
 keys = st.one_of(st.sampled_from(KEYS), st.text(max_size=8))
+
+
 values = st.recursive(
     scalars,
     lambda inner: st.one_of(st.lists(inner, max_size=5), st.dictionaries(keys, inner, max_size=6)),
@@ -391,7 +419,7 @@ def parse_or_clean_error(data: Any) -> Scenario | None:
         sc = parse_scenario(data, PATH)
     except InputError as exc:
         text = str(exc)
-        assert "\n" not in text and text.startswith(str(PATH)), text
+        assert "\n" not in text and text.startswith(shown_path(PATH)), text
         if exc.detail == "unknown key":
             assert has_key(data, exc.key), text  # it names a key that is really there
         return None

@@ -319,3 +319,80 @@ def test_python_keys_and_lq_keys_do_not_mix(tmp_path):
     data["controller"] = {"type": "python"}
     with pytest.raises(InputError, match=r"controller\.entry: missing"):
         parse_scenario(data, tmp_path / "s.toml")
+
+
+class Integrating:
+    """A stateful controller: the depth error integrated into a common propeller offset, per
+    vehicle; `restart(which)` zeroes those vehicles' integrals (RestartingController)."""
+
+    columns = ("int_z",)
+
+    def __init__(self, n: int, *, restartable: bool = True) -> None:
+        self.integral = np.zeros(n)
+        self.restarted: list[list[int]] = []
+        if not restartable:
+            self.restart = None  # type: ignore[assignment]
+
+    def __call__(self, measurement: Measurement, command: Command) -> np.ndarray:
+        self.integral += 0.1 * (command.z_cmd - measurement.z)
+        return np.clip(2.6 + 5.0 * self.integral[:, None] * np.ones((1, 4)), -2.6, 5.2)
+
+    def restart(self, which: np.ndarray) -> None:
+        self.restarted.append(which.tolist())
+        self.integral[which] = 0.0
+
+    def logged(self) -> np.ndarray:
+        return self.integral[:, None].copy()
+
+
+def _drive(loop, samples: int, restart_at: int | None = None) -> np.ndarray:
+    rows = []
+    for k in range(samples):
+        if k == restart_at:
+            loop.restart(np.array([0]))
+        m, c = loop.observe()
+        loop.act(loop.control.controller(m, c))
+        rows.append(np.concatenate([loop.state(), loop.last_logged()], axis=1))
+    return np.stack(rows, axis=1)
+
+
+def test_a_restarted_vehicle_restarts_its_user_controller_state():
+    """Vehicle 0 of two, started again at sample 12: the loop calls the controller's
+    restart([0]), so vehicle 0 runs from there as a fresh run does, state and integral alike,
+    and vehicle 1's integral is untouched."""
+    from sim.run.loop import Loop
+    from tests.conftest import short_tank_test
+
+    sc = short_tank_test(2.0)
+    ctrl = Integrating(2)
+    rows = _drive(Loop([sc, sc], controller=ctrl, log=False), 12 + 20, restart_at=12)
+    assert ctrl.restarted == [[0]]
+    fresh = _drive(Loop([sc], controller=Integrating(1), log=False), 20)
+    np.testing.assert_array_equal(rows[0, 12:], fresh[0])
+    np.testing.assert_array_equal(rows[1, :20], fresh[0])
+    assert np.abs(fresh[0, -1, -1]) > 1e-3  # the integral is not trivially zero
+    # Without restart, the integral carries over: the restarted vehicle is not a fresh run.
+    plain = Integrating(2, restartable=False)
+    carried = _drive(Loop([sc, sc], controller=plain, log=False), 12 + 20, restart_at=12)
+    assert not np.array_equal(carried[0, 12:], fresh[0])
+
+
+def test_a_failing_restart_or_log_names_the_controller_and_the_time():
+    from sim.run.loop import Loop
+    from sim.run.user_controller import ControllerError
+    from tests.conftest import short_tank_test
+
+    class Bad(Integrating):
+        def restart(self, which):
+            raise RuntimeError("no")
+
+        def logged(self):
+            return np.zeros((3, 1))
+
+    loop = Loop([short_tank_test(2.0)], controller=Bad(1), log=False)
+    m, c = loop.observe()
+    with pytest.raises(ControllerError, match=r"t = 0\.000 s: .*logged shape \(3, 1\)"):
+        loop.act(loop.control.controller(m, c))
+        loop.last_logged()
+    with pytest.raises(ControllerError, match="restart raised RuntimeError: no"):
+        loop.restart(np.array([0]))

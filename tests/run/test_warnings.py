@@ -5,7 +5,6 @@ with its unit."""
 from __future__ import annotations
 
 import json
-import re
 
 import numpy as np
 import pytest
@@ -15,8 +14,7 @@ from sim.run.paper_checks import saturation_mask
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario
 from sim.run.warnings import CONTACT_EPISODE_GAP_S, run_warnings
-
-from .conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
+from tests.conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
 
 CORNER = TEST_SCENARIOS / "corner_chatter.toml"
 
@@ -165,90 +163,8 @@ def test_a_clean_run_completes_with_0_warnings(tmp_path, capsys):
     assert json.loads((tmp_path / "r" / "summary.json").read_text())["warnings"] == []
 
 
-# --- units ------------------------------------------------------------------------------------
-_SUFFIX = re.compile(r"_(s|m|rad|deg|mps|radps|rps|frac)$")
-# Counts, indices and dimensionless values (README, "Units").
-_BARE = {"steps", "rows", "count", "index", "seed", "B_frac"} | {
-    f"{p}{i}" for p in ("uT", "kT") for i in range(1, 5)
-}
-
-
-def _unitless(value, path: str, key: str | None, has_unit: bool) -> list[str]:
-    """Paths of the numbers in `value` whose unit is neither in their key nor in a `unit`."""
-    if isinstance(value, bool) or value is None or isinstance(value, str):
-        return []
-    if isinstance(value, int | float):
-        ok = has_unit or (key is not None and (_SUFFIX.search(key) or key in _BARE))
-        return [] if ok else [path]
-    if isinstance(value, list):
-        return [p for i, v in enumerate(value) for p in _unitless(v, f"{path}[{i}]", key, has_unit)]
-    has_unit = has_unit or isinstance(value.get("unit"), str)
-    return [p for k, v in value.items() for p in _unitless(v, f"{path}.{k}", k, has_unit)]
-
-
-@pytest.mark.parametrize("name", ["tank_test_surface", "tank_waypoints", "corner"])
-def test_every_number_in_summary_json_names_its_unit(tmp_path, name):
-    path = CORNER if name == "corner" else SCENARIOS / f"{name}.toml"
-    out = tmp_path / name
-    assert main(["run", str(path), "--out", str(out), "--no-rrd"]) == 0
-    summary = json.loads((out / "summary.json").read_text())
-    missing = []
-    for key, value in summary.items():
-        if key == "scenario":  # the scenario file as written (its keys name their units)
-            continue
-        if key in ("parameters", "surface_effects"):
-            # Coefficients keep their files' names; `units` gives each one's unit.
-            units = value["units"]
-
-            def leaves(v, where):
-                if isinstance(v, dict):
-                    return [x for k, s in v.items() for x in leaves(s, f"{where}.{k}".lstrip("."))]
-                numeric = isinstance(v, int | float) and not isinstance(v, bool)
-                return [where] if numeric or isinstance(v, list) else []
-
-            missing += [f"{key}.values.{d}" for d in leaves(value["values"], "") if d not in units]
-            rest = {k: v for k, v in value.items() if k not in ("values", "units")}
-            missing += _unitless(rest, key, key, False)
-        else:
-            missing += _unitless(value, key, key, False)
-    assert missing == []
-    if "paper_checks" in summary:
-        assert {c["unit"] for c in summary["paper_checks"]} <= {"m", "m/s", "deg", "s"}
-
-
-def test_paper_checks_print_their_units(tmp_path, capsys):
-    assert (
-        main(["run", str(SCENARIOS / "tank_test.toml"), "--out", str(tmp_path / "r"), "--no-rrd"])
-        == 0
-    )
-    lines = [line.strip() for line in capsys.readouterr().out.splitlines()]
-    checks = [line for line in lines if line.startswith("[pass]") or line.startswith("[FAIL]")]
-    assert len(checks) == 8
-    assert any(
-        re.search(r"depth .*: measured 0\.03\d+ m \(limit 0\.05 m\)$", line) for line in checks
-    )
-    assert any(re.search(r"measured 4\.8 s from t = 20 s \(at least 1 s\)$", c) for c in checks)
-    assert any(re.search(r"measured 8\.\d+ deg \(target 8\.4 \+- 0\.5 deg\)$", c) for c in checks)
-    assert any(
-        re.search(r"measured 0\.5\d+ m/s at t = 2\d\.\d s \(range 0\.35 to 0\.65 m/s\)$", c)
-        for c in checks
-    )
-    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
-    units = {c["id"]: c["unit"] for c in summary["paper_checks"]}
-    assert units == {
-        "depth_hold": "m",
-        "heading_hold": "deg",
-        "speed_at_20s": "m/s",
-        "all_four_saturated": "s",
-        "speed_dip": "m/s",
-        "speed_recovered": "m/s",
-        "heading_recovered": "deg",
-        "roll_bias": "deg",
-    }
-
-
 def test_a_diverged_run_says_so_and_stops_early(tmp_path, capsys):
-    # As in test_cli: without the low-speed guard, eq. (10)'s 1/u makes the start explode.
+    # As in tests/cli/test_run.py: without the low-speed guard, eq. (10)'s 1/u explodes at once.
     text = (
         (SCENARIOS / "open_loop_cruise.toml")
         .read_text()

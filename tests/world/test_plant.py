@@ -1,7 +1,11 @@
-"""The runner's fast path: the native plugin under `mujoco.batch.Batch`, one call per control
-sample, clearances and contacts from the recorded steps. Each test holds it to an
-independent reference: the Python force-law path, MuJoCo's own per-step distance queries,
-plain `mj_step` on the exported MJCF, and separate single runs."""
+"""The plant (sim/world/plant.py): N vehicles advanced a control sample at a time, on the
+native plugin under `mujoco.batch.Batch` (`PluginPlant`) or on the Python force law
+(`PythonPlant`). Each test holds it to an independent reference: the other path, separate
+single runs, the plant's own inputs and records. The current's comparison prints what it
+measured:
+
+    python -m pytest tests/world/test_plant.py -q -s | grep measured
+"""
 
 from __future__ import annotations
 
@@ -12,20 +16,78 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.api import export_mjcf
 from sim.dynamics.kinematics import wrap_angle
-from sim.run.result import STATE_COLUMNS
+from sim.run.loop import build_plant
+from sim.run.result import CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import parse_scenario
-from sim.run.setup import prepare
+from sim.run.setup import setup
 from sim.tomlfile import read_toml
-from sim.world import frames
-from sim.world.plant import BATCH_THREADS_ENV, batch_threads
+from sim.world.plant import (
+    BATCH_THREADS_ENV,
+    PluginPlant,
+    PythonPlant,
+    batch_threads,
+    body_inertia_fields,
+)
+from sim.world.vehicle_model import apply_vehicle_params
+from tests.conftest import SCENARIOS, VEHICLE_XML, scenario_with
 
-from .conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
-from .reference_monitor import monitored_run
+TANK_TEST = SCENARIOS / "tank_test.toml"
 
-WALL_STRIKE = TEST_SCENARIOS / "wall_strike.toml"
+
+# A current that varies in time and with depth (not round numbers: every component counts).
+VARYING = {
+    "speed_mps": 0.3,
+    "direction_deg": 120.0,
+    "down_mps": 0.01,
+    "variation": {
+        "speed_std_mps": 0.05,
+        "speed_tau_s": 20.0,
+        "direction_std_deg": 15.0,
+        "direction_tau_s": 30.0,
+        "seed": 3,
+    },
+}
+
+
+# The table's nodes lie inside the depths the manoeuvre below crosses (0.9 to 2.1 m).
+TABLE = {"kind": "table", "depths_m": [0.0, 1.0, 2.0, 3.0], "factors": [1.2, 1.0, 0.6, 0.3]}
+
+
+def scenario(path, *, current=None, **sections):
+    data = copy.deepcopy(read_toml(path))
+    if current is not None:
+        data["current"] = copy.deepcopy(current)
+    for section, values in sections.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    return parse_scenario(data, path)
+
+
+def open_water_tank_test(current=None, **sections):
+    """The tank test (LQ servo, Table 1 start, heading step at 20 s) in open water, 60 s."""
+    run = {"duration_s": 60.0, **sections.pop("run", {})}
+    sections.setdefault("paper_checks", [])  # the basin's statements; some runs are shorter
+    return scenario(TANK_TEST, current=current, tank={"kind": "open_water"}, run=run, **sections)
+
+
+def test_plugin_equals_python_through_the_runner_in_a_varying_current():
+    """The closed-loop tank test in open water in a current that varies in time (Gauss-Markov
+    speed and direction) and with depth (a table crossed at its nodes): the plugin and the
+    Python path agree to 1e-10 in every column of every sample over 60 s."""
+    current = {**VARYING, "profile": TABLE}
+    fast = run_scenario(open_water_tank_test(current=current, run={"physics": "plugin"}))
+    slow = run_scenario(open_water_tank_test(current=current, run={"physics": "python"}))
+    assert fast.columns == slow.columns and fast.columns[-3:] == CURRENT_COLUMNS
+    err = np.abs(fast.table - slow.table).max()
+    print(f"measured plugin vs Python in a varying current, 60 s closed loop: max {err:.3g}")
+    assert err < 1e-10
+    depth = fast.column("z")
+    assert depth.min() < 0.0 < depth.max()  # it dives through the table's node at 0 m
+    assert np.ptp(fast.column("u") - fast.column("u_r")) > 0.05  # the current varied
 
 
 def _states(result) -> np.ndarray:
@@ -50,69 +112,6 @@ def test_the_two_physics_paths_agree_through_the_runner(name):
     err = _state_error(_states(fast), _states(slow))
     assert err.max() < 1e-10, err.max(axis=0)
     np.testing.assert_allclose(fast.table, slow.table, rtol=0, atol=1e-9)
-
-
-def test_clearances_and_contacts_equal_the_per_step_monitor():
-    """wall_strike.toml: the runner's clearance minima (from the recorded poses) equal MuJoCo's
-    own per-step `mj_geomDistance` to 1 mm, and its contacts are the same events at the same
-    times to one physics step (the commands of the run replayed on the Python path)."""
-    scenario = scenario_with(WALL_STRIKE)
-    result = run_scenario(scenario)
-    prep = prepare(scenario_with(WALL_STRIKE, run={"physics": "python"}))
-    n = np.column_stack([result.column(f"n{i}") for i in range(1, 5)])
-    run = scenario.run
-    reference = monitored_run(
-        prep.physics, lambda k: n[k], substeps=run.substeps, samples=run.samples
-    )
-    minima = reference.minima()
-    report = result.clearance
-    assert {c.geom for c in report.clearances} == set(minima)
-    for c in report.clearances:
-        low, t_low = minima[c.geom]
-        assert c.min_m == pytest.approx(low, abs=1e-3), c.geom
-        if low < 1.0:  # a clear minimum has a well-defined time
-            assert c.t_s == pytest.approx(t_low, abs=run.dt_s + 1e-9), c.geom
-    ours = [(e.kind, e.geom) for e in result.events if e.kind.startswith("contact")]
-    theirs = [(e["kind"], e["geom"]) for e in reference.events]
-    assert ours == theirs and ours  # the hull hits the east wall
-    times = [e.t_s for e in result.events if e.kind.startswith("contact")]
-    for t, ref in zip(times, reference.events, strict=True):
-        assert t == pytest.approx(ref["t_s"], abs=run.dt_s)
-
-
-def test_exported_mjcf_in_plain_mujoco_equals_the_run(tmp_path):
-    """`auvsim export-mjcf`: the scene file, loaded and stepped by plain `mujoco.mj_step` from
-    its keyframe `initial` under the scenario's open-loop schedule, equals auvsim's run to
-    1e-10 in every state."""
-    path = SCENARIOS / "open_loop_manoeuvre.toml"
-    scenario = scenario_with(path)
-    result = run_scenario(scenario)
-    xml = export_mjcf(scenario, tmp_path / "scene.xml")
-    model = mujoco.MjModel.from_xml_path(str(xml))
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
-    steps = scenario.open_loop.steps
-    run = scenario.run
-    rows = []
-    for k in range(run.samples + 1):
-        t = k * run.control_dt_s
-        rows.append(frames.eta_from_qpos(data.qpos[:7]).tolist())
-        rows[-1] += frames.nu_from_qvel(data.qvel[:6], _R(data)).tolist()
-        if k == run.samples:
-            break
-        current = [s for s in steps if s.t_s <= t + 1e-9][-1]
-        data.ctrl[:] = current.n_rps
-        for _ in range(run.substeps):
-            mujoco.mj_step(model, data)
-    err = _state_error(np.array(rows), _states(result))
-    assert err.max() < 1e-10, err.max(axis=0)
-    assert np.ptp(result.column("psi")) > 0.2  # a manoeuvre, not a straight line
-
-
-def _R(data: mujoco.MjData) -> np.ndarray:
-    R = np.empty(9)
-    mujoco.mju_quat2Mat(R, data.qpos[3:7] / np.linalg.norm(data.qpos[3:7]))
-    return R.reshape(3, 3)
 
 
 def _variants() -> list:
@@ -204,3 +203,146 @@ def test_divergence_is_dated_by_the_step_that_blew_up(physics):
     assert 1.0 < when <= 1.0 + 0.011, result.message
     assert result.column("t")[-1] == pytest.approx(1.0)
     assert np.all(np.isfinite(result.table))
+
+
+# --- the plants themselves --------------------------------------------------------------------
+def _plants(n: int = 2):
+    """The same vehicles on both paths, placed at the open-loop manoeuvre's start (the second
+    2 m further east and turned 20 deg)."""
+    path = SCENARIOS / "open_loop_manoeuvre.toml"
+    scenarios = [
+        scenario_with(path, run={"duration_s": 2.0}),
+        scenario_with(path, run={"duration_s": 2.0}, initial={"y_m": 2.0, "psi_deg": 20.0}),
+    ][:n]
+    setups = [setup(sc) for sc in scenarios]
+    fast, _ = build_plant("plugin", setups)
+    slow, _ = build_plant("python", setups)
+    return fast, slow
+
+
+def _advance(plant, n_cmd, steps=20, active=None, **inputs):
+    plant.set_commands(n_cmd)
+    if inputs:
+        plant.set_inputs(**inputs)
+    return plant.advance(steps, np.ones(plant.nsim, dtype=bool) if active is None else active)
+
+
+def test_both_plants_record_every_step_alike():
+    fast, slow = _plants()
+    assert isinstance(fast, PluginPlant) and isinstance(slow, PythonPlant)
+    n = np.array([[5.2, 4.0, 5.2, 4.0], [3.0, 3.0, 3.0, 3.0]])
+    a, b = _advance(fast, n), _advance(slow, n)
+    assert a.qpos.shape == (2, 20, 7) and a.qvel.shape == (2, 20, 6)
+    np.testing.assert_allclose(a.t, 0.01 * np.arange(1, 21), atol=1e-12)
+    np.testing.assert_array_equal(a.t, b.t)
+    assert a.done.tolist() == b.done.tolist() == [20, 20] and a.failure == ["", ""]
+    assert a.valid.all()
+    np.testing.assert_allclose(a.qpos, b.qpos, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.qvel, b.qvel, rtol=0, atol=1e-11)
+    # The last record is the state each plant holds now.
+    qpos, qvel = fast.joint_state()
+    np.testing.assert_array_equal(qpos, a.qpos[:, -1])
+    np.testing.assert_array_equal(qvel, a.qvel[:, -1])
+    np.testing.assert_array_equal(fast.propeller_speeds(), n)
+    np.testing.assert_array_equal(slow.propeller_speeds(), n)
+    # The sensors read the state they are at, alike on both.
+    np.testing.assert_allclose(fast.sensordata(), slow.sensordata(), rtol=0, atol=1e-10)
+
+
+def test_commands_saturate_at_each_vehicles_limits():
+    fast, slow = _plants()
+    n = np.array([[9.0, -9.0, 1.0, 5.2], [-2.7, 5.3, 0.0, 0.0]])
+    for plant in (fast, slow):
+        plant.set_commands(n)
+        np.testing.assert_array_equal(
+            plant.propeller_speeds(), [[5.2, -2.6, 1.0, 5.2], [-2.6, 5.2, 0.0, 0.0]]
+        )
+    np.testing.assert_array_equal(fast.limits, [[-2.6, 5.2], [-2.6, 5.2]])
+
+
+def test_a_wrench_and_thrust_factors_act_alike_on_both_and_hold_until_changed():
+    fast, slow = _plants()
+    n = np.full((2, 4), 4.0)
+    wrench = np.array([[50.0, -20.0, 10.0, 3.0, -4.0, 2.0], [0.0] * 6])
+    factor = np.array([[1.0, 0.0, 1.0, 0.5], [1.0] * 4])
+    a = _advance(fast, n, wrench=wrench, thrust_factor=factor)
+    b = _advance(slow, n, wrench=wrench, thrust_factor=factor)
+    np.testing.assert_allclose(a.qvel, b.qvel, rtol=0, atol=1e-11)
+    # Held over the next sample too (None leaves an input as it is).
+    a2, b2 = _advance(fast, n), _advance(slow, n)
+    np.testing.assert_allclose(a2.qvel, b2.qvel, rtol=0, atol=1e-11)
+    # And they acted: vehicle 0 moved otherwise than without them; vehicle 1 was untouched.
+    fresh, _ = _plants()
+    plain = _advance(fresh, n)
+    assert np.abs(plain.qvel[0] - a.qvel[0]).max() > 1e-3
+    np.testing.assert_array_equal(plain.qvel[1], a.qvel[1])
+
+
+def test_an_inactive_vehicle_does_not_move():
+    fast, slow = _plants()
+    n = np.full((2, 4), 5.2)
+    for plant in (fast, slow):
+        before, _ = plant.joint_state()
+        steps = _advance(plant, n, active=np.array([True, False]))
+        assert steps.done.tolist() == [20, 0]
+        assert not steps.valid[1].any() and steps.valid[0].all()
+        after, _ = plant.joint_state()
+        np.testing.assert_array_equal(after[1], before[1])
+        assert np.abs(after[0] - before[0]).max() > 1e-3
+        # Both plants record the held vehicle where it is at every step, not a zero pose.
+        np.testing.assert_array_equal(steps.qpos[1], np.repeat(before[1][None], 20, axis=0))
+
+
+def test_a_vehicle_that_blows_up_is_stopped_at_its_step_with_the_reason():
+    """A 1e7 N push in surge: the speed passes 100 m/s within the sample. The step that took
+    it there ends the vehicle's record; the other vehicle goes on."""
+    fast, slow = _plants()
+    n = np.full((2, 4), 2.6)
+    wrench = np.array([[1e7, 0, 0, 0, 0, 0], [0.0] * 6])
+    for plant in (fast, slow):
+        steps = _advance(plant, n, steps=50, wrench=wrench)
+        k = int(steps.done[0])
+        assert 0 < k < 50 and steps.done[1] == 50
+        assert steps.failure[0].startswith(f"t = {steps.t[k]:.3f} s: diverged: speed ")
+        assert steps.failure_t[0] == pytest.approx(steps.t[k])
+        assert steps.failure[1] == "" and np.isnan(steps.failure_t[1])
+        # The steps not taken repeat the last one taken.
+        np.testing.assert_array_equal(
+            steps.qpos[0, k:], np.broadcast_to(steps.qpos[0, k - 1], (50 - k, 7))
+        )
+        speed = np.linalg.norm(steps.qvel[0, k - 1, :3])
+        assert speed < 100.0
+
+
+def test_the_inertia_fields_are_what_mujocos_compiler_makes(vehicle):
+    """An off-centre centre of gravity and products of inertia: `body_inertia_fields` gives
+    the mass, centre and principal inertia MuJoCo compiles from `fullinertia`."""
+    params = vehicle.params.replace("rigid_body", x_G=0.03, y_G=-0.01, z_G=0.02, I_xz=2.0, I_xy=0.5)
+    spec = mujoco.MjSpec.from_file(str(VEHICLE_XML))
+    apply_vehicle_params(spec, params)
+    model = spec.compile()
+    body = model.body("dusauv").id
+    mass, ipos, iquat, inertia = body_inertia_fields(params)
+    assert mass == model.body_mass[body]
+    np.testing.assert_allclose(ipos, model.body_ipos[body], atol=1e-15)
+    np.testing.assert_allclose(np.sort(inertia), np.sort(model.body_inertia[body]), rtol=1e-9)
+
+    # The same inertia tensor, whatever order MuJoCo gave the principal axes.
+    def tensor(q, d):
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, q)
+        R = R.reshape(3, 3)
+        return R @ np.diag(d) @ R.T
+
+    np.testing.assert_allclose(
+        tensor(iquat, inertia), tensor(model.body_iquat[body], model.body_inertia[body]), atol=1e-9
+    )
+
+
+def test_batch_threads_follow_the_environment(monkeypatch):
+    monkeypatch.setenv(BATCH_THREADS_ENV, "3")
+    assert batch_threads(8) == 3 and batch_threads(2) == 2  # never more than the simulations
+    for junk in ("", "0", "-2", "many"):
+        monkeypatch.setenv(BATCH_THREADS_ENV, junk)
+        assert batch_threads(64) == min(64, os.cpu_count() or 1)
+    assert batch_threads(1) == 1

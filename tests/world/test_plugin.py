@@ -1,10 +1,11 @@
-"""The native plugin `auvsim.hydrodynamics` against the Python path it mirrors.
+"""The native plugin `auvsim.hydrodynamics` (sim/world/plugin.py) against the Python path it
+mirrors.
 
 Every comparison runs the same MJCF from the same initial state at dt = 0.01 s with RK4: the
 plugin model is stepped by plain `mujoco.mj_step` (no Python callback), the Python path is
 `AUVPhysics` with its control-callback injection. Each test prints what it measured:
 
-    python -m pytest tests/test_plugin.py -q -s | grep measured
+    python -m pytest tests/world/test_plugin.py -q -s | grep measured
 """
 
 from __future__ import annotations
@@ -18,8 +19,13 @@ import mujoco.batch
 import numpy as np
 import pytest
 
-from sim.dynamics.hydro import ForceLaw, Terms
-from sim.dynamics.kinematics import wrap_angle
+from sim.dynamics.current import (
+    Profile,
+    sample_inputs,
+    water,
+)
+from sim.dynamics.hydro import ForceLaw, Terms, body_acceleration
+from sim.dynamics.kinematics import rotation_ned, wrap_angle
 from sim.dynamics.reference import simulate_reference
 from sim.dynamics.vehicle import Vehicle
 from sim.run.runner import run_scenario
@@ -30,13 +36,80 @@ from sim.world import frames, plugin
 from sim.world.python_physics import AUVPhysics
 from sim.world.tank import add_world
 from sim.world.vehicle_model import FreeSurface
+from tests.conftest import SCENARIOS, VEHICLE_TOML, VEHICLE_XML, run_open_loop, table1
+from tests.dynamics.test_reference import SCHEDULE
+from tests.world.test_python_physics import IDEAL, symmetric_vehicle
 
-from .conftest import SCENARIOS, VEHICLE_TOML, VEHICLE_XML, run_open_loop, table1
-from .test_kirchhoff import IDEAL, symmetric_vehicle
-from .test_reference import SCHEDULE
+
+def test_plugin_and_python_accelerations_equal_in_a_current(vehicle):
+    """At random states, times, depths and current inputs (base velocity, rate, profile), the
+    plugin's acceleration equals the Python path's, and both equal the pure law's."""
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    profiles = [
+        Profile("linear", shear_per_m=-0.3, z_ref_m=1.0),
+        Profile("table", depths_m=(0.0, 1.0, 2.5), factors=(1.3, 0.9, 0.2)),
+        Profile(),
+    ]
+    for profile in profiles:
+        py = AUVPhysics.from_files(VEHICLE_XML, vehicle, current=profile)
+        nat = Native(plugin.build_model(VEHICLE_XML, vehicle.params, current=profile), vehicle)
+        for _ in range(12):
+            eta = np.concatenate([rng.normal(0, 2, 2), rng.uniform(-0.5, 3.0, 1)])
+            eta = np.concatenate([eta, rng.normal(0, [0.3, 0.25, 1.5])])
+            nu = np.concatenate([rng.normal([0.8, 0, 0], 0.3), rng.normal(0, 0.1, 3)])
+            n = rng.uniform(-2.6, 5.2, 4)
+            inputs = sample_inputs(rng.normal(0, 0.4, 3), rng.normal(0, 0.4, 3), 4.0, 0.1)
+            t = 4.0 + rng.uniform(0, 0.1)
+            py.set_current(inputs)
+            nat.data.userdata[nat.userdata["current"]] = inputs
+            for ph in (py, nat):
+                ph.data.time = t
+                ph.set_state(eta, nu, n=n)
+            a, b = py.body_acceleration(), nat.body_acceleration()
+            R = rotation_ned(*eta[3:])
+            z_dot = float((R @ nu[:3])[2])
+            wet = water(profile, inputs, t, float(eta[2]), z_dot, R, nu[3:])
+            pure = body_acceleration(py.law, nu, R, py.propeller_speed(), water=wet)
+            still = body_acceleration(py.law, nu, R, py.propeller_speed())
+            assert np.abs(pure - still).max() > 1e-3  # the current matters here
+            scale = np.abs(a).max()
+            worst = max(worst, float(np.abs(b - a).max() / scale))
+            worst = max(worst, float(np.abs(pure - a).max() / scale))
+    print(f"measured plugin vs Python vs pure law in a current, 36 states: max rel {worst:.3g}")
+    assert worst < 1e-9
+
+
+def test_the_plugin_rejects_a_bad_profile_at_load(vehicle):
+    def spec_with(profile: Profile) -> mujoco.MjSpec:
+        spec = mujoco.MjSpec.from_file(str(VEHICLE_XML))
+        plugin.add_hydrodynamics(spec, vehicle.params, current=profile)
+        return spec
+
+    table = Profile("table", depths_m=(0.0, 1.0, 2.0), factors=(1.0, 0.5, 0.2))
+    model = spec_with(table).compile()
+    assert list(model.numeric("auvsim.current.factors").data) == [1.0, 0.5, 0.2]
+    assert model.numeric("auvsim.current.profile").data[0] == 2.0
+    bad = spec_with(table)
+    bad.numeric("auvsim.current.depths_m").data = [0.0, 2.0, 1.0]
+    with pytest.raises(ValueError, match=r"'auvsim.current.depths_m' must increase"):
+        bad.compile()
+    short = spec_with(table)
+    short.numeric("auvsim.current.factors").data = [1.0, 0.5]
+    with pytest.raises(ValueError, match=r"'auvsim.current.factors' has size 2, expected 3"):
+        short.compile()
+    kind = spec_with(table)
+    kind.numeric("auvsim.current.profile").data = [3.0]
+    with pytest.raises(ValueError, match=r"'auvsim.current.profile' must be 0 \(uniform\)"):
+        kind.compile()
+
 
 NONE = Terms(coriolis=False, damping=False, restoring=False, thrust=False)
+
+
 AXES = ["X", "Y", "Z", "K", "M", "N"]
+
+
 # Not round numbers: every component of the external wrench is exercised (N, N m).
 WRENCH = np.array([35.0, -22.0, 14.0, 6.0, -9.0, 7.5])
 
@@ -259,7 +332,7 @@ def test_awash_accelerations_match_pointwise(vehicle):
 @pytest.mark.parametrize("axis", range(6), ids=AXES)
 def test_added_mass_is_exact(vehicle, axis):
     """A constant body wrench through userdata, from rest at an arbitrary attitude: MuJoCo's
-    acceleration is M^-1 F (as tests/test_added_mass.py for the Python path)."""
+    acceleration is M^-1 F (as tests/world/test_python_physics.py for the Python path)."""
     nat = native(vehicle, terms=NONE)
     F = np.zeros(6)
     F[axis] = 250.0 if axis < 3 else 80.0
@@ -593,3 +666,15 @@ def test_switches_and_terms_are_written_as_given(vehicle):
     assert m.numeric("auvsim.surface.switches.emergence").data[0] == 1.0
     assert m.numeric("auvsim.surface.switches.buoyancy").data[0] == 0.0
     assert m.numeric("auvsim.surface.switches.damping").data[0] == 1.0
+
+
+def test_the_c_header_is_the_python_userdata_table():
+    """sim/world/native/userdata.h is generated from `USERDATA_SLOTS` (`python -m
+    sim.world.plugin`): the C plugin and the Python side read one layout."""
+    assert plugin.USERDATA_HEADER.read_text(encoding="utf-8") == plugin.userdata_header()
+    start = 0
+    for name, size, _ in plugin.USERDATA_SLOTS:
+        assert plugin.USERDATA[name] == slice(start, start + size)
+        assert f"#define AUVSIM_USERDATA_{name.upper()} {start}\n" in plugin.userdata_header()
+        start += size
+    assert plugin.USERDATA_SIZE == start == 6 + 4 + 7

@@ -1,4 +1,5 @@
-"""The basin in MuJoCo: geoms generated from [tank], their distances, contacts as events."""
+"""The basin (sim/world/tank.py): geoms generated from [tank], open water, what collides,
+and a contact that holds the hull."""
 
 from __future__ import annotations
 
@@ -11,9 +12,7 @@ import pytest
 from sim.errors import InputError
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
-from sim.run.setup import build_physics, prepare
 from sim.tomlfile import read_toml
-from sim.world.scene import SCENE_XML, default_scene_xml
 from sim.world.tank import (
     BASIN_GEOMS,
     SURFACE,
@@ -23,10 +22,11 @@ from sim.world.tank import (
     make_tank,
     world_geoms,
 )
-
-from .conftest import MODELS, SCENARIOS, VEHICLE_XML
+from tests.conftest import MODELS, SCENARIOS, VEHICLE_XML
 
 CRUISE = read_toml(SCENARIOS / "open_loop_cruise.toml")
+
+
 HULL_RADIUS_M, HULL_HALF_M = 0.3, 0.95  # dusauv.xml's capsule
 
 
@@ -99,25 +99,6 @@ def test_basin_collides_with_the_hull_and_the_surface_does_not():
     assert s.contype[0] == 0 and s.conaffinity[0] == 0
 
 
-@pytest.mark.parametrize("depth", [1.0, -0.5, -0.75])
-def test_surface_distance_is_the_hull_top_below_the_surface(vehicle, depth):
-    """MuJoCo's distance to the (downward-facing) surface plane works although the plane
-    never collides: positive = hull fully under, by the depth of its highest point."""
-    sc = scenario()
-    physics = build_physics(sc, vehicle)
-    tank = sc.basin
-    from sim.world.clearance import distances_at
-
-    theta = np.radians(10.0)
-    eta = np.array([5.0, 5.0, depth, 0.0, theta, 0.3])
-    dist, ft = distances_at(physics, eta, [SURFACE])[SURFACE]
-    top = depth - HULL_HALF_M * np.sin(theta) - HULL_RADIUS_M  # the bow cap is highest
-    assert dist == pytest.approx(top - tank.surface_z_m, abs=1e-9)
-    # The closest points: the hull's highest point, and the surface straight above it.
-    assert -ft[2] == pytest.approx(top, abs=1e-9)
-    assert -ft[5] == pytest.approx(tank.surface_z_m, abs=1e-12)
-
-
 def test_wall_contact_is_an_event_and_the_wall_holds(tmp_path):
     """A heavy vehicle (B = 0.97 W) sinking onto the floor of a 2 m basin: the contact is an
     event at the floor, and the hull comes to rest on it instead of passing through."""
@@ -143,25 +124,3 @@ def test_wall_contact_is_an_event_and_the_wall_holds(tmp_path):
     assert abs(result.column("w")[-1]) < 1e-3
     _, d = result.clearance.series("basin_floor")
     assert d.min() > -0.01  # penetration stays within 1 cm
-
-
-def test_initial_pose_through_a_wall_is_bad_input(vehicle):
-    # Heading east 0.5 m from the east wall: the bow (1.25 m ahead) is 0.75 m into it.
-    sc = scenario(initial={"x_m": 5.0, "y_m": 46.5, "z_m": 1.0, "psi_deg": 90.0})
-    with pytest.raises(InputError, match=r"initial.y_m: the hull intersects the east wall"):
-        prepare(sc)
-    sc = scenario(initial={"x_m": 40.0, "z_m": 1.0})
-    with pytest.raises(InputError, match=r"initial.x_m: the initial position .* outside"):
-        prepare(sc)
-    sc = scenario(initial={"z_m": -2.0})
-    with pytest.raises(InputError, match=r"initial.z_m: the hull is entirely above the water"):
-        prepare(sc)
-    sc = scenario(initial={"z_m": 2.75})  # 0.15 m from the floor: the hull's radius is 0.3
-    with pytest.raises(InputError, match=r"initial.z_m: the hull intersects the floor"):
-        prepare(sc)
-
-
-def test_models_scene_xml_is_the_generated_scene():
-    """models/scene.xml is generated from the vehicle MJCF, the coefficient file and the basin
-    file (`python -m sim.world.scene`): the code is the one source of the basin."""
-    assert SCENE_XML.read_text(encoding="utf-8") == default_scene_xml()

@@ -1,4 +1,6 @@
-"""The MJCF: names, frames, settings, agreement with the coefficient file, keyframes."""
+"""The vehicle's MJCF as both paths read it (sim/world/vehicle_model.py): names, frames,
+settings, agreement with the coefficient file, the coefficients written into the spec, and the
+sensors in the paper's frames."""
 
 from __future__ import annotations
 
@@ -9,9 +11,21 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
+from sim.dynamics.hydro import Terms
+from sim.errors import InputError
 from sim.world.python_physics import AUVPhysics
-
-from .conftest import VEHICLE_XML
+from sim.world.vehicle_model import (
+    SENSORS,
+    apply_vehicle_params,
+    hull_capsule,
+    load_spec,
+    readings_from_sensordata,
+    sensor_slices,
+    surface_model,
+    thruster_sites,
+    vehicle_geometry,
+)
+from tests.conftest import VEHICLE_XML
 
 
 @pytest.fixture(scope="module")
@@ -110,12 +124,6 @@ def test_mass_and_cg_are_written_from_the_coefficient_file(vehicle):
     assert ph.model.body_ipos[ph.body_id] == pytest.approx([0.0, -0.00295, 0.0])
 
 
-@pytest.mark.parametrize("key", ["neutral", "cruise"])
-def test_keyframes_are_equilibria(physics, key):
-    physics.reset(key)
-    assert np.abs(physics.body_acceleration()).max() < 1e-12
-
-
 @pytest.mark.parametrize("xml", ["dusauv.xml", "scene.xml"])
 def test_steps_cleanly_across_the_ctrlrange(vehicle, xml):
     """menagerie-style: 0.1 s under Halton-sequence commands, no warnings, finite state."""
@@ -146,3 +154,68 @@ def test_sensors_report_the_state_in_the_paper_frames(physics):
     a_body = acc[:3] + np.cross(w, v)
     g_body = 9.81 * physics.rotation_ned()[2, :]
     np.testing.assert_allclose(meas.accel, a_body - g_body, atol=1e-9)
+
+
+def test_readings_of_many_vehicles_are_each_vehicles_own(physics):
+    """`readings_from_sensordata` over rows of sensordata is the reading of each row."""
+    sensors = sensor_slices(physics.model)
+    rows = []
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        eta = np.concatenate([rng.normal(0, 2, 3), rng.uniform(-0.5, 0.5, 3)])
+        nu = np.concatenate([rng.normal(0, 0.5, 3), rng.normal(0, 0.1, 3)])
+        physics.set_state(eta, nu, n=np.full(4, 3.0))
+        rows.append(physics.data.sensordata.copy())
+    many = readings_from_sensordata(np.array(rows), sensors)
+    for k, row in enumerate(rows):
+        one = readings_from_sensordata(row, sensors)
+        for name in ("gyro", "accel", "velocity", "attitude", "position"):
+            np.testing.assert_array_equal(getattr(many, name)[k], getattr(one, name), err_msg=name)
+        assert many.depth[k] == one.depth == pytest.approx(-row[sensors["depth_pressure"]][2])
+    assert set(sensors) == set(SENSORS)
+
+
+def test_the_hull_capsule_and_the_thruster_sites(physics):
+    capsule = hull_capsule(physics.model)
+    np.testing.assert_allclose(np.abs(capsule.axis), [1.0, 0.0, 0.0], atol=1e-12)  # along x
+    assert (capsule.half_length, capsule.radius) == pytest.approx((0.95, 0.3))
+    sites = thruster_sites(physics.model)
+    np.testing.assert_array_equal(sites.positions, physics.thruster_positions)
+    assert np.all(sites.radii > 0)
+    geometry = vehicle_geometry(physics.model)
+    assert geometry.hull.kind == "capsule" and len(geometry.shrouds) == 4
+    np.testing.assert_array_equal(geometry.thruster_axes, sites.axes)
+
+
+def test_a_model_without_its_parts_is_refused(tmp_path):
+    with pytest.raises(InputError, match=r"none\.xml: model file not found"):
+        load_spec(tmp_path / "none.xml")
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body>")
+    with pytest.raises(InputError, match=r"bad\.xml: cannot load MJCF: "):
+        load_spec(bad)
+    box = mujoco.MjSpec.from_file(str(VEHICLE_XML))
+    box.geom("hull").type = mujoco.mjtGeom.mjGEOM_BOX
+    box.geom("hull").size = [1.0, 0.3, 0.3]
+    box.geom("hull").fromto = [np.nan] * 6
+    with pytest.raises(InputError, match="hull: the hull geom must be a capsule"):
+        hull_capsule(box.compile())
+
+
+def test_the_coefficient_file_is_written_into_the_spec(vehicle):
+    lagged = vehicle.params.replace("thrust", rotor_tau=0.3, n_max=4.0)
+    spec = load_spec(VEHICLE_XML)
+    apply_vehicle_params(spec, lagged)
+    m = spec.compile()
+    np.testing.assert_array_equal(m.actuator_ctrlrange, [[-2.6, 4.0]] * 4)
+    assert m.na == 4 and np.all(m.actuator_dynprm[:, 0] == 0.3)  # the rotor lag's filter
+    assert m.opt.gravity[2] == -vehicle.params.constants.g
+    plain = load_spec(VEHICLE_XML)
+    apply_vehicle_params(plain, vehicle.params)
+    assert plain.compile().na == 0
+
+
+def test_surface_effects_off_mean_no_hook(physics, vehicle):
+    assert surface_model(physics.model, vehicle.params, Terms(), None) is None
+    with pytest.raises(ValueError, match="must say where the surface is"):
+        surface_model(physics.model, vehicle.params, Terms(buoyancy=True), None)

@@ -3,7 +3,8 @@
 `read_recording`, `check_rrd`). The entity tree, the blueprint and the determinism story
 are in docs/visualization.md."""
 
-from sim.outputs.recording.layout import RRD_NAME, default_blueprint, recording_ids
+from sim.outputs.kinds import RRD_NAME
+from sim.outputs.recording.layout import default_blueprint, recording_ids
 from sim.outputs.recording.read import (
     EntityData,
     Recording,

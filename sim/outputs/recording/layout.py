@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sim.outputs.angles import heading_deg
 from sim.run.result import RunResult
 from sim.world.tank import is_basin
 from sim.world.vehicle_model import Shape, VehicleGeometry
@@ -26,7 +27,6 @@ if TYPE_CHECKING:
     import rerun.blueprint as rrb
 
 TIMELINE = "sim_time"
-RRD_NAME = "recording.rrd"
 APP_PREFIX = "auvsim"
 
 # --- entity paths (docs/visualization.md) ---------------------------------------------------
@@ -39,10 +39,23 @@ HULL = "/world/vehicle/hull"
 SHROUDS = "/world/vehicle/shrouds"
 THRUSTERS = "/world/vehicle/thrusters"
 TRAIL = "/world/trail"
+# Where the vehicle thought it was (with [navigation]): the estimate's trail, and its position
+# uncertainty as the 2-sigma ellipse of the filter's x, y covariance.
+ESTIMATE_TRAIL = "/world/estimate/trail"
+ESTIMATE_ELLIPSE = "/world/estimate/uncertainty"
 CURRENT = "/world/current"
 WORLD_EVENTS = "/world/events"
+# One entity per event label (`EVENT_LABELS/<k>`), apart from the markers: a label stands for
+# every event near its place (`event_labels` in write.py), so labels never pile up.
+EVENT_LABELS = "/world/event_labels"
 EVENTS = "/events"
 SERIES = "/series"
+
+# The thrusters in the paper's numbering seen from the stern (docs/frames.md): a short key for
+# the plots' legends (at most 8 characters with the series' own name: the plot's title says
+# P/S is port/starboard) and the full name for the 3-D shrouds.
+THRUSTER_KEYS = ("up P", "up S", "lo P", "lo S")
+THRUSTER_PLACES = ("upper port", "upper starboard", "lower port", "lower starboard")
 
 # Series: (entity, trajectory column, legend name). Values are the trajectory.csv columns as
 # they are (SI units), except the angles, which are logged in degrees (`SERIES_IN_DEGREES`;
@@ -55,8 +68,8 @@ SIGNAL_SERIES: tuple[tuple[str, str, str], ...] = (
     ("/series/depth/z_cmd", "z_cmd", "command"),
     ("/series/heading/psi", "psi", "ψ"),
     ("/series/heading/psi_cmd", "psi_cmd", "command"),
-    *((f"/series/propellers/n{i}", f"n{i}", f"n{i}") for i in range(1, 5)),
-    *((f"/series/lq/uT{i}", f"uT{i}", f"uT{i}") for i in range(1, 5)),
+    *((f"/series/propellers/n{i}", f"n{i}", f"n{i} {THRUSTER_KEYS[i - 1]}") for i in range(1, 5)),
+    *((f"/series/lq/uT{i}", f"uT{i}", f"uT{i} {THRUSTER_KEYS[i - 1]}") for i in range(1, 5)),
     ("/series/attitude/phi", "phi", "roll φ"),
     ("/series/attitude/theta", "theta", "pitch θ"),
     # The Kalman filter's estimates beside the truth (an LQG run only, controllers/servo.py).
@@ -72,7 +85,35 @@ HEADINGS = frozenset({"psi", "psi_cmd", "psi_hat"})
 NEGATED = frozenset({"z", "z_cmd", "z_hat"})
 LIMIT_SERIES = ("/series/propellers/n_min", "/series/propellers/n_max")
 SATURATION_SERIES = tuple(f"/series/propellers/saturated_n{i}" for i in range(1, 5))
-SERIES_GROUPS = ("speed", "depth", "heading", "propellers", "lq", "attitude")
+SERIES_GROUPS = ("speed", "depth", "heading", "propellers", "lq", "attitude", "navigation")
+# The navigation's plot: the distance between where the vehicle was and where it thought it
+# was, beside the 2-sigma of the filter's position along its largest axis.
+NAVIGATION_SERIES = ("/series/navigation/error", "/series/navigation/two_sigma")
+
+# --- the plots' vertical axes -----------------------------------------------------------------
+# Each plot's range is set, centred on what it draws and at least this tall (in the plot's
+# units): left to autoscale, Rerun stretches a steady series over the whole plot, and a u_T
+# constant to within 7e-15 becomes a sawtooth of rounding noise. Each minimum is about the
+# smallest change the project reports for that quantity, so a change that matters still shows.
+MIN_SPAN = {
+    # m/s: the paper checks' speed tolerance (section 5: within 0.05 m/s of the command).
+    "speed": 0.05,
+    # m: twice the depth hold's 0.05 m tolerance, so a run inside it stays visibly flat.
+    "depth": 0.1,
+    # deg: half the heading hold's 2 deg tolerance.
+    "heading": 1.0,
+    # rev/s: about 2% of DUSAUV's 5.2 rev/s n_max; the limit lines stretch this plot anyway.
+    "propellers": 0.1,
+    # 1 (u_T is the slip eta - 1 of eq. 10): below what it moves while the tank test holds
+    # its depth and heading (0.12-0.17 over 15-20 s), so a hold still shows its corrections.
+    "lq": 0.1,
+    # deg: as the heading; the tank test's roll bias is 8.4 deg.
+    "attitude": 1.0,
+    # m: a tenth of the hull's 0.6 m diameter, about the fixes' noise.
+    "navigation": 0.1,
+}
+# Above and below the data, this fraction of its span, so no line runs along the frame.
+AXIS_PAD_FRACTION = 0.05
 
 # --- looks (RGBA) -----------------------------------------------------------------------------
 # A measured signal and its command: the command in a muted colour, so the two read as a pair.
@@ -82,7 +123,8 @@ PITCH_RGBA = (214, 39, 40, 255)  # roll and pitch share a plot
 THROUGH_WATER_RGBA = (44, 160, 44, 255)  # u_r beside u (over the ground) and the command
 CURRENT_RGBA = (0, 170, 255, 255)
 ESTIMATE_RGBA = (255, 127, 14, 255)  # the filter's estimates, beside the truth
-# One colour per thruster, the same in the time series and the 3-D arrows.
+# One colour per thruster, the same in the time series (their legends are the key), the 3-D
+# arrows and the shrouds.
 THRUSTER_RGBA = (
     (31, 119, 180, 255),
     (44, 160, 44, 255),
@@ -90,11 +132,16 @@ THRUSTER_RGBA = (
     (23, 190, 207, 255),
 )
 SATURATED_RGBA = (230, 30, 30, 255)
-DEAD_RGBA = (128, 128, 128, 255)  # a lost or stuck thruster
+DEAD_RGBA = (128, 128, 128, 255)  # a dead thruster: lost, stuck or degraded to no thrust
 LIMIT_RGBA = (200, 60, 60, 255)
 HULL_RGBA = (242, 191, 26, 255)  # the MJCF hull's rgba (0.95 0.75 0.1)
-SHROUD_RGBA = (50, 50, 50, 255)
 TRAIL_RGBA = (255, 140, 0, 255)
+ESTIMATE_TRAIL_RGBA = (148, 60, 200, 255)  # the estimate's trail, beside the true one
+ESTIMATE_ELLIPSE_RGBA = (148, 60, 200, 110)  # translucent: the estimate's trail shows through
+# The ellipse is drawn at the fixes, and once a second between them (a run on dead reckoning).
+ELLIPSE_EVERY_S = 1.0
+# The ellipse's thickness (NED down), a fraction of the hull radius: a flat disc.
+ELLIPSE_THICKNESS_FRACTION = 0.05
 BASIN_RGBA = (140, 150, 165, 255)
 WATER_RGBA = (50, 115, 190, 70)  # translucent: the hull stays visible through it
 # Events by kind: a contact or a saturation is a warning, a constraint violation an error,
@@ -103,6 +150,14 @@ EVENT_RGBA = {"contact": (230, 30, 30, 255), "saturation": (255, 200, 0, 255)}
 VIOLATION_RGBA = (220, 0, 220, 255)
 OTHER_EVENT_RGBA = (120, 200, 255, 255)
 EVENT_LEVEL = {"contact": "WARN", "saturation": "WARN"}
+
+# Event labels: events nearer each other than this share one label (in time order, about the
+# first one's place). A label is text of a fixed screen size: two or three kinds, some 30
+# characters, about 200 px. The overview (some 700 px wide on a 1920 px screen) sees about 1.3
+# eye distances across at the path's middle (`default_eye`), so 200 px there is about a quarter
+# of the eye's distance; never less than two hull lengths, about the follow view's distance.
+EVENT_LABEL_SPACING_EYE_FRACTION = 0.25
+EVENT_LABEL_SPACING_HULL_LENGTHS = 2.0
 
 # Sizes in the scene's units (m), chosen relative to the hull so they scale with the model.
 TRAIL_RADIUS_FRACTION = 0.1  # of the hull radius
@@ -150,8 +205,6 @@ def default_eye(result: RunResult, hull: Shape) -> tuple[np.ndarray, np.ndarray]
     return target + distance * direction, target
 
 
-# Plots whose lines take the thrusters' colours (as the 3-D arrows do) need no legend.
-_NO_LEGEND = frozenset({"propellers", "lq"})
 # The follow view's eye, from the hull at the start: behind, to port and above (body FRD
 # directions, in hull lengths).
 _FOLLOW_EYE_HULL_LENGTHS = (-2.0, -1.5, -1.0)
@@ -168,14 +221,65 @@ def follow_eye_of(result: RunResult, hull: Shape) -> tuple[np.ndarray, np.ndarra
     return start + offset, start
 
 
+def series_values(result: RunResult, column: str) -> np.ndarray:
+    """A trajectory column as its time series shows it: angles in degrees, heading from north
+    in [0, 360); depth as -z (deeper is lower); everything else as in trajectory.csv."""
+    values = result.column(column)
+    if column in NEGATED:
+        return -values
+    if column in HEADINGS:
+        return heading_deg(values)
+    if column in SERIES_IN_DEGREES:
+        return np.degrees(values)
+    return values
+
+
+def series_group(entity: str) -> str:
+    """The plot a series entity is drawn in: `/series/<group>/...`."""
+    return entity.split("/")[2]
+
+
+def panel_values(result: RunResult) -> dict[str, list[np.ndarray]]:
+    """What each plot draws from the trajectory, as it draws it (`series_values`), and the
+    propeller limits; by plot (`SERIES_GROUPS`)."""
+    out: dict[str, list[np.ndarray]] = {}
+    for entity, column, _ in SIGNAL_SERIES:
+        if column in result.columns:
+            out.setdefault(series_group(entity), []).append(series_values(result, column))
+    thrust = result.vehicle.params.thrust
+    out.setdefault("propellers", []).append(np.array([thrust.n_min, thrust.n_max]))
+    return out
+
+
+def axis_range(
+    values: Iterable[np.ndarray], min_span: float, *, pad_fraction: float = AXIS_PAD_FRACTION
+) -> tuple[float, float] | None:
+    """(low, high) of a plot's vertical axis: the finite values' range widened by
+    `pad_fraction` of it on each side, and to at least `min_span` about its middle; None when
+    there is nothing finite to show."""
+    finite = [v[np.isfinite(v)] for v in (np.asarray(x, dtype=float) for x in values)]
+    finite = [v for v in finite if v.size]
+    if not finite:
+        return None
+    lo = min(float(v.min()) for v in finite)
+    hi = max(float(v.max()) for v in finite)
+    middle, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * (1.0 + 2.0 * pad_fraction)
+    half = max(half, 0.5 * min_span)
+    return middle - half, middle + half
+
+
 def default_blueprint(
     result: RunResult,
     *,
     geometry: VehicleGeometry | None = None,
     event_kinds: Iterable[str] = (),
+    series: dict[str, list[np.ndarray]] | None = None,
 ) -> rrb.Blueprint:
     """The 3-D view beside the time series; the trail and the event markers keep their history
-    (a per-entity visible time range from the start to the cursor); time panel on sim_time."""
+    (a per-entity visible time range from the start to the cursor); time panel on sim_time.
+
+    Each plot's vertical range covers `series[group]`, what it draws (by default
+    `panel_values(result)`), and is at least `MIN_SPAN[group]` tall."""
     # rerun takes a while to import; only the functions that record or read need it.
     import rerun as rr
     import rerun.blueprint as rrb
@@ -190,6 +294,8 @@ def default_blueprint(
         ]
     )
     overrides: dict[str, Any] = {TRAIL: history}
+    if "x_hat" in result.columns:
+        overrides[ESTIMATE_TRAIL] = history
     for kind in sorted(set(event_kinds)):
         overrides[f"{WORLD_EVENTS}/{kind}"] = history
     position, target = default_eye(result, (geometry or result.geometry).hull)
@@ -230,21 +336,25 @@ def default_blueprint(
         "speed": "speed u (m/s)",
         "depth": "depth, down (−z, m)",
         "heading": "heading ψ (deg from north)",
-        "propellers": "propellers n (rev/s), red: saturated",
-        "lq": "LQ outputs u_T",
+        "propellers": "propellers n (rev/s), P/S port/starboard; red: saturated",
+        "lq": "LQ outputs u_T, P/S port/starboard",
         "attitude": "roll φ, pitch θ (deg)",
+        "navigation": "navigation error |p − p̂| and 2σ (m)",
     }
+    values = panel_values(result) if series is None else series
+    ranges = {g: axis_range(values.get(g, []), MIN_SPAN[g]) for g in SERIES_GROUPS}
     plots = [
         rrb.TimeSeriesView(
             origin=f"{SERIES}/{g}",
             name=names[g],
-            # Small legends in a corner; none where the colours are the thrusters'.
-            plot_legend=rrb.PlotLegend(
-                corner=rrb.components.Corner2D.RightBottom, visible=g not in _NO_LEGEND
-            ),
+            # Small legends in a corner; the propellers' and the LQ's are the key to the
+            # thrusters' colours, the same as the 3-D shrouds and arrows.
+            plot_legend=rrb.PlotLegend(corner=rrb.components.Corner2D.RightBottom, visible=True),
+            axis_y=None if ranges[g] is None else rrb.ScalarAxis(range=ranges[g]),
         )
         for g in SERIES_GROUPS
-        if g != "lq" or "uT1" in result.columns
+        if (g != "lq" or "uT1" in result.columns)
+        and (g != "navigation" or "x_hat" in result.columns)
     ]
     return rrb.Blueprint(
         rrb.Horizontal(

@@ -8,8 +8,11 @@ is the layout of sim/outputs/recording/layout.py; everything drawn is read from 
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -17,8 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sim.dynamics.hydro import ForceLaw, thruster_loads
-from sim.errors import InputError
-from sim.outputs.angles import heading_deg
+from sim.errors import InputError, one_line
 from sim.outputs.atomic import atomic_target
 from sim.outputs.recording.layout import (
     ARROW_DIAMETERS_AT_BOLLARD,
@@ -32,29 +34,36 @@ from sim.outputs.recording.layout import (
     CURRENT_HULL_LENGTHS_PER_MPS,
     CURRENT_RGBA,
     DEAD_RGBA,
+    ELLIPSE_EVERY_S,
+    ELLIPSE_THICKNESS_FRACTION,
+    ESTIMATE_ELLIPSE,
+    ESTIMATE_ELLIPSE_RGBA,
     ESTIMATE_RGBA,
+    ESTIMATE_TRAIL,
+    ESTIMATE_TRAIL_RGBA,
+    EVENT_LABEL_SPACING_EYE_FRACTION,
+    EVENT_LABEL_SPACING_HULL_LENGTHS,
+    EVENT_LABELS,
     EVENT_LEVEL,
     EVENT_RGBA,
     EVENTS,
-    HEADINGS,
     HULL,
     HULL_RGBA,
     LIMIT_RGBA,
     LIMIT_SERIES,
     MARKER_RADIUS_FRACTION,
-    NEGATED,
+    NAVIGATION_SERIES,
     OPEN_WATER_MARGIN_HULL_LENGTHS,
     OTHER_EVENT_RGBA,
     PITCH_RGBA,
     SATURATED_RGBA,
     SATURATION_SERIES,
-    SERIES_IN_DEGREES,
-    SHROUD_RGBA,
     SHROUDS,
     SIGNAL_RGBA,
     SIGNAL_SERIES,
     SURFACE,
     THROUGH_WATER_RGBA,
+    THRUSTER_PLACES,
     THRUSTER_RGBA,
     THRUSTERS,
     TIMELINE,
@@ -67,7 +76,11 @@ from sim.outputs.recording.layout import (
     WORLD,
     WORLD_EVENTS,
     default_blueprint,
+    default_eye,
+    panel_values,
     recording_ids,
+    series_group,
+    series_values,
 )
 from sim.outputs.recording.read import is_recording_file
 from sim.run.paper_checks import saturation_mask
@@ -147,6 +160,52 @@ def collect_events(result: RunResult) -> list[_Event]:
         out.append(_Event(s.start_s, "saturation", text, p))
     out.sort(key=lambda e: (e.t_s, e.kind, e.text))
     return out
+
+
+@dataclass
+class EventLabel:
+    """One label of the 3-D scene, for every event near its place: where it stands (the first
+    of its events' places), and its text from each time on (`times`, `texts`): the kinds of
+    the events so far, in the order they came, with their counts."""
+
+    anchor: np.ndarray
+    times: list[float]
+    texts: list[str]
+    counts: dict[str, int]
+
+
+def event_label_spacing(result: RunResult, geometry: VehicleGeometry) -> float:
+    """How far apart (m) two labels stand at least: EVENT_LABEL_SPACING_EYE_FRACTION of the
+    overview eye's distance, and at least EVENT_LABEL_SPACING_HULL_LENGTHS hull lengths."""
+    h = geometry.hull
+    eye, target = default_eye(result, h)
+    return max(
+        EVENT_LABEL_SPACING_EYE_FRACTION * float(np.linalg.norm(eye - target)),
+        EVENT_LABEL_SPACING_HULL_LENGTHS * 2.0 * (h.half_length + h.radius),
+    )
+
+
+def event_labels(events: list[_Event], spacing: float) -> list[EventLabel]:
+    """The events' labels, no two nearer than `spacing` (m): in time order, an event joins the
+    nearest label within `spacing` of it (its text counts it from the event's time on), else
+    it starts a label of its own where it happened."""
+    labels: list[EventLabel] = []
+    for e in events:
+        near = [(float(np.linalg.norm(e.position - lb.anchor)), k) for k, lb in enumerate(labels)]
+        near = [d for d in near if d[0] < spacing]
+        if near:
+            label = labels[min(near)[1]]
+        else:
+            label = EventLabel(np.asarray(e.position, dtype=float), [], [], {})
+            labels.append(label)
+        label.counts[e.kind] = label.counts.get(e.kind, 0) + 1
+        text = ", ".join(f"{k} ×{n}" if n > 1 else k for k, n in label.counts.items())
+        if label.times and label.times[-1] == e.t_s:
+            label.texts[-1] = text  # events at one time: the label shows them all at once
+        else:
+            label.times.append(e.t_s)
+            label.texts.append(text)
+    return labels
 
 
 def _quaternions_xyzw(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
@@ -238,13 +297,38 @@ def write_recording(
     rec_id = recording_id or rec_id
     events = collect_events(result)
     geometry = result.geometry
-    blueprint = default_blueprint(result, geometry=geometry, event_kinds=(e.kind for e in events))
+    blueprint = default_blueprint(
+        result,
+        geometry=geometry,
+        event_kinds=(e.kind for e in events),
+        series=plotted_series(result),
+    )
     # No automatic properties: they hold the wall-clock start time.
     rec = rr.RecordingStream(app_id, recording_id=rec_id, send_properties=False)
-    rec.save(path, default_blueprint=blueprint)
-    _log_run(rec, result, geometry, events)
-    rec.flush()
-    rec.disconnect()
+    try:
+        rec.save(path, default_blueprint=blueprint)
+        _log_run(rec, result, geometry, events)
+        rec.flush()
+    except RuntimeError as exc:  # Rerun's file writer failed (a full disk): the OS's error
+        raise _os_error(exc, path) from None
+    finally:
+        rec.disconnect()
+
+
+def _os_error(exc: RuntimeError, path: Path) -> OSError:
+    """Rerun's writer error as the OSError it wraps: its "(os error N)" when it says one,
+    else ENOSPC when the disk is full, else EIO with Rerun's words."""
+    found = re.search(r"os error (\d+)", str(exc))
+    if found:
+        code = int(found.group(1))
+    else:
+        try:
+            full = os.statvfs(path.parent).f_bavail == 0
+        except OSError:
+            full = False
+        code = errno.ENOSPC if full else errno.EIO
+    reason = os.strerror(code) if found or code == errno.ENOSPC else one_line(exc)
+    return OSError(code, reason, str(path))
 
 
 def _log_run(
@@ -288,7 +372,8 @@ def _log_run(
     _log_thrusters(rec, result, geometry, times)
     _log_current(rec, result, geometry, times)
     _log_series(rec, result, times)
-    _log_events(rec, events, geometry)
+    _log_navigation(rec, result, geometry, times)
+    _log_events(rec, events, geometry, event_label_spacing(result, geometry))
 
 
 def _log_scene(rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeometry) -> None:
@@ -349,15 +434,17 @@ def _log_scene(rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeom
     )
     if geometry.shrouds:
         s = geometry.shrouds
+        # Static but for the colours, which `_log_shroud_colours` gives over time.
         rec.log(
             SHROUDS,
-            rr.Cylinders3D(
+            rr.Cylinders3D.from_fields(
                 lengths=[2.0 * c.half_length for c in s],
                 radii=[c.radius for c in s],
                 centers=[c.center for c in s],
                 quaternions=[_z_to(c.axis) for c in s],
-                colors=[SHROUD_RGBA] * len(s),
                 fill_mode=rr.components.FillMode.Solid,
+                labels=[f"T{i + 1} {THRUSTER_PLACES[i]}" for i in shroud_thrusters(geometry)],
+                show_labels=False,
             ),
             static=True,
         )
@@ -366,6 +453,44 @@ def _log_scene(rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeom
         VEHICLE,
         rr.TransformAxes3D(AXES_HULL_LENGTHS * 2.0 * (h.half_length + h.radius)),
         static=True,
+    )
+
+
+def shroud_thrusters(geometry: VehicleGeometry) -> list[int]:
+    """Each shroud's thruster (0..3): the thruster site nearest the shroud's centre."""
+    sites = geometry.thruster_positions
+    return [int(np.argmin(np.linalg.norm(sites - c.center, axis=1))) for c in geometry.shrouds]
+
+
+def shroud_colours(result: RunResult, geometry: VehicleGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """(rows k, colours (len(k), shrouds, 4)): each shroud in its thruster's colour, grey
+    (DEAD_RGBA) from its thruster's fault on, as its arrow; given at the first sample and
+    wherever a colour changes."""
+    which = shroud_thrusters(geometry)
+    dead = dead_thrusters(result)[:, which]
+    colours = np.where(
+        dead[:, :, None], np.array(DEAD_RGBA), np.array([THRUSTER_RGBA[i] for i in which])
+    ).astype(np.uint8)
+    changed = np.flatnonzero((dead[1:] != dead[:-1]).any(axis=1)) + 1
+    rows = np.concatenate([[0], changed]).astype(int)
+    return rows, colours[rows]
+
+
+def _log_shroud_colours(
+    rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeometry
+) -> None:
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    if not geometry.shrouds:
+        return
+    rows, colours = shroud_colours(result, geometry)
+    rec.send_columns(
+        SHROUDS,
+        indexes=[rr.TimeColumn(TIMELINE, duration=result.column("t")[rows])],
+        columns=rr.Cylinders3D.columns(colors=colours.reshape(-1, 4)).partition(
+            [len(geometry.shrouds)] * len(rows)
+        ),
     )
 
 
@@ -391,7 +516,7 @@ def _log_thrusters(
         np.array(SATURATED_RGBA)[None, None, :],
         np.array(THRUSTER_RGBA)[None, :, :],
     )
-    # A lost or stuck thruster no longer follows its command: its arrow turns grey.
+    # A dead thruster no longer follows its command: its arrow turns grey, as its shroud.
     colors = np.where(dead_thrusters(result)[:, :, None], np.array(DEAD_RGBA), colors)
     colors = colors.astype(np.uint8)
     radius = ARROW_RADIUS_FRACTION * geometry.hull.radius
@@ -411,13 +536,16 @@ def _log_thrusters(
             colors=colors.reshape(-1, 4),
         ).partition([4] * rows),
     )
+    _log_shroud_colours(rec, result, geometry)
 
 
 def dead_thrusters(result: RunResult) -> np.ndarray:
-    """(rows, 4) bool: the thruster is lost or stuck at that sample (its fault has begun)."""
+    """(rows, 4) bool: the thruster is dead at that sample: its fault has begun and it is lost
+    or stuck (its propeller no longer follows the command) or its thrust factor is 0."""
     if result.faults is None:
         return np.zeros((result.table.shape[0], 4), dtype=bool)
-    return result.faults.failed(result.column("t"))
+    t = result.column("t")
+    return result.faults.failed(t) | (result.faults.thrust_factor(t) == 0.0)
 
 
 def current_at_vehicle(result: RunResult) -> np.ndarray | None:
@@ -474,17 +602,14 @@ def _log_current(
     )
 
 
-def series_values(result: RunResult, column: str) -> np.ndarray:
-    """A trajectory column as its time series shows it: angles in degrees, heading from north
-    in [0, 360); depth as -z (deeper is lower); everything else as in trajectory.csv."""
-    values = result.column(column)
-    if column in NEGATED:
-        return -values
-    if column in HEADINGS:
-        return heading_deg(values)
-    if column in SERIES_IN_DEGREES:
-        return np.degrees(values)
-    return values
+def plotted_series(result: RunResult) -> dict[str, list[np.ndarray]]:
+    """Every value each plot draws, by plot: the trajectory's series and limits
+    (`panel_values`), and with [navigation] its error and 2-sigma."""
+    out = panel_values(result)
+    if "x_hat" in result.columns:
+        for entity, values in zip(NAVIGATION_SERIES, navigation_series(result), strict=True):
+            out.setdefault(series_group(entity), []).append(values)
+    return out
 
 
 def _log_series(rec: rr.RecordingStream, result: RunResult, times: list[rr.TimeColumn]) -> None:
@@ -539,6 +664,101 @@ def _log_series(rec: rr.RecordingStream, result: RunResult, times: list[rr.TimeC
         )
 
 
+def ellipse_rows(result: RunResult) -> np.ndarray:
+    """The rows at which the uncertainty ellipse is drawn: the first, every row with a fix
+    used, and, between fixes, one at least every ELLIPSE_EVERY_S (a run on dead reckoning)."""
+    t = result.column("t")
+    used = result.column("fixes_used") > 0
+    rows, last = [], -math.inf
+    for k in range(len(t)):
+        if k == 0 or used[k] or t[k] - last >= ELLIPSE_EVERY_S - 1e-9:
+            rows.append(k)
+            last = t[k]
+    return np.array(rows, dtype=int)
+
+
+def uncertainty_ellipses(result: RunResult, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(half-axes (n, 2), angle (n,) from north toward east, rad) of the 2-sigma ellipse of
+    the estimate's x, y covariance at `rows`: twice the square roots of its eigenvalues, the
+    angle of the larger one's eigenvector."""
+    sx, sy = result.column("x_hat_sd")[rows], result.column("y_hat_sd")[rows]
+    rho = result.column("xy_hat_corr")[rows]
+    P = np.zeros((len(rows), 2, 2))
+    P[:, 0, 0], P[:, 1, 1] = sx**2, sy**2
+    P[:, 0, 1] = P[:, 1, 0] = rho * sx * sy
+    eigenvalues, vectors = np.linalg.eigh(P)  # ascending
+    half = 2.0 * np.sqrt(np.maximum(eigenvalues[:, ::-1], 0.0))
+    angle = np.arctan2(vectors[:, 1, 1], vectors[:, 0, 1])
+    return half, angle
+
+
+def navigation_series(result: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """(error, 2-sigma) at every sample (m): the distance between where the vehicle was and
+    where it thought it was, and the 2-sigma of the estimate along its largest axis."""
+    error = np.hypot(
+        result.column("x") - result.column("x_hat"), result.column("y") - result.column("y_hat")
+    )
+    bound, _ = uncertainty_ellipses(result, np.arange(result.table.shape[0]))
+    return error, bound[:, 0]
+
+
+def _log_navigation(
+    rec: rr.RecordingStream,
+    result: RunResult,
+    geometry: VehicleGeometry,
+    times: list[rr.TimeColumn],
+) -> None:
+    """With [navigation]: the estimate's trail beside the true one (at the true depth: the
+    navigation estimates x and y), its 2-sigma uncertainty ellipse at the fixes, and the plot
+    of the navigation error beside its 2-sigma."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    if "x_hat" not in result.columns:
+        return
+    t = result.column("t")
+    est = np.stack([result.column("x_hat"), result.column("y_hat"), result.column("z")], axis=1)
+    radius = TRAIL_RADIUS_FRACTION * geometry.hull.radius
+    if len(t) > 1:
+        segments = np.stack([est[:-1], est[1:]], axis=1)
+        rec.send_columns(
+            ESTIMATE_TRAIL,
+            indexes=[rr.TimeColumn(TIMELINE, duration=t[1:])],
+            columns=rr.LineStrips3D.columns(
+                strips=segments,
+                colors=[ESTIMATE_TRAIL_RGBA] * len(segments),
+                radii=[radius] * len(segments),
+            ),
+        )
+    rows = ellipse_rows(result)
+    half, angle = uncertainty_ellipses(result, rows)
+    thickness = ELLIPSE_THICKNESS_FRACTION * geometry.hull.radius
+    # A floor keeps a zero sigma (the ideal navigation) a visible disc.
+    half = np.maximum(half, thickness)
+    sizes = np.column_stack([half, np.full(len(rows), thickness)])
+    # A rotation about NED down by the angle: quaternion (x, y, z, w).
+    quats = np.column_stack(
+        [np.zeros(len(rows)), np.zeros(len(rows)), np.sin(angle / 2), np.cos(angle / 2)]
+    )
+    rec.send_columns(
+        ESTIMATE_ELLIPSE,
+        indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
+        columns=rr.Ellipsoids3D.columns(
+            centers=est[rows],
+            half_sizes=sizes,
+            quaternions=quats,
+            colors=[ESTIMATE_ELLIPSE_RGBA] * len(rows),
+        ),
+    )
+    error, bound = navigation_series(result)
+    for entity, values, name, color in (
+        (NAVIGATION_SERIES[0], error, "error", SIGNAL_RGBA),
+        (NAVIGATION_SERIES[1], bound, "2σ", ESTIMATE_RGBA),
+    ):
+        rec.log(entity, rr.SeriesLines(colors=[color], names=[name]), static=True)
+        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
+
+
 def _event_level(kind: str) -> str:
     if "violation" in kind:
         return "ERROR"
@@ -551,8 +771,11 @@ def _event_rgba(kind: str) -> tuple[int, int, int, int]:
     return EVENT_RGBA.get(kind, OTHER_EVENT_RGBA)
 
 
-def _log_events(rec: rr.RecordingStream, events: list[_Event], geometry: VehicleGeometry) -> None:
-    """Text entries on /events and a marker per event in the 3-D scene."""
+def _log_events(
+    rec: rr.RecordingStream, events: list[_Event], geometry: VehicleGeometry, spacing: float
+) -> None:
+    """Text entries on /events, a marker per event in the 3-D scene, and the markers' labels,
+    no two nearer than `spacing` (m, `event_labels`)."""
     # rerun takes a while to import; only the functions that record or read need it.
     import rerun as rr
 
@@ -576,6 +799,18 @@ def _log_events(rec: rr.RecordingStream, events: list[_Event], geometry: Vehicle
                 positions=np.array([e.position for e in sel]),
                 colors=[_event_rgba(kind)] * len(sel),
                 radii=[radius] * len(sel),
-                labels=[kind] * len(sel),
+            ),
+        )
+    # Each label its own entity, shown as of the cursor (no history): one text per place,
+    # counting the events there so far.
+    for k, label in enumerate(event_labels(events, spacing)):
+        n = len(label.times)
+        rec.send_columns(
+            f"{EVENT_LABELS}/{k}",
+            indexes=[rr.TimeColumn(TIMELINE, duration=label.times)],
+            columns=rr.Points3D.columns(
+                positions=np.repeat(label.anchor[None, :], n, axis=0),
+                radii=[0.0] * n,
+                labels=label.texts,
             ),
         )

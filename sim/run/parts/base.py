@@ -37,6 +37,12 @@ class Clock:
 
     def __init__(self, n: int) -> None:
         self.start = np.zeros(n)
+        self.start_sample = np.zeros(n, dtype=np.int64)  # the same, in the loop's samples
+
+    def restart(self, which: np.ndarray, k: int, period_s: float) -> None:
+        """The vehicles `which` (indices) start their runs again at the loop's sample k."""
+        self.start_sample[which] = k
+        self.start[which] = k * period_s
 
     @property
     def synchronous(self) -> bool:
@@ -47,6 +53,13 @@ class Clock:
         """Each vehicle's time in its own run at the loop's time t: t itself while the runs
         are synchronous, else an (N,) array."""
         return t if self.synchronous else t - self.start
+
+    def run_time_at(self, k: int, period_s: float) -> float | np.ndarray:
+        """Each vehicle's time in its own run at the loop's sample k: k periods while the
+        runs are synchronous, else (k - its start sample) periods, an (N,) array: on the grid
+        as a run that started then has it (`run_time`'s difference of times is not, to the
+        last bits)."""
+        return k * period_s if self.synchronous else (k - self.start_sample) * period_s
 
 
 class Part:

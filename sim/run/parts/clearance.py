@@ -75,11 +75,31 @@ class ClearancePart(Part):
         self.tracker.update(t, frames.FLIP * qpos[..., :3], rotations(qpos), valid)
         pending.clear()
 
+    def flush_if_near(self) -> None:
+        """Flush the recorded steps where they may matter now (a vehicle in contact, or near
+        enough to a face to touch it or to break a margin: `ClearanceTracker.may_matter`), so
+        that the tracker's `in_contact`, `margin_broken` and contact events are current after
+        every sample; steps far from every face wait for a larger chunk (what the tracker
+        makes of its steps does not depend on how they are chunked). Called after every
+        sample, it looks at that sample's steps only: the earlier ones waiting were far."""
+        pending = self._pending
+        if not pending:
+            return
+        last = pending[-1]
+        near = self.tracker.in_contact.any() or self.tracker.may_matter(
+            last.t, last.qpos, last.valid
+        )
+        if near:
+            self.flush()
+
     def restart_at(self, which: np.ndarray, t0: float) -> None:
-        """The vehicles `which` start again at the steps' time t0 (s): their clearances and
-        contacts count from their first step on (their margins' windows start with them)."""
+        """The vehicles `which` start again at the steps' time t0 (s), placed at their
+        initial poses: their clearances and contacts count from those on, as a fresh run's
+        (their margins' windows start with them)."""
         self.flush()
-        self.tracker.restart(which, t0)
+        qpos, _ = self.plant.joint_state()
+        qpos = qpos[which]
+        self.tracker.restart(which, t0, frames.FLIP * qpos[:, :3], rotations(qpos))
 
     def finish(self, i: int, result: RunResult) -> RunResult:
         self.flush()

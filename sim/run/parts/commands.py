@@ -1,8 +1,9 @@
 """What the vehicles are told to hold, as a part of the loop: each vehicle's command schedule
 (sim/run/commands.py) and, with `[guidance]`, line-of-sight waypoint guidance on the position
-the measurement reports (sim/run/guidance.py). Vehicles with the same schedule share its
-evaluation. It logs the commands (u_cmd, z_cmd, psi_cmd) and, at the end, the guidance's
-waypoint events and progress.
+the measurement reports (sim/run/guidance.py): an ideal fix, or with `[navigation]` the
+navigation's estimate (sim/run/parts/navigation.py, which runs before this part). Vehicles
+with the same schedule share its evaluation. It logs the commands (u_cmd, z_cmd, psi_cmd)
+and, at the end, the guidance's waypoint events and progress.
 """
 
 from __future__ import annotations

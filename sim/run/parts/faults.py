@@ -67,12 +67,23 @@ class FaultPart(Part):
         self.schedule = schedule
         self.plant = plant
         self.designs = designs
+        self._factor: np.ndarray | None = None  # the thrust factors given last
 
     def actuate(self, k: int, t: float | np.ndarray, n_cmd: np.ndarray) -> np.ndarray:
         when = t if np.ndim(t) == 0 else np.asarray(t)[:, None]  # each vehicle's own time
         n, factor = apply_faults(self.schedule, when, n_cmd)
         self.plant.set_inputs(thrust_factor=factor)
+        self._factor = factor
         return n
+
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        """The vehicles `which` start again with every thruster whole, as a fresh run's first
+        measurement sees them (their faults come again at their times)."""
+        if self._factor is not None:
+            factor = np.array(self._factor, dtype=float)
+            factor[which] = 1.0
+            self.plant.set_inputs(thrust_factor=factor)
+            self._factor = factor
 
     def finish(self, i: int, result: RunResult) -> RunResult:
         sc = self.scenarios[i]

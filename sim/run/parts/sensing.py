@@ -9,7 +9,8 @@ instrument is stepped.
 
 `sense` turns the truth in the measurement buffer into the readings (in place): the gyros,
 the accelerometers, the DVL (bottom-track, and water-track with the same noise), the depth
-sensor and the compass; the position fix stays as it is (an ideal fix). With instruments that
+sensor and the compass; the position fix stays as it is (an ideal fix, which
+sim/run/parts/navigation.py replaces by its estimate with `[navigation]`). With instruments that
 are not exact it logs the readings of the LQ's states, `u_meas ... psi_meas`.
 """
 
@@ -26,16 +27,19 @@ from sim.run.instruments import (
     InstrumentModel,
     InstrumentState,
     LoadedSensors,
+    SensorsFile,
     instrument_model,
     instruments_init,
     instruments_restart,
     instruments_step,
     load_sensors,
+    navigation_only_keys,
 )
 from sim.run.parts.base import Part
 from sim.run.records import KalmanRecord, SensingRecord
 from sim.run.result import RunResult
 from sim.run.scenario import Scenario
+from sim.tomlfile import load_entries_file
 
 # The LQ's states as trajectory columns: the raw readings (instruments that are not exact).
 MEAS_COLUMNS = tuple(f"{c}_meas" for c in ("u", "q", "r", "z", "theta", "psi"))
@@ -115,6 +119,7 @@ class SensingPart(Part):
         self.kalman = kalman
         self.columns = () if self.exact else MEAS_COLUMNS
         self._n = len(scenarios)
+        self._navigating = [sc.navigation is not None for sc in scenarios]
 
     def sense(self, k: int, t: float, meas: Measurement) -> None:
         self._meas = meas
@@ -153,6 +158,18 @@ class SensingPart(Part):
         if self.exact and kalman is None:
             return result
         g = next(g for g in self.instruments if i in g.idx)
+        hidden: frozenset[str] = frozenset()
+        if not (self._navigating[i] or g.model.calibrated or g.loaded.params.dvl.bias_sigma):
+            # What only navigation reads is left out of the record of a run that reads none
+            # of it: the sensors file as it was before it.
+            file, _ = load_entries_file(
+                g.loaded.path,
+                SensorsFile,
+                what="sensors file",
+                overrides_prefix="sensors",
+                named_tables=("grades",),
+            )
+            hidden = navigation_only_keys(file)
         result.sensors = SensingRecord(
             grade=g.loaded.grade,
             parameters_file=g.loaded.path,
@@ -160,5 +177,6 @@ class SensingPart(Part):
             provenance=g.loaded.provenance,
             estimator="kalman" if kalman is not None else "none",
             kalman=kalman,
+            hidden=hidden,
         )
         return result

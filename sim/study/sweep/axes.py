@@ -20,6 +20,8 @@ from controllers.config import Q_KEYS
 from sim.errors import InputError
 from sim.lazy import lazy_import
 from sim.run.control import load_controller_config
+from sim.run.instruments import INSTRUMENTS, load_sensors
+from sim.run.parts.sensing import loaded_sensors
 from sim.run.perturbed import plant_scenario
 from sim.run.scenario import Scenario
 from sim.run.setup import initial_state, load_vehicle_for
@@ -237,6 +239,89 @@ def _surface_axes(spec: SweepSpec) -> list[AxisPlan]:
     ]
 
 
+def _sensor_axes(spec: SweepSpec, base: Scenario) -> list[AxisPlan]:
+    """Axes on the base's instruments: `[sensors.<instrument>.<key>]`, each a value of the
+    base's `[sensors]` grade (with its overrides) by name; every value its support can reach
+    must be one the instrument takes (a noise >= 0, a DVL scale error within +-50%)."""
+    if not spec.sensors:
+        return []
+    base_sensors = loaded_sensors(base)
+    values = base_sensors.params.model_dump()
+    axes = []
+    for instrument, entries in spec.sensors.items():
+        if instrument not in INSTRUMENTS:
+            known = ", ".join(INSTRUMENTS)
+            raise InputError(
+                spec.path, f"sensors.{instrument}", f"unknown instrument (known: {known})"
+            )
+        for key, axis in entries.items():
+            where = f"sensors.{instrument}.{key}"
+            if key not in values[instrument]:
+                raise InputError(spec.path, where, f"unknown key of [sensors.{instrument}]")
+            nominal = values[instrument][key]
+            if isinstance(nominal, bool) or not isinstance(nominal, (int, float)):
+                raise InputError(spec.path, where, "is not a number: it cannot be swept")
+            _check_nonzero(axis, float(nominal), spec.path, where)
+            plan = AxisPlan(where, where, ("sensors", instrument, key), axis, float(nominal))
+            if axis.kind == "choice":
+                ends = [float(v) for v in axis.values or () if not isinstance(v, (bool, str))]
+            else:
+                ends = list(plan.support())
+            sc = base.sensors
+            for end in ends:
+                over = {**sc.overrides, instrument: {**sc.overrides.get(instrument, {}), key: end}}
+                try:
+                    load_sensors(
+                        base.resolve(sc.parameters),
+                        sc.grade,
+                        overrides=over,
+                        overrides_source=spec.path,
+                    )
+                except InputError as exc:
+                    raise InputError(
+                        spec.path, where, f"can reach {end:g}, which {exc.detail}"
+                    ) from None
+            axes.append(plan)
+    return axes
+
+
+# The [navigation] keys a sweep may vary, and whether each is a number.
+_NAVIGATION_NUMBERS = ("initial_sd_m", "gate_probability", "dropout_accel_sd_mps2")
+
+
+def _navigation_axes(spec: SweepSpec, base: Scenario) -> list[AxisPlan]:
+    """Axes on the base's `[navigation]` (which must have one): its fixes, dead reckoning and
+    the filter's numbers; a number's support must stay valid (>= 0; a gate probability
+    inside (0, 1))."""
+    given = [(k, a) for k, a in spec.navigation if a is not None]
+    if not given:
+        return []
+    nav = base.navigation
+    if nav is None:
+        raise InputError(spec.path, "navigation", "the base scenario has no [navigation]")
+    axes = []
+    for key, axis in given:
+        where = f"navigation.{key}"
+        nominal = getattr(nav, key)
+        plan = AxisPlan(where, where, ("navigation", key), axis, nominal)
+        if key in _NAVIGATION_NUMBERS:
+            _check_nonzero(axis, float(nominal), spec.path, where)
+            if axis.kind == "choice":
+                nums = [float(v) for v in axis.values or () if not isinstance(v, (bool, str))]
+                if len(nums) != len(axis.values or ()):
+                    raise InputError(spec.path, where, "is a number: give numbers")
+                lo, hi = min(nums), max(nums)
+            else:
+                lo, hi = plan.support()
+            ok = 0.0 < lo and hi < 1.0 if key == "gate_probability" else lo >= 0.0
+            if not ok:
+                raise InputError(
+                    spec.path, where, f"can leave its range (support [{lo:g}, {hi:g}])"
+                )
+        axes.append(plan)
+    return axes
+
+
 def _check_masses(spec: SweepSpec, axes: Sequence[AxisPlan], params: dict[str, Any]) -> None:
     """No run may get a non-positive mass or inertia: m, I_x, I_y, I_z, the diagonal of
     M = M_RB + M_A and the rigid-body inertia tensor stay positive (definite) over every
@@ -285,9 +370,17 @@ def _check_masses(spec: SweepSpec, axes: Sequence[AxisPlan], params: dict[str, A
 
 
 def resolve_axes(spec: SweepSpec, base: Scenario) -> list[AxisPlan]:
-    """The sweep's axes in order (coefficients, the start, Q and R, surface switches), each
-    with its nominal value from the base; bad input is an `InputError` naming the key."""
+    """The sweep's axes in order (coefficients, the start, Q and R, surface switches, the
+    instruments, the navigation), each with its nominal value from the base; bad input is an
+    `InputError` naming the key."""
     params = load_vehicle_for(plant_scenario(base)).params.model_dump()
     axes = _coefficient_axes(spec, params)
     _check_masses(spec, axes, params)
-    return axes + _initial_axes(spec, base) + _controller_axes(spec, base) + _surface_axes(spec)
+    return (
+        axes
+        + _initial_axes(spec, base)
+        + _controller_axes(spec, base)
+        + _surface_axes(spec)
+        + _sensor_axes(spec, base)
+        + _navigation_axes(spec, base)
+    )

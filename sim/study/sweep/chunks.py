@@ -25,6 +25,9 @@ from sim.world.tank import SURFACE, WORLD_GEOMS
 
 # Runs of a MuJoCo process share its control callback: one batch at a time per process.
 _RUN_LOCK = threading.Lock()
+# A navigating run's columns (`navigation.<name>`, m): where it thought it was against where it
+# was (sim/run/records.py::NavigationRecord).
+NAVIGATION_OUTPUTS = ("max_error_m", "final_error_m")
 
 
 @dataclass(frozen=True)
@@ -97,6 +100,10 @@ def run_outputs(result: RunResult) -> dict[str, Any]:
     dt = sc.run.control_dt_s
     row["saturated_s"] = float(sat.any(axis=1).sum() * dt)
     row["all_saturated_s"] = float(sat.all(axis=1).sum() * dt)
+    nav = result.navigation
+    if nav is not None:
+        row["navigation.max_error_m"] = nav.max_error_m
+        row["navigation.final_error_m"] = nav.final_error_m
     return row
 
 
@@ -112,4 +119,6 @@ def invalid_outputs(sc: Scenario, message: str) -> dict[str, Any]:
         row[f"clearance.{g}.min_m"] = math.nan
     row.update({"clearance.passed": False, "contacts": 0})
     row.update({"saturated_s": math.nan, "all_saturated_s": math.nan})
+    if sc.navigation is not None:
+        row.update({f"navigation.{k}": math.nan for k in NAVIGATION_OUTPUTS})
     return row

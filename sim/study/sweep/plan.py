@@ -39,8 +39,8 @@ from sim.run.scenario import (
 from sim.run.setup import load_vehicle_for, margins_of
 from sim.run.user_controller import entry_digest
 from sim.study.sweep.axes import AxisPlan, resolve_axes
-from sim.study.sweep.chunks import Chunk, run_scenario_of
-from sim.study.sweep.spec import MAX_RUNS, SweepSpec
+from sim.study.sweep.chunks import NAVIGATION_OUTPUTS, Chunk, run_scenario_of
+from sim.study.sweep.spec import MAX_RUNS, NavigationAxes, SweepSpec
 from sim.world.tank import SURFACE, WORLD_GEOMS
 
 # scipy.stats and pyarrow take most of a second to import: only sweeps need them.
@@ -182,6 +182,8 @@ class SweepPlan:
             pa.field("saturated_s", pa.float64()),
             pa.field("all_saturated_s", pa.float64()),
         ]
+        if self.base.navigation is not None:
+            fields += [pa.field(f"navigation.{k}", pa.float64()) for k in NAVIGATION_OUTPUTS]
         return pa.schema(fields)
 
     def table(self, rows: Sequence[dict[str, Any]]) -> pa.Table:
@@ -191,7 +193,12 @@ class SweepPlan:
     def spec_hash(self) -> str:
         """A digest of everything that decides the runs (for `--resume`): the sweep, its
         base's content and the code of a Python controller the base names."""
-        data = [self.spec.model_dump(mode="json", exclude={"path"}), self.content]
+        spec = self.spec.model_dump(mode="json", exclude={"path"})
+        # Tables added to the schema later leave the digest of a sweep without them as it was.
+        for key, empty in (("sensors", {}), ("navigation", NavigationAxes().model_dump())):
+            if spec.get(key) == empty:
+                spec.pop(key)
+        data = [spec, self.content]
         code = entry_digest(self.base)
         if code is not None:
             data.append(code)

@@ -1,9 +1,10 @@
 """The sweep file (`schema = "auvsim.sweep/1"`, docs/sweeps.md) as validated, typed objects.
 
 A sweep names a base scenario and its axes: coefficient perturbations by name, one spread for
-every PMM coefficient, initial-state perturbations, Q and R weights, surface switches; and how
-to sample them. Each axis is a distribution (uniform, normal truncated at `truncate_sd`
-standard deviations, log-uniform, or a list of values) and a mode that says how a draw d
+every PMM coefficient, initial-state perturbations, Q and R weights, surface switches, the
+instruments' values and the navigation's keys; and how to sample them. Each axis is a
+distribution (uniform, normal truncated at `truncate_sd` standard deviations, log-uniform, or a
+list of values) and a mode that says how a draw d
 becomes the run's value from the base's nominal value v: `relative` v (1 + d), `absolute`
 v + d, `scale` v d, `set` d. Unknown keys, wrong types and incomplete axes are `InputError`s
 naming the file and the key; the checks that need the base scenario (coefficient names, a
@@ -23,6 +24,7 @@ from pydantic import (
     StrictInt,
     StrictStr,
     ValidationError,
+    field_validator,
     model_validator,
 )
 
@@ -192,6 +194,36 @@ class SurfaceAxes(_Table):
         return self
 
 
+class NavigationAxes(_Table):
+    """Inputs of `[navigation]` (docs/navigation.md): which fixes (`values = ["lbl",
+    "none"]`), dead reckoning on or off, and the filter's numbers."""
+
+    fixes: Axis | None = None
+    dead_reckoning: Axis | None = None
+    initial_sd_m: Axis | None = None
+    gate_probability: Axis | None = None
+    dropout_accel_sd_mps2: Axis | None = None
+
+    @field_validator("fixes")
+    @classmethod
+    def _fixes(cls, axis: Axis | None) -> Axis | None:
+        if axis is not None and (
+            axis.kind != "choice"
+            or not all(v in ("none", "lbl", "usbl") for v in axis.values or ())
+        ):
+            raise ValueError('fixes is a choice: give values from "none", "lbl", "usbl"')
+        return axis
+
+    @field_validator("dead_reckoning")
+    @classmethod
+    def _switch(cls, axis: Axis | None) -> Axis | None:
+        if axis is not None and (
+            axis.kind != "choice" or not all(isinstance(v, bool) for v in axis.values or ())
+        ):
+            raise ValueError("dead_reckoning is a switch: give values = [true, false]")
+        return axis
+
+
 class SweepSpec(_Table):
     """A validated sweep file; `path` is where it came from."""
 
@@ -210,15 +242,19 @@ class SweepSpec(_Table):
     initial: InitialAxes = InitialAxes()
     controller: ControllerAxes = ControllerAxes()
     surface: SurfaceAxes = SurfaceAxes()
+    # {instrument: {key: axis}}: values of the base's instruments ([sensors.dvl] scale_error).
+    sensors: dict[str, dict[str, Axis]] = {}
+    navigation: NavigationAxes = NavigationAxes()
     path: str = ""
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
-    @model_validator(mode="after")
-    def _pmm(self) -> SweepSpec:
-        if self.pmm is not None and self.pmm.kind == "choice":
-            raise ValueError("[pmm] is one spread for many coefficients: give dist and mode")
-        return self
+    @field_validator("pmm")
+    @classmethod
+    def _pmm(cls, pmm: Axis | None) -> Axis | None:
+        if pmm is not None and pmm.kind == "choice":
+            raise ValueError("one spread for many coefficients: give dist and mode, not values")
+        return pmm
 
     def resolve(self, relative: str) -> Path:
         p = Path(relative)

@@ -143,6 +143,70 @@ def _distribution(value: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def _rate(passed: int, runs: int) -> dict[str, Any]:
+    lo, hi = wilson_interval(passed, runs)
+    return {
+        "runs": runs,
+        "count": passed,
+        "rate": passed / runs if runs else math.nan,
+        "wilson95": [lo, hi],
+    }
+
+
+def by_choice(plan: SweepPlan, cols: dict[str, np.ndarray]) -> dict[str, Any]:
+    """For each axis that is a list of names or switches (`[navigation.fixes] values =
+    ["lbl", "none"]`), the runs of each value apart: the probability of breaking a basin
+    margin (any `[checks]` margin broken, or the run stopped) with its 95% Wilson interval,
+    each check's pass rate and interval, each boundary's minimum clearance (quantiles) and,
+    for a navigating base, the largest navigation error (quantiles). Runs that could not be
+    built are left out. {} without such an axis."""
+    status = cols["status"].astype(str)
+    built = status != "invalid"
+    held = cols["clearance.passed"].astype(bool) & (status == "ok")
+    checks = check_columns(plan, cols)
+    out: dict[str, Any] = {}
+    for a in plan.axes:
+        values = a.axis.values or ()
+        if a.axis.kind != "choice" or not all(isinstance(v, (str, bool)) for v in values):
+            continue
+        column = cols[f"input.{a.name}"]
+        groups: dict[str, Any] = {}
+        for value in dict.fromkeys(values):
+            sel = built & (column == value)
+            runs = int(sel.sum())
+            entry: dict[str, Any] = {
+                "margin_broken": _rate(int((sel & ~held).sum()), runs),
+                "checks": {c.id: _rate(int((sel & c.passed).sum()), runs) for c in checks},
+                "clearance_m": {
+                    g: _quantiles(cols[f"clearance.{g}.min_m"][sel].astype(float))
+                    for g in plan.geoms
+                },
+            }
+            if "navigation.max_error_m" in cols:
+                entry["navigation_max_error_m"] = _quantiles(
+                    cols["navigation.max_error_m"][sel].astype(float)
+                )
+            groups[json_key(value)] = entry
+        out[f"input.{a.name}"] = groups
+    return out
+
+
+def json_key(value: Any) -> str:
+    """A list value as a summary.json key: a name as it is, a switch as true / false."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def _quantiles(value: np.ndarray) -> dict[str, Any]:
+    v = value[np.isfinite(value)]
+    if v.size == 0:
+        return {"runs": 0}
+    out: dict[str, Any] = {"runs": int(v.size), "min": float(v.min()), "max": float(v.max())}
+    out.update({f"p{round(q * 100):02d}": float(np.quantile(v, q)) for q in _QUANTILES})
+    return out
+
+
 def summarize(plan: SweepPlan, table: pa.Table) -> dict[str, Any]:
     """The content of summary.json (without the worst cases' files, which the writer adds)."""
     cols = columns(table)
@@ -178,7 +242,7 @@ def summarize(plan: SweepPlan, table: pa.Table) -> dict[str, Any]:
             with np.errstate(invalid="ignore"):
                 entry["below_margin"] = int((cols[f"clearance.{g}.min_m"] < m).sum())
     counts = {s: int((status == s).sum()) for s in ("ok", "diverged", "failed", "invalid")}
-    return {
+    out = {
         "schema": "auvsim.sweep-summary/1",
         "sweep": plan.describe(),
         "runs": {"total": runs, **counts},
@@ -186,3 +250,7 @@ def summarize(plan: SweepPlan, table: pa.Table) -> dict[str, Any]:
         "clearance": clearance,
         "contacts": {"runs_with_contact": int((cols["contacts"] > 0).sum())},
     }
+    groups = by_choice(plan, cols)
+    if groups:
+        out["by_input"] = groups
+    return out

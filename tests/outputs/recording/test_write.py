@@ -1,13 +1,16 @@
-"""The Rerun recording of a run (`auvsim run ... --rrd`): read back with rerun.chunk.RrdReader
-(through `sim.outputs.recording.read_recording`) and compared with trajectory.csv and the model."""
+"""Writing a run's Rerun recording (sim/outputs/recording/write.py): read back through
+`sim.outputs.recording.read_recording` and compared with trajectory.csv and the model: every
+series, the hull's pose and shape, the basin, the thruster arrows, the events, the current's
+arrow and the filter's estimates. The current's comparison prints what it measured:
+
+    python -m pytest tests/outputs/recording/test_write.py -q -s | grep measured
+"""
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import io
 import math
-import sys
 from typing import ClassVar
 
 import mujoco
@@ -15,27 +18,107 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from sim.cli import main
 from sim.dynamics import kinematics
-from sim.dynamics.hydro import ForceLaw, thruster_loads
-from sim.errors import InputError
+from sim.dynamics.hydro import (
+    ForceLaw,
+    thruster_loads,
+)
 from sim.events import Contact, ContactEnd, Event
 from sim.outputs.angles import heading_deg
-from sim.outputs.files import read_trajectory
-from sim.outputs.recording import check_rrd, read_recording, record_run, recording_ids
+from sim.outputs.recording import read_recording, record_run
 from sim.outputs.recording.layout import (
-    FOLLOW_VIEW_NAME,
+    DEAD_RGBA,
+    EVENT_LABELS,
     LIMIT_SERIES,
-    RRD_NAME,
     SATURATION_SERIES,
+    SHROUDS,
+    THRUSTER_RGBA,
+    WORLD_EVENTS,
 )
-from sim.outputs.recording.write import arrow_metres_per_newton, saturation_intervals
+from sim.outputs.recording.write import (
+    _Event,
+    arrow_metres_per_newton,
+    collect_events,
+    current_arrow_metres_per_mps,
+    dead_thrusters,
+    event_label_spacing,
+    event_labels,
+    saturation_intervals,
+)
+from sim.run.parts.water import rotations_ned
+from sim.run.result import CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.tomlfile import read_toml
 from sim.world.tank import make_tank
+from tests.conftest import SCENARIOS, VEHICLE_XML, short_tank_test
 
-from .conftest import SCENARIOS, VEHICLE_XML
+MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
+
+
+# A current that varies in time and with depth (not round numbers: every component counts).
+VARYING = {
+    "speed_mps": 0.3,
+    "direction_deg": 120.0,
+    "down_mps": 0.01,
+    "variation": {
+        "speed_std_mps": 0.05,
+        "speed_tau_s": 20.0,
+        "direction_std_deg": 15.0,
+        "direction_tau_s": 30.0,
+        "seed": 3,
+    },
+}
+
+
+def scenario(path, *, current=None, **sections):
+    data = copy.deepcopy(read_toml(path))
+    if current is not None:
+        data["current"] = copy.deepcopy(current)
+    for section, values in sections.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    return parse_scenario(data, path)
+
+
+def states(result) -> np.ndarray:
+    return np.column_stack([result.column(c) for c in STATE_COLUMNS])
+
+
+def test_the_recording_shows_the_current_as_an_arrow(tmp_path):
+    """/world/current follows the vehicle (above it); its arrow is static for a current the
+    same everywhere and always, one per sample for a varying one, one hull length per m/s."""
+    steady = run_scenario(
+        scenario(
+            MANOEUVRE, current={"speed_mps": 0.3, "direction_deg": 90.0}, run={"duration_s": 5.0}
+        )
+    )
+    record_run(steady, tmp_path / "steady.rrd")
+    rec = read_recording(tmp_path / "steady.rrd")
+    scale = current_arrow_metres_per_mps(steady.geometry)
+    [[vector]] = rec["/world/current"].static["Arrows3D:vectors"]
+    np.testing.assert_allclose(vector, [0.0, 0.3 * scale, 0.0], atol=1e-12)
+    assert "Arrows3D:vectors" not in rec["/world/current"].columns
+    pos = np.array(rec["/world/current"].rows("Transform3D:translation"))[:, 0]
+    np.testing.assert_allclose(pos[:, :2], states(steady)[:, :2], atol=1e-6)
+    assert np.all(pos[:, 2] < states(steady)[:, 2])  # above the vehicle (NED: up is -z)
+    assert "/series/speed/u_r" in rec.entities
+
+    varying = run_scenario(scenario(MANOEUVRE, current=VARYING, run={"duration_s": 5.0}))
+    record_run(varying, tmp_path / "varying.rrd")
+    entity = read_recording(tmp_path / "varying.rrd")["/world/current"]
+    assert "Arrows3D:vectors" not in entity.static
+    vectors = np.array([r[0] for r in entity.rows("Arrows3D:vectors") if r is not None])
+    assert vectors.shape == (varying.table.shape[0], 3)
+    R = rotations_ned(varying.column("phi"), varying.column("theta"), varying.column("psi"))
+    rel = np.column_stack([varying.column(k) for k in ("u", "v", "w")]) - np.column_stack(
+        [varying.column(k) for k in CURRENT_COLUMNS]
+    )
+    np.testing.assert_allclose(vectors, np.einsum("nij,nj->ni", R, rel) * scale, atol=1e-6)
+    assert np.ptp(vectors[:, 1]) > 1e-3  # it varies
+
 
 SERIES = {
     "/series/speed/u": "u",
@@ -49,16 +132,8 @@ SERIES = {
     "/series/attitude/phi": "phi",
     "/series/attitude/theta": "theta",
 }
-WORLD = {
-    "/world",
-    "/world/basin",
-    "/world/water_surface",
-    "/world/vehicle",
-    "/world/vehicle/hull",
-    "/world/vehicle/shrouds",
-    "/world/vehicle/thrusters",
-    "/world/trail",
-}
+
+
 # The tank test's limits (models/dusauv.toml): the test recomputes saturation from the CSV.
 N_MIN, N_MAX = -2.6, 5.2
 
@@ -73,43 +148,6 @@ def shown(column: str, values: np.ndarray) -> np.ndarray:
     if column in ("z", "z_cmd"):
         return -values
     return values
-
-
-@pytest.fixture(autouse=True)
-def _strict_rerun():
-    """Logging mistakes raise instead of warning."""
-    previous = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(previous)
-
-
-@pytest.fixture(scope="module")
-def tank_run(tmp_path_factory):
-    """The tank test run through the CLI, with its default recording."""
-    out = tmp_path_factory.mktemp("tank") / "run"
-    assert main(["run", str(SCENARIOS / "tank_test.toml"), "--out", str(out)]) == 0
-    return out, read_trajectory(out / "trajectory.csv"), read_recording(out / RRD_NAME)
-
-
-@pytest.fixture(scope="module")
-def tank_result():
-    return run_scenario(load_scenario(SCENARIOS / "tank_test.toml"))
-
-
-def test_entity_paths(tank_run):
-    _, _, rec = tank_run
-    data = {e for e in rec.entities if not e.startswith("/__properties")}
-    # All four propellers saturate in the tank test, so each has its saturation markers.
-    expected = (
-        WORLD
-        | set(SERIES)
-        | set(LIMIT_SERIES)
-        | set(SATURATION_SERIES)
-        | {"/events", "/world/events/saturation"}
-    )
-    assert data == expected
-    assert {"/__properties", "/__properties/scenario"} <= set(rec.entities)
 
 
 def test_row_count_of_each_series(tank_run):
@@ -165,11 +203,6 @@ def test_heading_roll_and_pitch_series_are_in_degrees(tank_run):
     )
     # Fig. 11's 8.4 deg roll bias, in degrees.
     assert np.mean(rec["/series/attitude/phi"].scalars()[-100:]) == pytest.approx(8.4, abs=0.5)
-
-
-def test_heading_wraps_to_0_360():
-    psi = np.radians([350.0, 359.9, 360.1, -0.1, -1e-17, 725.0])
-    np.testing.assert_allclose(heading_deg(psi), [350.0, 359.9, 0.1, 359.9, 0.0, 5.0], atol=1e-9)
 
 
 def test_hull_pose_at_30_s_is_the_trajectory_pose(tank_run):
@@ -311,117 +344,6 @@ def test_saturation_intervals_on_a_synthetic_signal():
     ]
 
 
-def test_ids_come_from_the_scenario(tank_run, tank_result):
-    _, _, rec = tank_run
-    app, rec_id = recording_ids(tank_result)
-    assert rec.application_id == app == "auvsim_tank_test"
-    assert rec.recording_id == rec_id
-    assert rec_id.startswith("tank_test-") and len(rec_id) == len("tank_test-") + 16
-    other = run_scenario(load_scenario(SCENARIOS / "open_loop_cruise.toml"))
-    assert recording_ids(other)[1] != rec_id
-
-
-def _blueprint(path) -> dict[str, dict[str, object]]:
-    """{blueprint entity: {component: pyarrow array of its last row}}."""
-    from rerun.chunk import RrdReader
-
-    reader = RrdReader(path)
-    [store] = reader.blueprints()
-    out: dict[str, dict[str, object]] = {}
-    for chunk in reader.stream(store=store):
-        batch = chunk.to_record_batch()
-        for f, col in zip(batch.schema, batch.columns, strict=True):
-            if (f.metadata or {}).get(b"rerun:kind") == b"data":
-                out.setdefault(chunk.entity_path, {})[f.name] = col[len(col) - 1]
-    return out
-
-
-def _union_variants(union) -> list[str]:
-    """The variant names of a dense-union array (TimeRangeBoundary: Infinite, ...). Read on
-    the array: pyarrow's scalars of a union inside a struct lose their type code."""
-    names = [union.type.field(i).name for i in range(union.type.num_fields)]
-    return [names[union.type.type_codes.index(int(c))] for c in union.type_codes.to_pylist()]
-
-
-def test_default_blueprint(tank_run):
-    import rerun.blueprint as rrb
-    from rerun.chunk import RrdReader
-
-    out, _, rec = tank_run
-    [store] = RrdReader(out / RRD_NAME).blueprints()
-    assert store.application_id == rec.application_id
-    bp = _blueprint(out / RRD_NAME)
-    assert bp["/time_panel"]["TimePanelBlueprint:timeline"].as_py() == ["sim_time"]
-
-    def entity(ref: str) -> dict:
-        return bp[f"/{ref}"]
-
-    def kind(name: str) -> int:
-        return int(getattr(rrb.components.ContainerKind, name).value)
-
-    root_id = bytes(bp["/viewport"]["ViewportBlueprint:root_container"].as_py()[0])
-    [root_ref] = [k[1:] for k in bp if k.startswith("/container/") and _uuid(k) == root_id]
-    root = entity(root_ref)
-    # The root: the 3-D view (above the event log) beside a grid of the time series.
-    assert root["ContainerBlueprint:container_kind"].as_py() == [kind("Horizontal")]
-    left_ref, right_ref = root["ContainerBlueprint:contents"].as_py()
-    left, right = entity(left_ref), entity(right_ref)
-    assert left["ContainerBlueprint:container_kind"].as_py() == [kind("Vertical")]
-    assert right["ContainerBlueprint:container_kind"].as_py() == [kind("Grid")]
-    views_ref, log_ref = left["ContainerBlueprint:contents"].as_py()
-    views = entity(views_ref)
-    assert views["ContainerBlueprint:container_kind"].as_py() == [kind("Horizontal")]
-    # The basin overview beside a view that follows the hull.
-    view3d_ref, follow_ref = views["ContainerBlueprint:contents"].as_py()
-    for ref in (view3d_ref, follow_ref):
-        assert entity(ref)["ViewBlueprint:class_identifier"].as_py() == ["3D"]
-        assert entity(ref)["ViewBlueprint:space_origin"].as_py() == ["/world"]
-    assert entity(follow_ref)["ViewBlueprint:display_name"].as_py() == [FOLLOW_VIEW_NAME]
-    follow_eye = bp[f"/{follow_ref}/EyeControls3D"]
-    assert follow_eye["EyeControls3D:tracking_entity"].as_py() == ["/world/vehicle"]
-    overview_eye = bp[f"/{view3d_ref}/EyeControls3D"]
-    assert "EyeControls3D:tracking_entity" not in overview_eye
-    # The follow view's eye starts a few hull lengths from the start, looking at it.
-    start = np.array([-0.0, 0.0, -0.3674])
-    np.testing.assert_allclose(follow_eye["EyeControls3D:look_target"].as_py()[0], start, atol=1e-5)
-    distance = np.linalg.norm(np.array(follow_eye["EyeControls3D:position"].as_py()[0]) - start)
-    assert 5.0 < distance < 10.0  # 2.5 m hull: (2, 1.5, 1) hull lengths away
-    assert entity(log_ref)["ViewBlueprint:space_origin"].as_py() == ["/events"]
-    plots = [entity(r) for r in right["ContainerBlueprint:contents"].as_py()]
-    assert [p["ViewBlueprint:class_identifier"].as_py() for p in plots] == [["TimeSeries"]] * 6
-    assert [p["ViewBlueprint:space_origin"].as_py()[0] for p in plots] == [
-        f"/series/{g}" for g in ("speed", "depth", "heading", "propellers", "lq", "attitude")
-    ]
-    # Legends sit small in a corner, and only where the colours need one.
-    plot_refs = right["ContainerBlueprint:contents"].as_py()
-    legends = [bp[f"/{r}/PlotLegend"] for r in plot_refs]
-    corner = int(rrb.components.Corner2D.RightBottom.value)
-    assert [lg["PlotLegend:corner"].as_py() for lg in legends] == [[corner]] * 6
-    assert [lg["PlotLegend:visible"].as_py()[0] for lg in legends] == [
-        True,
-        True,
-        True,
-        False,
-        False,
-        True,
-    ]
-    # The trail and the event markers keep their history: sim_time from -inf to the cursor.
-    for path in ("world/trail", "world/events/saturation"):
-        key = f"/{view3d_ref}/ViewContents/overrides/{path}/visualizers"
-        ranges = bp[key]["VisibleTimeRanges:ranges"].values
-        assert ranges.field("timeline").to_pylist() == ["sim_time"]
-        bounds = ranges.field("range")
-        assert _union_variants(bounds.field("start")) == ["Infinite"]
-        assert _union_variants(bounds.field("end")) == ["CursorRelative"]
-        assert bounds.field("end").to_pylist() == [0]  # at the cursor
-
-
-def _uuid(container_path: str) -> bytes:
-    import uuid
-
-    return uuid.UUID(container_path.rsplit("/", 1)[1]).bytes
-
-
 def test_recordings_of_the_same_scenario_read_back_identical(tmp_path):
     a = run_scenario(load_scenario(SCENARIOS / "open_loop_cruise.toml"))
     b = run_scenario(load_scenario(SCENARIOS / "open_loop_cruise.toml"))
@@ -501,100 +423,6 @@ def test_open_water_has_a_surface_and_no_basin(tmp_path):
     assert (surface[:, :2].max(axis=0) > path.max(axis=0)).all()
 
 
-# --- auvsim run: --rrd, --no-rrd, progress -------------------------------------------------------
-def test_run_rrd_option_writes_there_and_not_in_the_run_dir(tmp_path, capsys):
-    out, rrd = tmp_path / "run", tmp_path / "elsewhere" / "cruise.rrd"
-    code = main(
-        ["run", str(SCENARIOS / "open_loop_cruise.toml"), "--out", str(out), "--rrd", str(rrd)]
-    )
-    assert code == 0
-    assert f"recording: {rrd}" in capsys.readouterr().out
-    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.csv"]
-    assert len(read_recording(rrd)["/series/depth/z"].rows("Scalars:scalars")) == 301
-    assert not [p for p in rrd.parent.iterdir() if p.name != "cruise.rrd"]  # no temp file left
-
-
-def test_a_diverged_run_is_recorded_up_to_where_it_stopped(tmp_path, capsys):
-    # As in test_cli: without the low-speed guard, eq. (10)'s 1/u makes the start explode.
-    text = (
-        (SCENARIOS / "open_loop_cruise.toml")
-        .read_text()
-        .replace("[initial]\n", "[vehicle.overrides.thrust]\nu_low = 1e-9\n\n[initial]\n")
-        .replace("n_rps = [2.6, 2.6, 2.6, 2.6]", "n_rps = [5.2, 5.2, 5.2, 5.2]")
-    )
-    scenario = tmp_path / "diverging.toml"
-    scenario.write_text(text)
-    out = tmp_path / "run"
-    assert main(["run", str(scenario), "--out", str(out)]) == 3
-    traj = read_trajectory(out / "trajectory.csv")
-    rec = read_recording(out / RRD_NAME)
-    assert 1 <= traj["t"].size < 301
-    assert len(rec["/series/depth/z"].rows("Scalars:scalars")) == traj["t"].size
-    assert rec["/__properties/scenario"].static["status"] == [["diverged"]]
-
-
-def test_no_rrd_writes_no_recording(tmp_path):
-    out = tmp_path / "run"
-    assert (
-        main(["run", str(SCENARIOS / "open_loop_cruise.toml"), "--out", str(out), "--no-rrd"]) == 0
-    )
-    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.csv"]
-
-
-@pytest.mark.parametrize(
-    ("extra", "needle"),
-    [
-        (["--rrd", "{tmp}/run.txt"], "--rrd: must end in .rrd"),
-        (["--rrd", "{tmp}/a.rrd", "--no-rrd"], "not allowed with argument"),
-    ],
-    ids=["not-rrd", "both"],
-)
-def test_bad_rrd_option_exits_2_and_writes_nothing(tmp_path, capsys, extra, needle):
-    out = tmp_path / "run"
-    args = [a.replace("{tmp}", str(tmp_path)) for a in extra]
-    try:
-        code = main(["run", str(SCENARIOS / "open_loop_cruise.toml"), "--out", str(out), *args])
-    except SystemExit as exc:  # argparse's usage errors exit with 2 themselves
-        code = exc.code
-    assert code == 2
-    assert needle in capsys.readouterr().err
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_check_rrd_rejects_what_is_not_a_recording(tmp_path):
-    with pytest.raises(InputError, match="recording not found"):
-        check_rrd(tmp_path / "none.rrd")
-    (tmp_path / "x.txt").write_text("hello")
-    with pytest.raises(InputError, match=r"x.txt: not an \.rrd file"):
-        check_rrd(tmp_path / "x.txt")
-    (tmp_path / "bad.rrd").write_bytes(b"not a recording at all")
-    with pytest.raises(InputError, match=r"bad\.rrd: not a Rerun recording"):
-        check_rrd(tmp_path / "bad.rrd")
-    with pytest.raises(InputError, match="is a directory"):
-        check_rrd(tmp_path)
-
-
-def test_progress_bar_is_silent_off_a_terminal(monkeypatch):
-    from sim.cli.run import _progress_printer
-
-    monkeypatch.setattr(sys, "stderr", io.StringIO())
-    assert _progress_printer() is None
-
-    class Tty(io.StringIO):
-        def isatty(self) -> bool:
-            return True
-
-    tty = Tty()
-    monkeypatch.setattr(sys, "stderr", tty)
-    show = _progress_printer()
-    assert show is not None
-    show(22.5, 45.0)
-    show(45.0, 45.0)
-    lines = tty.getvalue().split("\r")[1:]
-    assert lines[0] == "[" + "#" * 15 + " " * 15 + "]   22.5 / 45.0 s"
-    assert lines[1] == "[" + "#" * 30 + "]   45.0 / 45.0 s\n"
-
-
 def test_thruster_arrows_use_the_recorded_emergence_factors(tmp_path):
     """With surface effects on, each arrow is X_Ti (eq. 10) times the kT_i the run recorded:
     an emerged propeller's arrow shrinks with its thrust."""
@@ -612,20 +440,6 @@ def test_thruster_arrows_use_the_recorded_emergence_factors(tmp_path):
         j = int(np.flatnonzero(np.isclose(thrusters.times, result.column("t")[k]))[0])
         vectors = np.array(thrusters.rows("Arrows3D:vectors")[j])
         np.testing.assert_allclose(vectors[:, 0], X * kT[k] * scale, rtol=1e-5, atol=1e-6)
-
-
-def test_legend_names_are_short(tank_run):
-    """Legends must not cover the plots: each series' legend name is a few characters (the
-    plot's title carries the units)."""
-    _, _, rec = tank_run
-    names = {}
-    for entity in (*SERIES, *LIMIT_SERIES, *SATURATION_SERIES):
-        static = rec[entity].static
-        key = "SeriesLines:names" if "SeriesLines:names" in static else "SeriesPoints:names"
-        [[name]] = static[key]
-        names[entity] = name
-    assert max(len(n) for n in names.values()) <= 8, names
-    assert names["/series/heading/psi"] == "ψ" and names["/series/depth/z"] == "−z"
 
 
 def test_the_filter_estimates_are_logged_beside_the_truth(tmp_path):
@@ -654,3 +468,165 @@ def test_the_filter_estimates_are_logged_beside_the_truth(tmp_path):
         np.testing.assert_allclose(logged, shown(result.column(column)), atol=1e-9)
     # An estimate is not the truth: the filter smooths the noisy readings.
     assert np.abs(result.column("z_hat") - result.column("z")).max() > 1e-5
+
+
+def test_the_navigation_is_drawn_beside_the_truth(tmp_path):
+    """With [navigation]: the estimate's trail (where it thought it was) beside the true one,
+    its 2-sigma ellipse at each fix (and once a second without), whose half-axes are twice
+    the square roots of the x, y covariance's eigenvalues, and the error beside its 2-sigma;
+    none of it without [navigation]."""
+    from sim.outputs.recording.layout import (
+        ESTIMATE_ELLIPSE,
+        ESTIMATE_TRAIL,
+        NAVIGATION_SERIES,
+        TRAIL,
+    )
+    from sim.outputs.recording.write import ellipse_rows, uncertainty_ellipses
+    from sim.run.scenario import with_overrides
+
+    sc = with_overrides(load_scenario(SCENARIOS / "tank_nav.toml"), {"run": {"duration_s": 6.0}})
+    result = run_scenario(sc)
+    rec = read_recording(record_run(result, tmp_path / "nav.rrd"))
+    trail = rec[ESTIMATE_TRAIL].rows("LineStrips3D:strips")
+    assert len(trail) == len(rec[TRAIL].rows("LineStrips3D:strips")) == len(result.table) - 1
+    np.testing.assert_allclose(
+        trail[-1][0][1][:2], [result.column("x_hat")[-1], result.column("y_hat")[-1]], rtol=1e-6
+    )
+    rows = ellipse_rows(result)
+    used = np.flatnonzero(result.column("fixes_used") > 0)
+    assert set(used) <= set(rows) and rows[0] == 0
+    ell = rec[ESTIMATE_ELLIPSE]
+    np.testing.assert_allclose(ell.times, result.column("t")[rows], atol=1e-9)
+    half, angle = uncertainty_ellipses(result, rows)
+    got = np.array([r[0] for r in ell.rows("Ellipsoids3D:half_sizes")])
+    np.testing.assert_allclose(got[:, :2], np.maximum(half, got[0, 2]), rtol=1e-6)
+    quats = np.array([r[0] for r in ell.rows("Ellipsoids3D:quaternions")])
+    expected = np.column_stack([0 * angle, 0 * angle, np.sin(angle / 2), np.cos(angle / 2)])
+    np.testing.assert_allclose(quats, expected, atol=1e-6)
+    k = rows[-1]
+    P = np.array(
+        [
+            [result.column("x_hat_sd")[k] ** 2, 0.0],
+            [0.0, result.column("y_hat_sd")[k] ** 2],
+        ]
+    )
+    P[0, 1] = P[1, 0] = result.column("xy_hat_corr")[k] * np.sqrt(P[0, 0] * P[1, 1])
+    np.testing.assert_allclose(
+        sorted(half[-1]), sorted(2 * np.sqrt(np.linalg.eigvalsh(P))), rtol=1e-9
+    )
+    error = rec[NAVIGATION_SERIES[0]].scalars()
+    np.testing.assert_allclose(
+        error,
+        np.hypot(
+            result.column("x") - result.column("x_hat"), result.column("y") - result.column("y_hat")
+        ),
+        rtol=1e-6,
+        atol=1e-9,
+    )
+    assert (rec[NAVIGATION_SERIES[1]].scalars() > 0).all()
+    plain = read_recording(
+        record_run(
+            run_scenario(load_scenario(SCENARIOS / "tank_waypoints.toml")), tmp_path / "wp.rrd"
+        )
+    )
+    assert not any(e.startswith(("/world/estimate", "/series/navigation")) for e in plain.entities)
+
+
+def _latest(entity, component: str, t_s: float):
+    """The entity's `component` as of `t_s` (the viewer's latest-at)."""
+    k = int(np.searchsorted(entity.times, t_s + 1e-9)) - 1
+    return entity.rows(component)[k]
+
+
+def test_a_dead_thrusters_shroud_turns_grey_at_the_onset(tmp_path):
+    """scenarios/tank_fault.toml loses thruster 2 at 15 s: its shroud is its thruster's colour
+    before, the dead grey from the onset on, like its arrow; the other shrouds keep theirs."""
+    result = run_scenario(load_scenario(SCENARIOS / "tank_fault.toml"))
+    rec = read_recording(record_run(result, tmp_path / "fault.rrd"))
+    [onset] = [f.t_s for f in result.faults.entries]
+    assert onset == 15.0
+    shrouds = rec[SHROUDS]
+    live = [_rgba_u32(c) for c in THRUSTER_RGBA]
+    dead = _rgba_u32(DEAD_RGBA)
+    for t_s in (0.0, onset - 0.1):
+        assert _latest(shrouds, "Cylinders3D:colors", t_s) == live, t_s
+    for t_s in (onset, onset + 0.1, 45.0):
+        assert _latest(shrouds, "Cylinders3D:colors", t_s) == [live[0], dead, *live[2:]], t_s
+    arrows = rec["/world/vehicle/thrusters"]
+    assert _latest(arrows, "Arrows3D:colors", onset)[1] == dead
+
+
+def test_a_thruster_degraded_to_no_thrust_is_dead():
+    """A degraded thruster whose thrust factor is 0 gives nothing from its onset: grey like a
+    lost one (a factor above 0 leaves it live)."""
+    faults = [
+        {"thruster": 1, "kind": "degraded", "thrust_factor": 0.0, "t_s": 1.0},
+        {"thruster": 3, "kind": "degraded", "thrust_factor": 0.5, "t_s": 1.0},
+    ]
+    result = run_scenario(short_tank_test(2.0, faults=faults))
+    t = result.column("t")
+    dead = dead_thrusters(result)
+    np.testing.assert_array_equal(dead[:, 0], t >= 1.0 - 1e-9)
+    assert not dead[:, 1:].any()
+
+
+def _counts(text: str) -> dict[str, int]:
+    """A label's text ("saturation ×4, waypoint_reached") as {kind: count}."""
+    out = {}
+    for part in text.split(", "):
+        kind, _, n = part.partition(" ×")
+        out[kind] = int(n or 1)
+    return out
+
+
+def test_event_labels_do_not_pile_up(tmp_path):
+    """The navigated waypoint run along the wall has over a hundred events (saturations a few
+    tenths of a second apart, waypoints): their labels stand at least the label spacing apart,
+    each counting the events near it up to the cursor and no later one, every event counted
+    once; the markers carry no labels."""
+    result = run_scenario(load_scenario(SCENARIOS / "tank_nav_wall.toml"))
+    rec = read_recording(record_run(result, tmp_path / "wall.rrd"))
+    events = collect_events(result)
+    assert len(events) > 100
+    spacing = event_label_spacing(result, result.geometry)
+    entities = [rec[e] for e in rec.entities if e.startswith(f"{EVENT_LABELS}/")]
+    anchors = np.array([e.rows("Points3D:positions")[0][0] for e in entities])
+    gaps = np.linalg.norm(anchors[:, None] - anchors[None, :], axis=-1)
+    assert gaps[np.triu_indices(len(anchors), 1)].min() >= spacing * (1 - 1e-6)
+    total: dict[str, int] = {}
+    for e in entities:
+        assert all(
+            row == [e.rows("Points3D:positions")[0][0]] for row in e.rows("Points3D:positions")
+        )
+        for t_s, [text] in zip(e.times, e.rows("Points3D:labels"), strict=True):
+            so_far = sum(1 for ev in events if ev.t_s <= t_s + 1e-9)
+            assert sum(_counts(text).values()) <= so_far
+        for kind, n in _counts(e.rows("Points3D:labels")[-1][0]).items():
+            total[kind] = total.get(kind, 0) + n
+    kinds = {ev.kind for ev in events}
+    assert total == {k: sum(ev.kind == k for ev in events) for k in kinds}
+    for kind in kinds:
+        assert "Points3D:labels" not in rec[f"{WORLD_EVENTS}/{kind}"].columns
+
+
+def test_events_near_each_other_share_a_label():
+    near = [
+        _Event(1.0, "fault", "", np.zeros(3)),
+        _Event(1.5, "fault_detected", "", np.array([0.5, 0.0, 0.0])),
+        _Event(1.5, "reconfigured", "", np.array([0.5, 0.0, 0.0])),
+        _Event(2.0, "saturation", "", np.array([9.0, 0.0, 0.0])),
+        _Event(3.0, "saturation", "", np.array([0.0, 0.9, 0.0])),
+    ]
+    labels = event_labels(near, spacing=1.0)
+    assert [(lb.times, lb.texts) for lb in labels] == [
+        (
+            [1.0, 1.5, 3.0],
+            [
+                "fault",
+                "fault, fault_detected, reconfigured",
+                "fault, fault_detected, reconfigured, saturation",
+            ],
+        ),
+        ([2.0], ["saturation"]),
+    ]
+    np.testing.assert_allclose(labels[1].anchor, [9.0, 0.0, 0.0])

@@ -1,27 +1,28 @@
-"""The instruments and the estimator in the runner: `[sensors]` and `[controller] estimator`,
-seeded and deterministic, their trajectory columns and summary, and bad input."""
+"""The instruments as a part of the loop (sim/run/parts/sensing.py): seeded and deterministic,
+the noise reaches the loop, the readings' columns, vehicles sharing an instrument model, and
+bad `[sensors]` input."""
 
 from __future__ import annotations
 
 import copy
-import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from controllers.protocol import COMMANDED
-from controllers.servo import HAT_COLUMNS, UT_COLUMNS
+from controllers.protocol import COMMANDED, MEASURED, Measurement
+from controllers.servo import UT_COLUMNS
 from sim.cli import main
-from sim.errors import InputError
-from sim.run.parts.sensing import MEAS_COLUMNS
+from sim.run.parts.sensing import MEAS_COLUMNS, SensingPart, groups
 from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
 from sim.tomlfile import read_toml
-
-from .conftest import SCENARIOS
+from tests.conftest import SCENARIOS, short_tank_test
 
 LQ_COLUMNS = (*COMMANDED, *UT_COLUMNS)
+
+
 TANK = SCENARIOS / "tank_test.toml"
 
 
@@ -51,45 +52,6 @@ def test_noisy_runs_are_deterministic_by_seed_and_the_noise_reaches_the_loop():
     assert (z_meas - a.column("z")).std() == pytest.approx(0.005, rel=0.2)
 
 
-def test_the_kalman_estimator_adds_estimates_and_their_deviation():
-    r = _tank(0, sensors={"grade": "paper"}, controller={"estimator": "kalman"})
-    assert r.columns == (*BASE_COLUMNS, *LQ_COLUMNS, *HAT_COLUMNS, *MEAS_COLUMNS)
-    t = r.column("t")
-    late = t >= 5
-    rms = {}
-    for c in ("z", "theta", "psi"):
-        est = r.column(f"{c}_hat")[late] - r.column(c)[late]
-        raw = r.column(f"{c}_meas")[late] - r.column(c)[late]
-        rms[c] = np.sqrt(np.mean(est**2)) / np.sqrt(np.mean(raw**2))
-    # During the dive (5-10 s) the estimate beats the raw depth and pitch readings; not yet
-    # the heading, which the initial turn at 8.4 deg roll leaves behind (docs/estimation.md).
-    assert rms["z"] < 0.9 and rms["theta"] < 0.8, rms
-    assert np.all(r.column("z_hat_sd") > 0) and np.all(r.column("u_hat_sd") > 0)
-    s = r.sensors
-    assert s.grade == "paper" and s.estimator == "kalman"
-    assert s.kalman.designed_for_grade == "paper"
-    assert "HG1700" in s.provenance["gyro.noise_density"]
-    # With ideal sensors and a filter designed for them: rejected, the filter needs noise.
-    with pytest.raises(InputError, match="needs noisy readings"):
-        _tank(0, controller={"estimator": "kalman"})
-
-
-def test_summary_and_csv_carry_the_sensors(tmp_path):
-    path = tmp_path / "noisy.toml"
-    path.write_text(
-        f'extends = "{(SCENARIOS / "tank_test_noisy.toml").as_posix()}"\nname = "short"\n'
-        "[run]\nduration_s = 2.0\n[checks]\nsurface_from_s = 0.0\n"
-        "[[commands]]\nt_s = 0.0\nspeed_mps = 1.0\ndepth_m = 0.5\nheading_deg = 60.0\n"
-        "[[paper_checks]]\nid = 'roll'\nstatement = 'x'\nkind = 'mean_in_window'\n"
-        "signal = 'roll'\nwindow_s = [0.0, 2.0]\ntarget = 8.4\nlimit = 5.0\n"
-    )
-    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-rrd"]) == 0
-    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert summary["sensors"]["values"]["dvl"]["rate_hz"] == 5.0
-    header = (tmp_path / "o" / "trajectory.csv").read_text().splitlines()[0].split(",")
-    assert header[-18:] == [*HAT_COLUMNS, *MEAS_COLUMNS]
-
-
 @pytest.mark.parametrize(
     ("table", "key"),
     [
@@ -110,20 +72,62 @@ def test_cli_exits_2_naming_the_key(tmp_path, capsys, table, key):
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize(
-    ("base", "change", "key"),
-    [
-        ("open_loop_cruise", {"sensors": {"grade": "paper"}}, "sensors"),
-        ("tank_test", {"controller": {"estimator_grade": "paper"}}, "controller.estimator_grade"),
-        ("tank_test", {"controller": {"kalman": {"Z": 0.01}}}, "controller.kalman"),
-        ("tank_test", {"controller": {"estimator": "extended"}}, "controller.estimator"),
-    ],
-)
-def test_sensor_and_estimator_keys_that_do_not_fit_are_bad_input(base, change, key):
-    path = SCENARIOS / f"{base}.toml"
-    data = copy.deepcopy(read_toml(path))
-    for table, values in change.items():
-        data.setdefault(table, {}).update(values)
-    with pytest.raises(InputError) as err:
-        parse_scenario(data, path)
-    assert err.value.key == key
+# --- the part itself --------------------------------------------------------------------------
+def test_groups_are_the_vehicles_sharing_a_key_in_first_seen_order():
+    assert [g.tolist() for g in groups(["b", "a", "b", "c", "a"])] == [[0, 2], [1, 4], [3]]
+    assert groups([]) == []
+
+
+def _truth(n: int) -> Measurement:
+    m = Measurement.empty(n)
+    rng = np.random.default_rng(0)
+    m.values[1:] = rng.normal(0.0, 0.3, (len(MEASURED) - 1, n))
+    m.values[MEASURED.index("z")] = 0.5
+    m.values[MEASURED.index("psi")] = 1.0
+    return m
+
+
+def test_ideal_instruments_read_the_truth_and_log_nothing():
+    sc = short_tank_test(3.0)
+    part = SensingPart([sc, sc], [None, None])
+    assert part.exact and part.columns == () and len(part.instruments) == 1
+    m = _truth(2)
+    before = m.values.copy()
+    part.sense(0, 0.0, m)
+    np.testing.assert_array_equal(m.values, before)
+    assert m.valid.all()
+    assert part.finish(0, SimpleNamespace(sensors=None)).sensors is None
+
+
+def test_noisy_instruments_read_each_vehicle_from_its_own_seed():
+    paper = [short_tank_test(3.0, sensors={"grade": "paper"}, run={"seed": s}) for s in (1, 2, 1)]
+    part = SensingPart(paper, [None] * 3)
+    assert not part.exact and part.columns == MEAS_COLUMNS
+    assert len(part.instruments) == 1  # one instrument model, three seeds
+    m = _truth(3)
+    m.values[:, 2] = m.values[:, 0]  # vehicles 0 and 2: the same truth, the same seed
+    truth = m.values.copy()
+    part.sense(0, 0.0, m)
+    np.testing.assert_array_equal(m.values[:, 0], m.values[:, 2])
+    assert not np.array_equal(m.values[:, 0], m.values[:, 1])
+    z = MEASURED.index("z")
+    assert np.abs(m.values[z] - truth[z]).max() < 0.05 and np.any(m.values[z] != truth[z])
+    np.testing.assert_array_equal(m.values[0], truth[0])  # the time is the time
+    np.testing.assert_array_equal(part.log(), m.rows(("u", "q", "r", "z", "theta", "psi")))
+    record = part.finish(1, SimpleNamespace(sensors=None)).sensors
+    assert record.grade == "paper" and record.estimator == "none" and record.kalman is None
+    with pytest.raises(ValueError, match="must agree on ideal instruments or not"):
+        SensingPart([paper[0], short_tank_test(3.0)], [None, None])
+
+
+def test_what_only_navigation_reads_is_left_out_of_a_run_that_reads_none_of_it():
+    """A paper-grade run's `sensors` record leaves out the calibration residuals, the acoustic
+    instruments and the navigation grade (its summary is what it was before they existed); a
+    run on the navigation grade reports them with their sources."""
+    paper = run_scenario(short_tank_test(2.0, sensors={"grade": "paper"})).sensors.as_json()
+    assert "scale_sigma" not in paper["values"]["dvl"]
+    assert "heading_bias_sigma" not in paper["values"]["compass"]
+    assert not any(k.startswith(("lbl.", "usbl.")) or "scale" in k for k in paper["provenance"])
+    nav = run_scenario(short_tank_test(2.0, sensors={"grade": "navigation"})).sensors.as_json()
+    assert nav["values"]["dvl"]["scale_sigma"] == 0.004
+    assert "WN300 datasheet" in nav["provenance"]["dvl.scale_sigma"]

@@ -1,7 +1,9 @@
-"""Currents (scenario `[current]`): the field, the force law in relative motion, every physics
-path against the others, and what a run makes of it. Each comparison prints what it measured:
+"""The current as a part of the loop (sim/run/parts/water.py): the field of a `[current]`
+section, its inputs to the plant, the drift and Galilean invariance it must give, a batch in
+currents equal to its single runs, and the relative-velocity columns. Each comparison prints
+what it measured:
 
-    python -m pytest tests/test_current.py -q -s | grep measured
+    python -m pytest tests/run/parts/test_water.py -q -s | grep measured
 """
 
 from __future__ import annotations
@@ -9,41 +11,24 @@ from __future__ import annotations
 import copy
 import math
 
-import mujoco
 import numpy as np
 import pytest
 
-from sim.cli import main
-from sim.dynamics.current import (
-    BaseProcess,
-    CurrentField,
-    CurrentHistory,
-    Profile,
-    Variation,
-    sample_inputs,
-    water,
-)
-from sim.dynamics.hydro import ForceLaw, Terms, Water, body_acceleration, generalized_force
-from sim.dynamics.kinematics import rotation_ned, wrap_angle
-from sim.dynamics.reference import simulate_reference
-from sim.errors import InputError
+from sim.dynamics.current import Profile
+from sim.dynamics.kinematics import rotation_ned
 from sim.outputs.files import read_trajectory, write_outputs
-from sim.outputs.recording import read_recording, record_run
-from sim.outputs.recording.write import current_arrow_metres_per_mps
-from sim.run.parts.water import current_field, rotations_ned
+from sim.run.parts.water import WaterPart, current_field, current_profile, rotations_ned
 from sim.run.result import COLUMN_UNITS, CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
-from sim.run.scenario import load_scenario, parse_scenario
-from sim.run.setup import prepare, setup
+from sim.run.scenario import parse_scenario
+from sim.run.setup import setup
 from sim.tomlfile import read_toml
-from sim.world import plugin
-from sim.world.python_physics import AUVPhysics
-
-from .conftest import SCENARIOS, VEHICLE_XML
-from .test_plugin import Native
+from tests.conftest import SCENARIOS
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
-MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
+MANOEUVRE_PATH = SCENARIOS / "open_loop_manoeuvre.toml"
+
+
 # A current that varies in time and with depth (not round numbers: every component counts).
 VARYING = {
     "speed_mps": 0.3,
@@ -57,8 +42,8 @@ VARYING = {
         "seed": 3,
     },
 }
-# The table's nodes lie inside the depths the manoeuvre below crosses (0.9 to 2.1 m).
-TABLE = {"kind": "table", "depths_m": [0.0, 1.0, 2.0, 3.0], "factors": [1.2, 1.0, 0.6, 0.3]}
+
+
 LINEAR = {"kind": "linear", "shear_per_m": -0.3, "z_ref_m": 1.5}
 
 
@@ -83,121 +68,6 @@ def open_water_tank_test(current=None, **sections):
 
 def states(result) -> np.ndarray:
     return np.column_stack([result.column(c) for c in STATE_COLUMNS])
-
-
-def state_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    err = a - b
-    err[:, 3:6] = wrap_angle(err[:, 3:6])
-    return np.abs(err)
-
-
-# --- the field -----------------------------------------------------------------------------
-def test_profiles_and_their_slopes():
-    linear = Profile("linear", shear_per_m=-0.25, z_ref_m=1.0)
-    assert linear.factor(3.0) == (0.5, -0.25) and linear.factor(1.0) == (1.0, -0.25)
-    table = Profile("table", depths_m=(0.0, 1.0, 3.0), factors=(1.0, 0.8, 0.2))
-    assert table.factor(-5.0) == (1.0, 0.0) and table.factor(10.0) == (0.2, 0.0)
-    f, s = table.factor(2.0)
-    assert f == pytest.approx(0.5) and s == pytest.approx(-0.3)
-    assert table.factor(1.0) == pytest.approx((0.8, -0.3))  # a node takes the piece below it
-    # The slope is the derivative of the factor (central differences inside each piece).
-    for z in (0.3, 0.9, 1.7, 2.6):
-        numeric = (table.factor(z + 1e-6)[0] - table.factor(z - 1e-6)[0]) / 2e-6
-        assert numeric == pytest.approx(table.factor(z)[1], rel=1e-6)
-    assert Profile().factor(7.0) == (1.0, 0.0)
-
-
-def test_gauss_markov_variation_is_the_exact_discretisation():
-    """100 000 samples of the speed deviation: its standard deviation is the given one and its
-    lag-1 autocorrelation exp(-h/tau), as the exact discretisation of the OU process gives
-    at any sample period; the same seed gives the same knots, another seed others."""
-    h, tau, std = 0.1, 2.0, 0.05
-    var = Variation(std, tau, math.radians(4.0), 5.0, seed=11)
-    field = CurrentField((1.0, 0.0, 0.0), variation=var)
-    knots = BaseProcess(field, h).knots(100_000)
-    speed = np.hypot(knots[:, 0], knots[:, 1]) - 1.0
-    heading = np.arctan2(knots[:, 1], knots[:, 0])
-    rho = np.corrcoef(speed[:-1], speed[1:])[0, 1]
-    print(
-        f"measured Gauss-Markov: std {speed.std():.4f} (given {std}), lag-1 {rho:.4f} "
-        f"(exp(-h/tau) = {math.exp(-h / tau):.4f}), direction std "
-        f"{math.degrees(heading.std()):.2f} deg (given 4)"
-    )
-    assert speed.std() == pytest.approx(std, rel=0.05)
-    assert rho == pytest.approx(math.exp(-h / tau), abs=0.01)
-    assert math.degrees(heading.std()) == pytest.approx(4.0, rel=0.05)
-    assert speed[0] == 0.0 and heading[0] == 0.0  # it starts at the given value
-    again = BaseProcess(field, h).knots(50)
-    np.testing.assert_array_equal(again, knots[:50])
-    other = CurrentField((1.0, 0.0, 0.0), variation=Variation(std, tau, 0.07, 5.0, seed=12))
-    assert not np.array_equal(BaseProcess(other, h).knots(50), again)
-
-
-# --- the force law in relative motion ----------------------------------------------------------
-def test_force_law_uses_the_relative_velocity_and_the_waters_acceleration(vehicle):
-    """generalized_force with a current = the still-water law at nu_r, plus F_CC(nu) -
-    F_CC(nu_r), plus M_A [v_c_dot; 0]; and F_CC(nu) - F_CC(nu_r) = M_RB [-omega x v_c; 0], the
-    identity that makes a constant current Galilean."""
-    law = ForceLaw.from_params(vehicle.params, terms=Terms(added_mass_coriolis=True))
-    cc_only = law.with_terms(
-        damping=False, restoring=False, thrust=False, added_mass_coriolis=False
-    )
-    rng = np.random.default_rng(5)
-    worst = 0.0
-    for _ in range(20):
-        nu = np.concatenate([rng.normal([1.0, 0, 0], 0.3), rng.normal(0, 0.2, 3)])
-        R = rotation_ned(*rng.normal(0, [0.3, 0.3, 2.0]))
-        n = rng.uniform(-2.6, 5.2, 4)
-        vc, ac = rng.normal(0, 0.3, 3), rng.normal(0, 0.05, 3)
-        wet = Water(tuple(vc), tuple(ac))
-        nu_r = nu - np.concatenate([vc, np.zeros(3)])
-        got = generalized_force(law, nu, R, n, water=wet)
-        cc = generalized_force(cc_only, nu, R, n) - generalized_force(cc_only, nu_r, R, n)
-        want = generalized_force(law, nu_r, R, n) + cc + law.M_A[:, :3] @ ac
-        worst = max(worst, float(np.abs(got - want).max() / np.abs(want).max()))
-        identity = law.M_RB[:, :3] @ -np.cross(nu[3:], vc)
-        np.testing.assert_allclose(cc, identity, rtol=1e-12, atol=1e-10)
-    print(f"measured force law in a current against its parts: max rel {worst:.3g}")
-    assert worst < 1e-13
-
-
-def test_plugin_and_python_accelerations_equal_in_a_current(vehicle):
-    """At random states, times, depths and current inputs (base velocity, rate, profile), the
-    plugin's acceleration equals the Python path's, and both equal the pure law's."""
-    rng = np.random.default_rng(3)
-    worst = 0.0
-    profiles = [
-        Profile("linear", shear_per_m=-0.3, z_ref_m=1.0),
-        Profile("table", depths_m=(0.0, 1.0, 2.5), factors=(1.3, 0.9, 0.2)),
-        Profile(),
-    ]
-    for profile in profiles:
-        py = AUVPhysics.from_files(VEHICLE_XML, vehicle, current=profile)
-        nat = Native(plugin.build_model(VEHICLE_XML, vehicle.params, current=profile), vehicle)
-        for _ in range(12):
-            eta = np.concatenate([rng.normal(0, 2, 2), rng.uniform(-0.5, 3.0, 1)])
-            eta = np.concatenate([eta, rng.normal(0, [0.3, 0.25, 1.5])])
-            nu = np.concatenate([rng.normal([0.8, 0, 0], 0.3), rng.normal(0, 0.1, 3)])
-            n = rng.uniform(-2.6, 5.2, 4)
-            inputs = sample_inputs(rng.normal(0, 0.4, 3), rng.normal(0, 0.4, 3), 4.0, 0.1)
-            t = 4.0 + rng.uniform(0, 0.1)
-            py.set_current(inputs)
-            nat.data.userdata[nat.userdata["current"]] = inputs
-            for ph in (py, nat):
-                ph.data.time = t
-                ph.set_state(eta, nu, n=n)
-            a, b = py.body_acceleration(), nat.body_acceleration()
-            R = rotation_ned(*eta[3:])
-            z_dot = float((R @ nu[:3])[2])
-            wet = water(profile, inputs, t, float(eta[2]), z_dot, R, nu[3:])
-            pure = body_acceleration(py.law, nu, R, py.propeller_speed(), water=wet)
-            still = body_acceleration(py.law, nu, R, py.propeller_speed())
-            assert np.abs(pure - still).max() > 1e-3  # the current matters here
-            scale = np.abs(a).max()
-            worst = max(worst, float(np.abs(b - a).max() / scale))
-            worst = max(worst, float(np.abs(pure - a).max() / scale))
-    print(f"measured plugin vs Python vs pure law in a current, 36 states: max rel {worst:.3g}")
-    assert worst < 1e-9
 
 
 # --- the tests of the issue ---------------------------------------------------------------------
@@ -260,49 +130,6 @@ def test_galilean_invariance_in_a_constant_current():
     assert np.abs(a.column("u") - b.column("u")).max() > 0.1
 
 
-def test_plugin_equals_python_through_the_runner_in_a_varying_current():
-    """The closed-loop tank test in open water in a current that varies in time (Gauss-Markov
-    speed and direction) and with depth (a table crossed at its nodes): the plugin and the
-    Python path agree to 1e-10 in every column of every sample over 60 s."""
-    current = {**VARYING, "profile": TABLE}
-    fast = run_scenario(open_water_tank_test(current=current, run={"physics": "plugin"}))
-    slow = run_scenario(open_water_tank_test(current=current, run={"physics": "python"}))
-    assert fast.columns == slow.columns and fast.columns[-3:] == CURRENT_COLUMNS
-    err = np.abs(fast.table - slow.table).max()
-    print(f"measured plugin vs Python in a varying current, 60 s closed loop: max {err:.3g}")
-    assert err < 1e-10
-    depth = fast.column("z")
-    assert depth.min() < 0.0 < depth.max()  # it dives through the table's node at 0 m
-    assert np.ptp(fast.column("u") - fast.column("u_r")) > 0.05  # the current varied
-
-
-@pytest.mark.parametrize(("profile", "bound"), [("linear", 1e-6), ("table", 5e-5)])
-def test_plugin_agrees_with_the_reference_in_a_varying_current(vehicle, profile, bound):
-    """The open-loop manoeuvre from 1.5 m deep in a current varying in time and with depth,
-    against the scipy reference of the same field (the same knots, the same profile), 12
-    states over 60 s. With the linear shear: 1e-6. A table's slope jumps at its nodes, so the
-    added-mass force of the water's acceleration jumps where the vehicle crosses one, and
-    RK4 is first order over that step: measured 2.0e-5 m (the reference itself changes by
-    2e-8 with tighter tolerances); a linear shear has no such jump."""
-    current = {**VARYING, "profile": {"linear": LINEAR, "table": TABLE}[profile]}
-    sc = scenario(MANOEUVRE, current=current, initial={"z_m": 1.5})
-    result = run_scenario(sc)
-    prep = prepare(sc)
-    history = CurrentHistory.of(current_field(sc), sc.run.control_dt_s, sc.run.samples)
-    schedule = [(s.t_s, s.n_rps) for s in sc.open_loop.steps]
-    ref = simulate_reference(
-        prep.physics.law, prep.eta0, prep.nu0, schedule, result.column("t"), current=history
-    )
-    err = state_error(states(result), np.hstack([ref.eta, ref.nu]))
-    print(f"measured plugin vs reference in a varying current [{profile}]: max {err.max():.3g}")
-    assert err.max() < bound, err.max(axis=0)
-    depth = result.column("z")
-    assert depth.min() < 1.0 and depth.max() > 2.0  # the table's nodes are crossed
-    # The current mattered: the same run in still water ends metres away.
-    still = run_scenario(scenario(MANOEUVRE, initial={"z_m": 1.5}))
-    assert np.hypot(*(states(still)[-1, :2] - states(result)[-1, :2])) > 5.0
-
-
 def test_a_batch_in_currents_equals_its_single_runs_bit_for_bit():
     """Three vehicles (two varying currents with their own seeds, one in still water) as one
     batch equal their runs alone: each vehicle's variation depends on its own seed only."""
@@ -344,173 +171,65 @@ def test_relative_velocity_columns(tmp_path):
     assert not set(CURRENT_COLUMNS) & set(still.columns)
 
 
-@pytest.mark.parametrize("reference", ["water", "ground"])
-def test_the_speed_loop_holds_the_speed_it_is_given(reference):
-    """A 0.2 m/s head current, 1 m/s commanded: with "water" the vehicle holds 1 m/s through
-    the water (0.8 over the ground); with "ground" 1 m/s over the ground (1.2 through the
-    water), though eq. (10)'s inversion then uses the wrong speed."""
-    sc = open_water_tank_test(
-        current={"speed_mps": 0.2, "direction_deg": 240.0},  # against the 60 deg heading
-        controller={"speed_reference": reference},
-        commands=[{"t_s": 0.0, "speed_mps": 1.0, "depth_m": 1.0, "heading_deg": 60.0}],
-        initial={"preset": "table1", "u_mps": 0.8, "z_m": 1.0},
-    )
-    result = run_scenario(sc)
-    last = result.column("t") >= 50.0
-    through, over = result.column("u_r")[last].mean(), result.column("u")[last].mean()
-    print(f"measured speed loop [{reference}]: {through:.4f} m/s through, {over:.4f} over ground")
-    held, other = (through, over) if reference == "water" else (over, through)
-    assert held == pytest.approx(1.0, abs=0.005)
-    assert other == pytest.approx(1.0 + (-0.2 if reference == "water" else 0.2), abs=0.01)
-
-
-def test_the_recording_shows_the_current_as_an_arrow(tmp_path):
-    """/world/current follows the vehicle (above it); its arrow is static for a current the
-    same everywhere and always, one per sample for a varying one, one hull length per m/s."""
-    steady = run_scenario(
+# --- the field of a [current] section, and its inputs -----------------------------------------
+def test_the_field_of_a_section_in_either_form():
+    polar = current_field(
         scenario(
-            MANOEUVRE, current={"speed_mps": 0.3, "direction_deg": 90.0}, run={"duration_s": 5.0}
+            MANOEUVRE_PATH, current={"speed_mps": 0.3, "direction_deg": 90.0, "down_mps": 0.01}
         )
     )
-    record_run(steady, tmp_path / "steady.rrd")
-    rec = read_recording(tmp_path / "steady.rrd")
-    scale = current_arrow_metres_per_mps(steady.geometry)
-    [[vector]] = rec["/world/current"].static["Arrows3D:vectors"]
-    np.testing.assert_allclose(vector, [0.0, 0.3 * scale, 0.0], atol=1e-12)
-    assert "Arrows3D:vectors" not in rec["/world/current"].columns
-    pos = np.array(rec["/world/current"].rows("Transform3D:translation"))[:, 0]
-    np.testing.assert_allclose(pos[:, :2], states(steady)[:, :2], atol=1e-6)
-    assert np.all(pos[:, 2] < states(steady)[:, 2])  # above the vehicle (NED: up is -z)
-    assert "/series/speed/u_r" in rec.entities
-
-    varying = run_scenario(scenario(MANOEUVRE, current=VARYING, run={"duration_s": 5.0}))
-    record_run(varying, tmp_path / "varying.rrd")
-    entity = read_recording(tmp_path / "varying.rrd")["/world/current"]
-    assert "Arrows3D:vectors" not in entity.static
-    vectors = np.array([r[0] for r in entity.rows("Arrows3D:vectors") if r is not None])
-    assert vectors.shape == (varying.table.shape[0], 3)
-    R = rotations_ned(varying.column("phi"), varying.column("theta"), varying.column("psi"))
-    rel = np.column_stack([varying.column(k) for k in ("u", "v", "w")]) - np.column_stack(
-        [varying.column(k) for k in CURRENT_COLUMNS]
+    np.testing.assert_allclose(polar.velocity_ned, (0.0, 0.3, 0.01), atol=1e-15)
+    assert polar.profile == Profile() and polar.variation is None
+    parts = current_field(
+        scenario(MANOEUVRE_PATH, current={"north_mps": 0.1, "east_mps": -0.2, "profile": LINEAR})
     )
-    np.testing.assert_allclose(vectors, np.einsum("nij,nj->ni", R, rel) * scale, atol=1e-6)
-    assert np.ptp(vectors[:, 1]) > 1e-3  # it varies
+    assert parts.velocity_ned == (0.1, -0.2, 0.0)
+    assert parts.profile == Profile("linear", shear_per_m=-0.3, z_ref_m=1.5)
+    varying = current_field(scenario(MANOEUVRE_PATH, current=VARYING))
+    v = varying.variation
+    assert (v.speed_std_mps, v.speed_tau_s, v.direction_tau_s, v.seed) == (0.05, 20.0, 30.0, 3)
+    assert v.direction_std_rad == pytest.approx(math.radians(15.0))
+    assert current_field(scenario(MANOEUVRE_PATH)) is None
+    assert current_profile(scenario(MANOEUVRE_PATH)) is None
 
 
-def test_the_cross_current_the_tutorial_describes():
-    """docs/tutorial.md, "Currents": scenarios/cross_current.toml holds 90 deg and 1 m/s
-    through the water; over the ground it makes 1.044 m/s on a course of 73.3 deg and ends
-    18.0 m north of the line it points along."""
-    result = run_scenario(load_scenario(SCENARIOS / "cross_current.toml"))
-    assert result.status == "ok"
-    np.testing.assert_allclose(np.degrees(result.column("psi")), 90.0, atol=1e-3)
-    np.testing.assert_allclose(result.column("u_r"), 1.0, atol=1e-3)
-    x, y, t = result.column("x"), result.column("y"), result.column("t")
-    course = math.degrees(math.atan2(y[-1] - y[0], x[-1] - x[0]))
-    speed = math.hypot(x[-1] - x[0], y[-1] - y[0]) / (t[-1] - t[0])
-    print(f"measured cross current: course {course:.2f} deg, {speed:.4f} m/s, {x[-1]:.2f} m N")
-    assert round(course, 1) == 73.3 and round(speed, 3) == 1.044 and round(x[-1], 1) == 18.0
+class _Plant:
+    def __init__(self) -> None:
+        self.given = []
+
+    def set_inputs(self, **kw) -> None:
+        self.given.append(kw)
 
 
-# --- bad input ----------------------------------------------------------------------------------
-@pytest.mark.parametrize(
-    ("current", "key"),
-    [
-        ({"speed_mps": -0.1, "direction_deg": 0.0}, "current.speed_mps"),
-        ({"speed_mps": 0.1}, "current.direction_deg"),
-        ({"speed_mps": 0.1, "direction_deg": 0.0, "north_mps": 0.1}, "current.north_mps"),
-        ({}, "current"),
-        ({"north_mps": 0.1, "profile": {"kind": "log"}}, "current.profile.kind"),
-        (
-            {"north_mps": 0.1, "profile": {"kind": "linear", "z_ref_m": 0.0}},
-            "current.profile.shear_per_m",
-        ),
-        (
-            {"north_mps": 0.1, "profile": {"kind": "uniform", "factors": [1.0]}},
-            "current.profile.factors",
-        ),
-        (
-            {
-                "north_mps": 0.1,
-                "profile": {"kind": "table", "depths_m": [0.0, 2.0, 1.0], "factors": [1, 1, 1.0]},
-            },
-            "current.profile.depths_m[2]",
-        ),
-        (
-            {
-                "north_mps": 0.1,
-                "profile": {"kind": "table", "depths_m": [0.0, 2.0], "factors": [1.0]},
-            },
-            "current.profile.factors",
-        ),
-        (
-            {"north_mps": 0.1, "variation": {"speed_std_mps": 0.1, "speed_tau_s": 0.0}},
-            "current.variation.speed_tau_s",
-        ),
-        (
-            {"north_mps": 0.1, "variation": {"direction_std_deg": 5.0}},
-            "current.variation.direction_tau_s",
-        ),
-        ({"north_mps": 0.1, "variation": {"seed": -1}}, "current.variation.seed"),
-        ({"north_mps": "fast"}, "current.north_mps"),
-        ({"north_mps": 0.1, "swirl": 1.0}, "current.swirl"),
-    ],
-    ids=[
-        "negative-speed",
-        "speed-without-direction",
-        "both-forms",
-        "empty",
-        "unknown-profile",
-        "linear-without-shear",
-        "key-of-another-kind",
-        "depths-not-increasing",
-        "factors-short",
-        "zero-time-constant",
-        "std-without-time-constant",
-        "negative-seed",
-        "string",
-        "unknown-key",
-    ],
-)
-def test_bad_current_input_names_the_key(current, key):
-    with pytest.raises(InputError) as info:
-        scenario(MANOEUVRE, current=current)
-    assert info.value.key == key, str(info.value)
-
-
-def test_bad_current_input_exits_2(tmp_path, capsys):
-    text = (
-        MANOEUVRE.read_text(encoding="utf-8")
-        + "\n[current]\nspeed_mps = -1.0\ndirection_deg = 0.0\n"
+def test_the_part_gives_the_plant_each_samples_inputs():
+    """A steady 0.3 m/s current north and still water side by side: the input block of sample
+    k is b = (0.3, 0, 0), no rate, t_k = k h for the first; for the second six zeros
+    (still water, as the plugin reads them) and t_k."""
+    with_current = scenario(MANOEUVRE_PATH, current={"north_mps": 0.3})
+    still = scenario(MANOEUVRE_PATH)
+    assert WaterPart.build([still, still], 0.1, _Plant()) is None
+    plant = _Plant()
+    part = WaterPart.build([with_current, still], 0.1, plant)
+    assert part.has(0) and not part.has(1)
+    for k in (0, 1, 7):
+        part.begin(k, 0.1 * k)
+        block = plant.given[-1]["current"]
+        assert block.shape == (2, 7)
+        np.testing.assert_allclose(block[0], [0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1 * k], atol=1e-15)
+        np.testing.assert_array_equal(block[1], [0.0] * 6 + [0.1 * k])
+    # The current in the body frame: R^T c for a vehicle heading east.
+    R = np.array([rotation_ned(0.0, 0.0, math.pi / 2)] * 2)
+    np.testing.assert_allclose(
+        part.velocity_in_body(7, np.array([1.0, 1.0]), R),
+        [[0.0, -0.3, 0.0], [0.0, 0.0, 0.0]],
+        atol=1e-15,
     )
-    path = tmp_path / "bad.toml"
-    path.write_text(text, encoding="utf-8")
-    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "current.speed_mps" in err and len(err.splitlines()) == 1
-    with pytest.raises(InputError, match=r"controller\.speed_reference"):
-        scenario(TANK_TEST, controller={"speed_reference": "air"})
 
 
-def test_the_plugin_rejects_a_bad_profile_at_load(vehicle):
-    def spec_with(profile: Profile) -> mujoco.MjSpec:
-        spec = mujoco.MjSpec.from_file(str(VEHICLE_XML))
-        plugin.add_hydrodynamics(spec, vehicle.params, current=profile)
-        return spec
-
-    table = Profile("table", depths_m=(0.0, 1.0, 2.0), factors=(1.0, 0.5, 0.2))
-    model = spec_with(table).compile()
-    assert list(model.numeric("auvsim.current.factors").data) == [1.0, 0.5, 0.2]
-    assert model.numeric("auvsim.current.profile").data[0] == 2.0
-    bad = spec_with(table)
-    bad.numeric("auvsim.current.depths_m").data = [0.0, 2.0, 1.0]
-    with pytest.raises(ValueError, match=r"'auvsim.current.depths_m' must increase"):
-        bad.compile()
-    short = spec_with(table)
-    short.numeric("auvsim.current.factors").data = [1.0, 0.5]
-    with pytest.raises(ValueError, match=r"'auvsim.current.factors' has size 2, expected 3"):
-        short.compile()
-    kind = spec_with(table)
-    kind.numeric("auvsim.current.profile").data = [3.0]
-    with pytest.raises(ValueError, match=r"'auvsim.current.profile' must be 0 \(uniform\)"):
-        kind.compile()
+def test_rotations_of_arrays_are_j1_row_by_row():
+    rng = np.random.default_rng(0)
+    phi, theta, psi = rng.uniform(-1.0, 1.0, (3, 30))
+    R = rotations_ned(phi, theta, psi)
+    assert R.shape == (30, 3, 3)
+    for k in range(30):
+        np.testing.assert_allclose(R[k], rotation_ned(phi[k], theta[k], psi[k]), atol=1e-15)

@@ -1,0 +1,381 @@
+"""N vehicles' episodes on one loop: what the environment and the vector environment share.
+
+`Episodes` drives a `sim.run.loop.Loop` of N scenarios that keeps no rows (`log=False`), the
+runner's loop with the same plant, parts and instruments: every step holds the N propeller
+commands over one control sample (`Loop.act`), brings the clearance tracker up to date
+where it matters (`ClearancePart.flush_if_near`), reads the next sample (`Loop.observe`,
+exactly once a sample: the instruments draw their noise there) and the true state
+(`Loop.state`, `Loop.run_time`), and says what the step was worth and whether the episode is
+over. `restart(which, seeds)` starts vehicles again from their scenario's beginning
+(`Loop.restart`: bit for bit a fresh run of the scenario with that `[run] seed`; the water
+goes on).
+
+The observation of a vehicle is one row of `obs`, named by `OBSERVATION_NAMES`: what its
+instruments report (controllers/protocol.py's `MEASURED`) and its commands (`COMMANDED`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers.protocol import COMMANDED, MEASURED
+from sim.dynamics.faults import fault_events
+from sim.envs.reward import reward_weights, tank_reward
+from sim.errors import InputError, one_line
+from sim.events import Contact, Event, sorted_events
+from sim.run.loop import Loop
+from sim.run.result import STATE_COLUMNS
+from sim.run.scenario import Scenario, load_scenario, with_overrides
+from sim.world import frames
+from sim.world.clearance import rounded
+
+OBSERVATION_NAMES = (*MEASURED, *COMMANDED)
+# The unit of each observation (SI units and radians, as trajectory.csv).
+OBSERVATION_UNITS: dict[str, str] = {
+    "t": "s",
+    **dict.fromkeys(("x", "y", "z"), "m"),
+    **dict.fromkeys(("phi", "theta", "psi"), "rad"),
+    **dict.fromkeys(("u", "v", "w", "u_r", "v_r", "w_r"), "m/s"),
+    **dict.fromkeys(("p", "q", "r"), "rad/s"),
+    **dict.fromkeys(("ax", "ay", "az"), "m/s^2"),
+    "u_cmd": "m/s",
+    "z_cmd": "m",
+    "psi_cmd": "rad",
+}
+# info["state"]: the true state, trajectory.csv's state columns.
+STATE_NAMES = ("t", *STATE_COLUMNS)
+# Why an episode was terminated, in the order they are looked at.
+CAUSES = ("diverged", "contact", "margin")
+
+_MEAS = len(MEASURED)
+# The tracking errors' columns: of the state (u, z, psi) and of the commands.
+_ERROR_STATE = np.array([STATE_NAMES.index(n) for n in ("u", "z", "psi")])
+_ERROR_COMMAND = slice(len(MEASURED), len(OBSERVATION_NAMES))
+
+
+def scenario_of(value: Any, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """A scenario from a `Scenario` or a scenario file's path, with `overrides` merged into
+    its tables (`sim.run.scenario.with_overrides`). A path that is not a file, or anything
+    else, is an `InputError` naming the keyword `scenario`."""
+    if isinstance(value, Scenario):
+        sc = value
+    elif isinstance(value, str | os.PathLike):
+        path = Path(value)
+        if not path.is_file():
+            raise InputError(path, "scenario", "scenario file not found")
+        sc = load_scenario(path.resolve())
+    elif value is None:
+        raise InputError(None, "scenario", "missing: a scenario file's path or a Scenario")
+    else:
+        raise InputError(
+            None,
+            "scenario",
+            f"must be a scenario file's path or a Scenario, got {type(value).__name__}",
+        )
+    if overrides is not None:
+        if not isinstance(overrides, Mapping):
+            raise InputError(
+                None, "overrides", f"must be a mapping of tables, got {type(overrides).__name__}"
+            )
+        sc = with_overrides(sc, overrides)
+    if sc.controller is None:
+        raise InputError(
+            sc.path,
+            "open_loop",
+            "the environment observes and rewards the [[commands]] of a [controller] "
+            "scenario; this one is an [open_loop] schedule",
+        )
+    return sc
+
+
+def check_keywords(unknown: Mapping[str, Any], known: Sequence[str]) -> None:
+    """A keyword the environment does not take is an `InputError` naming it."""
+    for key in unknown:
+        raise InputError(None, key, f"unknown keyword (known: {', '.join(known)})")
+
+
+def check_seed(seed: Any, key: str = "seed") -> int:
+    """A run seed: an int in [0, 2**63)."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise InputError(None, key, f"must be an int, got {type(seed).__name__}")
+    if not 0 <= int(seed) < 2**63:
+        raise InputError(None, key, f"must be in [0, 2**63), got {seed}")
+    return int(seed)
+
+
+@dataclass
+class Outcome:
+    """What one step came to, per vehicle (N,): its reward, whether the episode ended (a
+    contact, a broken margin, divergence: `cause`, '' otherwise) or reached the scenario's
+    duration, and the events of the step (None when no vehicle had any)."""
+
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    cause: list[str] | None
+    events: list[list[Event]] | None
+
+
+class Episodes:
+    """The episodes of N vehicles on one `Loop` of `scenarios` (which share what a batch
+    shares: the time grid, the basin, the physics path, the kind of controller). `reward`:
+    weights replacing the scenarios' `[reward]`; `normalized`: actions in [-1, 1] for each
+    propeller's [n_min, n_max]; `keep_rows`: keep vehicle 0's rows (the episode's table)."""
+
+    def __init__(
+        self,
+        scenarios: Sequence[Scenario],
+        *,
+        reward: Mapping[str, Any] | None = None,
+        normalized: bool = False,
+        keep_rows: bool = False,
+    ) -> None:
+        if not isinstance(normalized, bool):
+            raise InputError(
+                None, "normalized_actions", f"must be true or false, got {normalized!r}"
+            )
+        self.weights = reward_weights(scenarios, reward)
+        try:
+            self.loop = loop = Loop(list(scenarios), log=False)
+        except InputError:
+            raise
+        except ValueError as exc:  # what a batch's vehicles must share
+            raise InputError(None, "scenario", one_line(exc)) from None
+        self.n = N = loop.n
+        self.normalized = normalized
+        self.samples = loop.grid.samples
+        self.control_dt_s = loop.grid.control_dt_s
+        thrust = [s.vehicle.params.thrust for s in loop.setups]
+        self.n_min = np.array([t.n_min for t in thrust], dtype=float)
+        self.n_max = np.array([t.n_max for t in thrust], dtype=float)
+        self.n_scale = np.maximum(np.abs(self.n_min), np.abs(self.n_max))
+        self._lo = np.repeat(self.n_min[:, None], 4, axis=1)
+        self._hi = np.repeat(self.n_max[:, None], 4, axis=1)
+        self._mid = 0.5 * (self._lo + self._hi)
+        self._half = 0.5 * (self._hi - self._lo)
+        self.obs = np.zeros((N, len(OBSERVATION_NAMES)))
+        self.state = np.zeros((N, len(STATE_NAMES)))
+        self.n_held = np.zeros((N, 4))
+        self.steps = np.zeros(N, dtype=np.int64)
+        self.seeds = np.array([sc.run.seed for sc in loop.scenarios], dtype=np.int64)
+        # Where the reward's speed is through the water: a vehicle in a current whose
+        # controller holds the speed through the water (the paper's u).
+        water = loop.water
+        self._through_water = (
+            None
+            if water is None
+            else np.array(
+                [
+                    water.has(i)
+                    and sc.controller is not None
+                    and sc.controller.speed_reference == "water"
+                    for i, sc in enumerate(loop.scenarios)
+                ]
+            )
+        )
+        # The events: how many of each source's a vehicle's episode has handed out.
+        self._seen_contacts = np.zeros(N, dtype=np.int64)
+        self._seen_waypoints = np.zeros(N, dtype=np.int64)
+        self._seen_control = np.zeros(N, dtype=np.int64)
+        commands = loop.commands
+        self._guided = (
+            []
+            if commands is None
+            else [i for i, g in enumerate(commands.guidance) if g is not None]
+        )
+        self._faults: list[list[tuple[int, Event]]] | None = None
+        if loop.faults is not None:
+            dt = self.control_dt_s
+            self._faults = [
+                [(round(e.t_s / dt), e) for e in fault_events(loop.faults.schedule, i)]
+                for i in range(N)
+            ]
+        self._control_events = loop.control.designs is not None
+        # The clearance tracker's flags, as of the steps it had been fed (`count`) then.
+        self._tracked = -1
+        self._flags = (np.zeros(N, dtype=bool), np.zeros(N, dtype=bool))
+        self.keep_rows = keep_rows
+        self.rows: list[np.ndarray] = []
+        self.events: list[Event] = []  # vehicle 0's episode's, with keep_rows
+
+    # --- the actions ---------------------------------------------------------------------
+    def propeller_commands(self, action: np.ndarray) -> np.ndarray:
+        """(N, 4) the propeller speeds (rev/s) of actions (N, 4): clipped to each vehicle's
+        range, or mapped from [-1, 1] onto it (`normalized`). Non-finite actions are a
+        `ValueError`."""
+        if not np.isfinite(action).all():
+            raise ValueError(f"actions must be finite numbers, got {np.asarray(action).tolist()}")
+        n = self.n_held
+        if self.normalized:
+            np.minimum(np.maximum(action, -1.0, out=n), 1.0, out=n)
+            n *= self._half
+            n += self._mid
+        else:
+            np.minimum(np.maximum(action, self._lo, out=n), self._hi, out=n)
+        return n
+
+    # --- the loop ------------------------------------------------------------------------
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        """Start the vehicles `which` (indices) again from their beginning, their instruments
+        seeded by `seeds` (one run seed each), and read the sample at hand: every vehicle's
+        (the loop reads them all at once), so `which` should be all of them."""
+        self._restart(which, seeds)
+        self.observe()
+
+    def _restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        which = np.asarray(which, dtype=np.int64)
+        seeds = np.asarray(seeds, dtype=np.int64)
+        self.loop.restart(which, seeds)
+        self.steps[which] = 0
+        self.seeds[which] = seeds
+        self._seen_contacts[which] = 0
+        self._seen_waypoints[which] = 0
+        self._seen_control[which] = 0
+        self._tracked = -1
+        if self.keep_rows and 0 in which:
+            self.rows, self.events = [], []
+
+    def observe(self) -> None:
+        """The sample at hand into `obs` (the readings and the commands) and `state` (the
+        vehicles' time in their runs and their true state)."""
+        loop = self.loop
+        meas, cmd = loop.observe()
+        obs = self.obs
+        obs[:, :_MEAS] = meas.values.T
+        obs[:, _MEAS:] = cmd.values.T
+        state = self.state
+        state[:, 0] = loop.run_time
+        state[:, 1:] = loop.state()
+
+    def step(
+        self,
+        action: np.ndarray,
+        restart: np.ndarray | None = None,
+        seeds: np.ndarray | None = None,
+    ) -> Outcome:
+        """Hold the actions (N, 4) over one control sample, then read the next. The vehicles
+        `restart` (N,) bool, if any, do not move: they start again from their beginning with
+        the run seeds `seeds` (one each) at the next sample instead, and what the outcome says
+        of them is meaningless."""
+        loop = self.loop
+        n = self.propeller_commands(action)
+        again = None if restart is None or not restart.any() else np.flatnonzero(restart)
+        if again is not None:
+            loop.active[again] = False
+        if loop.active.any():
+            loop.act(n)
+            loop.clearance.flush_if_near()
+        self.steps += 1
+        if self.keep_rows:
+            self.rows.append(np.concatenate([self.state[0], loop.last_logged()[0]]))
+        sample = None if self._faults is None else self.steps - 1
+        if again is not None:
+            assert seeds is not None
+            self._restart(again, seeds)
+        self.observe()
+        return self._outcome(sample)
+
+    def _outcome(self, sample: np.ndarray | None) -> Outcome:
+        loop = self.loop
+        tracker = loop.clearance.tracker
+        fed = tracker.count != self._tracked  # steps the tracker has not seen since: new flags
+        if fed:
+            self._flags = (tracker.in_contact, tracker.margin_broken)
+            self._tracked = tracker.count
+        events, touched = self._step_events(sample, contacts=fed)
+        in_contact, broken = self._flags
+        contact = in_contact if touched is None else in_contact | touched
+        diverged = ~loop.active
+        terminated = diverged | contact | broken
+        cause = None
+        if terminated.any():
+            cause = [
+                "diverged" if d else "contact" if c else "margin" if b else ""
+                for d, c, b in zip(diverged, contact, broken, strict=True)
+            ]
+        # The tracking errors: the true speed, depth and heading against the commands.
+        errors = self.state[:, _ERROR_STATE] - self.obs[:, _ERROR_COMMAND]
+        if self._through_water is not None and self._through_water.any():
+            errors[:, 0] -= np.where(self._through_water, self._current_surge(), 0.0)
+        reward = tank_reward(
+            self.weights,
+            errors=errors,
+            n=self.n_held,
+            n_scale=self.n_scale,
+            contact=contact,
+            margin=broken,
+        )
+        if self.keep_rows and events is not None:
+            self.events += events[0]
+        return Outcome(reward, terminated, self.steps >= self.samples, cause, events)
+
+    def _current_surge(self) -> np.ndarray:
+        """(N,) the current's component along each body's x axis at its origin now (m/s)."""
+        water = self.loop.water
+        assert water is not None
+        qpos, _ = self.loop.plant.joint_state()
+        R_ned = frames.rotation_ned_from_mj(frames.rotation_mj_from_quat(qpos[:, 3:7]))
+        return water.velocity_in_body(self.loop.k, -qpos[:, 2], R_ned)[:, 0]
+
+    def _step_events(
+        self, sample: np.ndarray | None, *, contacts: bool = True
+    ) -> tuple[list[list[Event]] | None, np.ndarray | None]:
+        """The events of the step per vehicle, their times in its run (None: no vehicle had
+        any), and whether each vehicle's hull touched a wall or the floor in the step (None:
+        none did). `contacts`: the clearance tracker has been fed steps since the last look
+        (else it has no new contacts)."""
+        loop, N = self.loop, self.n
+        touched: np.ndarray | None = None
+        out: list[list[Event]] | None = None
+
+        def bucket(i: int) -> list[Event]:
+            nonlocal out
+            if out is None:
+                out = [[] for _ in range(N)]
+            return out[i]
+
+        tracker = loop.clearance.tracker
+        counts = (
+            np.fromiter(map(len, tracker.events), dtype=np.int64, count=N)
+            if contacts
+            else self._seen_contacts
+        )
+        start = loop.clock.start
+        for i in np.flatnonzero(counts > self._seen_contacts):
+            for ev in tracker.events[i][self._seen_contacts[i] :]:
+                if isinstance(ev, Contact):
+                    if touched is None:
+                        touched = np.zeros(N, dtype=bool)
+                    touched[i] = True
+                # The tracker's times are the loop's clock: the vehicle's run began at start.
+                bucket(i).append(
+                    ev if start[i] == 0.0 else replace(ev, t_s=rounded(ev.t_s - start[i]))
+                )
+            self._seen_contacts[i] = counts[i]
+        if self._guided:
+            guidance = loop.commands.guidance  # type: ignore[union-attr]
+            for i in self._guided:
+                g = guidance[i]
+                if g is not None and len(g.events) > self._seen_waypoints[i]:
+                    bucket(i).extend(g.events[self._seen_waypoints[i] :])
+                    self._seen_waypoints[i] = len(g.events)
+        if self._faults is not None and sample is not None:
+            for i, listed in enumerate(self._faults):
+                for k, ev in listed:
+                    if k == sample[i]:
+                        bucket(i).append(ev)
+        if self._control_events:
+            for i in range(N):
+                done = loop.control.events(i)
+                if len(done) > self._seen_control[i]:
+                    bucket(i).extend(done[self._seen_control[i] :])
+                    self._seen_control[i] = len(done)
+        if out is not None:
+            out = [sorted_events(e) if len(e) > 1 else e for e in out]
+        return out, touched

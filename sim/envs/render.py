@@ -1,0 +1,82 @@
+"""Pictures of a vehicle in its basin, through MuJoCo's offscreen renderer (`mujoco.Renderer`).
+
+The renderer needs an OpenGL context. MuJoCo picks its backend from the environment variable
+`MUJOCO_GL` when it is first imported: `egl` (a GPU's or Mesa's EGL, headless), `osmesa`
+(software, headless) or `glfw` (a window system, the default). Where none can be made, making
+a `VehicleCamera` is an `InputError` naming `render_mode` that says so, in one line.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+
+from sim.errors import InputError, one_line
+from sim.world.plant import Plant, PluginPlant, PythonPlant
+from sim.world.vehicle_model import BODY
+
+# The picture's size (pixels): MuJoCo's default offscreen buffer.
+WIDTH, HEIGHT = 640, 480
+# The camera follows the hull from behind and above, this far from it (m).
+DISTANCE_M = 4.0
+ELEVATION_DEG = -20.0
+
+
+class VehicleCamera:
+    """A camera that follows one vehicle of a plant: `frame(i)` is an (HEIGHT, WIDTH, 3)
+    uint8 picture of vehicle i at its state now."""
+
+    def __init__(self, plant: Plant, *, width: int = WIDTH, height: int = HEIGHT) -> None:
+        self.plant = plant
+        if isinstance(plant, PluginPlant):
+            self.model = plant.model
+        elif isinstance(plant, PythonPlant):
+            self.model = plant.physics[0].model
+        else:
+            raise TypeError(f"no model to draw in {type(plant).__name__}")
+        model = self.model
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        try:
+            self.renderer = mujoco.Renderer(model, height, width)
+        except Exception as exc:  # every backend fails in its own way
+            backend = os.environ.get("MUJOCO_GL") or "unset"
+            raise InputError(
+                None,
+                "render_mode",
+                f"'rgb_array' needs an OpenGL context and none could be made (MUJOCO_GL = "
+                f"{backend}: {one_line(exc)}); set MUJOCO_GL=egl or MUJOCO_GL=osmesa before "
+                "Python starts, or leave render_mode unset and write the episode as a Rerun "
+                "recording (record_episode)",
+            ) from None
+        self.data = mujoco.MjData(model)
+        body = model.body(BODY)
+        joint = int(body.jntadr[0])
+        self._qpos = int(model.jnt_qposadr[joint])
+        self._qvel = int(model.jnt_dofadr[joint])
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        self.camera.trackbodyid = body.id
+        self.camera.distance = DISTANCE_M
+        self.camera.elevation = ELEVATION_DEG
+
+    def frame(self, i: int = 0) -> np.ndarray:
+        """Vehicle i now, seen from behind: (height, width, 3) uint8."""
+        qpos, qvel = self.plant.joint_state()
+        d = self.data
+        d.qpos[self._qpos : self._qpos + 7] = qpos[i]
+        d.qvel[self._qvel : self._qvel + 6] = qvel[i]
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_camlight(self.model, d)
+        # Behind the hull: the camera looks along its heading.
+        w, x, y, z = qpos[i, 3:7]
+        self.camera.azimuth = float(
+            np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+        )
+        self.renderer.update_scene(d, camera=self.camera)
+        return self.renderer.render()
+
+    def close(self) -> None:
+        self.renderer.close()

@@ -1,0 +1,110 @@
+"""The tank task's reward, per vehicle and control sample (docs/controllers.md, "The
+environment").
+
+    r = alive
+        - speed   * (u_r - u_cmd)^2                 (m/s)^2, u_r the true surge through the water
+        - depth   * (z - z_cmd)^2                   m^2
+        - heading * wrap(psi - psi_cmd)^2           rad^2, wrapped to (-pi, pi]
+        - effort  * mean_i (n_i / n_scale)^2        n_scale = max(|n_min|, |n_max|), in [0, 1]
+        - contact * [the hull touched a wall or the floor in the step]
+        - margin  * [a `[checks]` margin broke in the step]
+
+The errors are of the true state after the step against the commands of that sample; n the
+propeller commands the step held (clipped to the vehicle's range). The weights come from the
+scenario's `[reward]` table (sim/run/scenario.py::RewardSection), each replaced by a keyword
+given to the environment; every weight is a finite number >= 0. `alive` pays for every step
+the vehicle stays in the water and clear: without it a reward of penalties only would make
+ending an episode early at a wall the better bargain.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from sim.dynamics.kinematics import wrap_angle
+from sim.errors import InputError
+from sim.run.scenario import RewardSection, Scenario
+from sim.tomlfile import input_error_from
+
+# The reward's terms, in the order of `RewardSection`.
+TERMS = tuple(RewardSection.model_fields)
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Each term's weight per vehicle: (N,) arrays named as `TERMS`."""
+
+    alive: np.ndarray
+    speed: np.ndarray
+    depth: np.ndarray
+    heading: np.ndarray
+    effort: np.ndarray
+    contact: np.ndarray
+    margin: np.ndarray
+
+    def of(self, i: int) -> dict[str, float]:
+        """Vehicle i's weights by term."""
+        return {name: float(getattr(self, name)[i]) for name in TERMS}
+
+    @cached_property
+    def tracking(self) -> np.ndarray:
+        """(N, 3) the weights of the speed, depth and heading errors."""
+        return np.column_stack([self.speed, self.depth, self.heading])
+
+
+def reward_weights(scenarios: Sequence[Scenario], given: Mapping[str, Any] | None) -> RewardWeights:
+    """Each scenario's `[reward]` with the weights `given` (a keyword of the environment)
+    in place of its own. A key that is not a term, or a weight that is negative, NaN,
+    infinite or not a number, is an `InputError` naming `reward.<key>`."""
+    if given is None:
+        given = {}
+    if not isinstance(given, Mapping):
+        raise InputError(
+            None, "reward", f"must be a mapping of weights, got {type(given).__name__}"
+        )
+    for key in given:
+        if not isinstance(key, str):
+            raise InputError(None, "reward", f"keys must be strings, got {key!r}")
+    rows = []
+    for sc in scenarios:
+        try:
+            section = RewardSection.model_validate({**sc.reward.model_dump(), **given})
+        except ValidationError as exc:
+            err = input_error_from(exc, "", prefix=("reward",))
+            raise InputError(None, err.key, err.detail) from None
+        rows.append([getattr(section, name) for name in TERMS])
+    table = np.array(rows, dtype=float).reshape(len(scenarios), len(TERMS))
+    return RewardWeights(**{name: table[:, j].copy() for j, name in enumerate(TERMS)})
+
+
+def tank_reward(
+    w: RewardWeights,
+    *,
+    errors: np.ndarray,
+    n: np.ndarray,
+    n_scale: np.ndarray,
+    contact: np.ndarray,
+    margin: np.ndarray,
+) -> np.ndarray:
+    """(N,) the reward of a step: the tracking errors (N, 3) [speed (m/s), depth (m), heading
+    (rad, wrapped here)], the propeller commands n (N, 4) held and each vehicle's n_scale
+    (N,), and whether it touched (contact, (N,) bool) or broke a margin (margin, (N,) bool)
+    in the step."""
+    squared = errors * errors
+    e_psi = wrap_angle(errors[:, 2])
+    squared[:, 2] = e_psi * e_psi
+    s = n / n_scale[:, None]
+    effort = (s * s).sum(axis=1) * 0.25  # the mean over the four
+    return (
+        w.alive
+        - (squared * w.tracking).sum(axis=1)
+        - w.effort * effort
+        - w.contact * contact
+        - w.margin * margin
+    )

@@ -1,0 +1,106 @@
+"""`auvsim check` (sim/cli/check.py): exit codes, what it prints (the contact, the violated
+margin, PASS/FAIL), `--static`, `--json` and its target checked before the run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from sim.cli import main
+from sim.run.checks import check_scenario
+from sim.run.scenario import load_scenario
+from tests.conftest import SCENARIOS, TEST_SCENARIOS
+
+HULL_RADIUS_M, HULL_REACH_M = 0.3, 0.95 + 0.3  # capsule radius; bow tip ahead of the origin
+
+
+WALL_STRIKE = TEST_SCENARIOS / "wall_strike.toml"
+
+
+def test_wall_strike_fails_naming_the_east_wall_and_the_contact_time(capsys):
+    sc = load_scenario(WALL_STRIKE)
+    tank, ini = sc.basin, sc.initial
+    # Straight at the wall at the steady 1 m/s: the bow reaches it at (47 - 1.25 - 30) / 1.
+    t_contact = (tank.east_max_m - HULL_REACH_M - ini.y_m) / ini.u_mps
+    assert t_contact == pytest.approx(15.75)
+    assert main(["check", str(WALL_STRIKE)]) == 1
+    out = capsys.readouterr().out
+    hit = [line for line in out.splitlines() if line.strip().startswith("contact:")]
+    assert len(hit) == 1 and "east wall (basin_wall_east)" in hit[0]
+    t_reported = float(hit[0].split("t = ")[1].split(" s")[0])
+    assert t_reported == pytest.approx(t_contact, abs=0.1)
+    violated = [line for line in out.splitlines() if "violated:" in line]
+    assert len(violated) == 1 and "basin_wall_east" in violated[0]
+    # Under the 1 m margin 1 s before the contact, at 1 m/s.
+    first = float(violated[0].split("below the margin from t = ")[1].split(" s")[0])
+    assert first == pytest.approx(t_contact - 1.0, abs=0.02)
+    assert out.strip().endswith("FAIL")
+    # The same from Python: the event's time, place and the wall.
+    report = check_scenario(sc)
+    (contact,) = [e for e in report.events if e.kind == "contact"]
+    assert contact.geom == "basin_wall_east"
+    assert contact.t_s == pytest.approx(t_contact, abs=0.02)
+    assert contact.position[1] == pytest.approx(tank.east_max_m, abs=0.01)
+    assert contact.approach_speed_mps == pytest.approx(1.0, abs=0.01)
+    assert [v.geom for v in report.violations] == ["basin_wall_east"]
+
+
+def test_tank_test_passes_its_own_check(capsys, tmp_path):
+    report_file = tmp_path / "check.json"
+    assert main(["check", str(SCENARIOS / "tank_test.toml"), "--json", str(report_file)]) == 0
+    assert capsys.readouterr().out.strip().endswith("PASS")
+    report = json.loads(report_file.read_text())
+    by_geom = {c["geom"]: c for c in report["clearances"]}
+    margins = load_scenario(SCENARIOS / "tank_test.toml").checks
+    # Each margin holds with room to spare, and the surface is checked once the dive is done.
+    assert by_geom["basin_wall_west"]["min_m"] == pytest.approx(1.784, abs=0.01)
+    assert by_geom["basin_wall_west"]["min_m"] > margins.wall_m
+    assert by_geom["basin_floor"]["min_m"] > margins.floor_m
+    assert by_geom["water_surface"]["window_s"][0] == margins.surface_from_s
+    assert by_geom["water_surface"]["min_m"] > margins.surface_m
+    assert report["contacts"] == []
+
+
+def test_static_mode_from_the_cli(tmp_path, capsys):
+    assert main(["check", "--static", str(SCENARIOS / "tank_test.toml")]) == 0
+    assert main(["check", "--static", str(WALL_STRIKE)]) == 0  # the start is fine
+    out = capsys.readouterr().out
+    assert "initial pose" in out and "commanded depth 1 m" in out
+
+
+@pytest.mark.parametrize(
+    ("initial", "needle"),
+    [
+        ({"y_m": 46.5}, "initial.y_m: the hull intersects the east wall"),
+        ({"y_m": 60.0}, "initial.y_m: the initial position (y = 60 m) is outside the basin"),
+        ({"z_m": -1.5}, "initial.z_m: the hull is entirely above the water surface"),
+    ],
+)
+def test_bad_initial_pose_exits_2_naming_the_key(tmp_path, capsys, initial, needle):
+    text = WALL_STRIKE.read_text()
+    for key, value in initial.items():
+        old = next(line for line in text.splitlines() if line.startswith(f"{key} = "))
+        text = text.replace(old, f"{key} = {value}")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    out = tmp_path / "out"
+    assert main(["check", str(bad)]) == 2
+    assert main(["run", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(needle in line for line in err)
+    assert not out.exists()
+
+
+CRUISE = SCENARIOS / "open_loop_cruise.toml"
+
+
+def test_check_json_target_is_checked_before_the_run(tmp_path, capsys, monkeypatch):
+    import sim.cli.check as cli_check
+
+    monkeypatch.setattr(cli_check, "check_scenario", lambda s: pytest.fail("the run started"))
+    report = tmp_path / "notes.json"
+    report.write_text('{"mine": true}')
+    assert main(["check", str(CRUISE), "--json", str(report)]) == 2
+    assert "--json: exists and is not a previous check report" in capsys.readouterr().err
+    assert report.read_text() == '{"mine": true}'

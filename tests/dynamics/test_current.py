@@ -1,0 +1,62 @@
+"""The current field (sim/dynamics/current.py): the depth profiles and their slopes, the
+Gauss-Markov variation, the per-sample inputs and the water at the vehicle. Each test prints
+what it measured:
+
+    python -m pytest tests/dynamics/test_current.py -q -s | grep measured
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.dynamics.current import (
+    BaseProcess,
+    CurrentField,
+    Profile,
+    Variation,
+)
+
+
+# --- the field -----------------------------------------------------------------------------
+def test_profiles_and_their_slopes():
+    linear = Profile("linear", shear_per_m=-0.25, z_ref_m=1.0)
+    assert linear.factor(3.0) == (0.5, -0.25) and linear.factor(1.0) == (1.0, -0.25)
+    table = Profile("table", depths_m=(0.0, 1.0, 3.0), factors=(1.0, 0.8, 0.2))
+    assert table.factor(-5.0) == (1.0, 0.0) and table.factor(10.0) == (0.2, 0.0)
+    f, s = table.factor(2.0)
+    assert f == pytest.approx(0.5) and s == pytest.approx(-0.3)
+    assert table.factor(1.0) == pytest.approx((0.8, -0.3))  # a node takes the piece below it
+    # The slope is the derivative of the factor (central differences inside each piece).
+    for z in (0.3, 0.9, 1.7, 2.6):
+        numeric = (table.factor(z + 1e-6)[0] - table.factor(z - 1e-6)[0]) / 2e-6
+        assert numeric == pytest.approx(table.factor(z)[1], rel=1e-6)
+    assert Profile().factor(7.0) == (1.0, 0.0)
+
+
+def test_gauss_markov_variation_is_the_exact_discretisation():
+    """100 000 samples of the speed deviation: its standard deviation is the given one and its
+    lag-1 autocorrelation exp(-h/tau), as the exact discretisation of the OU process gives
+    at any sample period; the same seed gives the same knots, another seed others."""
+    h, tau, std = 0.1, 2.0, 0.05
+    var = Variation(std, tau, math.radians(4.0), 5.0, seed=11)
+    field = CurrentField((1.0, 0.0, 0.0), variation=var)
+    knots = BaseProcess(field, h).knots(100_000)
+    speed = np.hypot(knots[:, 0], knots[:, 1]) - 1.0
+    heading = np.arctan2(knots[:, 1], knots[:, 0])
+    rho = np.corrcoef(speed[:-1], speed[1:])[0, 1]
+    print(
+        f"measured Gauss-Markov: std {speed.std():.4f} (given {std}), lag-1 {rho:.4f} "
+        f"(exp(-h/tau) = {math.exp(-h / tau):.4f}), direction std "
+        f"{math.degrees(heading.std()):.2f} deg (given 4)"
+    )
+    assert speed.std() == pytest.approx(std, rel=0.05)
+    assert rho == pytest.approx(math.exp(-h / tau), abs=0.01)
+    assert math.degrees(heading.std()) == pytest.approx(4.0, rel=0.05)
+    assert speed[0] == 0.0 and heading[0] == 0.0  # it starts at the given value
+    again = BaseProcess(field, h).knots(50)
+    np.testing.assert_array_equal(again, knots[:50])
+    other = CurrentField((1.0, 0.0, 0.0), variation=Variation(std, tau, 0.07, 5.0, seed=12))
+    assert not np.array_equal(BaseProcess(other, h).knots(50), again)

@@ -1,0 +1,163 @@
+"""A sweep's figures (sim/outputs/sweep_plots.py): the clearance histograms one panel per
+boundary, a check's scatter and a tuner's convergence, each a PNG of its stated size written
+atomically, with what it draws in it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from sim.outputs.sweep_plots import (
+    axis_label,
+    check_label,
+    check_scatter,
+    check_scatter_figure,
+    clearance_histograms,
+    convergence,
+    convergence_figure,
+)
+from sim.run.scenario import PaperCheck
+from tests.conftest import SCENARIOS
+
+
+def _red_pixels(img: np.ndarray) -> int:
+    rgb = img[..., :3]
+    return int(((rgb[..., 0] > 0.7) & (rgb[..., 1] < 0.35) & (rgb[..., 2] < 0.35)).sum())
+
+
+@pytest.mark.parametrize(("panels", "shape"), [(1, (300, 400)), (3, (300, 1200)), (4, (600, 1200))])
+def test_one_histogram_panel_per_boundary(tmp_path, panels, shape):
+    rng = np.random.default_rng(0)
+    values = {f"geom_{i}": rng.normal(1.0, 0.2, 40) for i in range(panels)}
+    path = clearance_histograms(values, {}, tmp_path / "h.png")
+    assert path == tmp_path / "h.png"
+    assert imread(path).shape[:2] == shape  # 3 panels a row, 4 x 3 inches each at 100 dpi
+    assert [p.name for p in tmp_path.iterdir()] == ["h.png"]  # no temporary left
+
+
+def test_the_margin_is_drawn_in_red_and_nan_runs_are_left_out(tmp_path):
+    values = {"basin_floor": np.array([0.8, 1.2, np.nan, 1.5, 2.0, 0.9])}
+    with_margin = imread(clearance_histograms(values, {"basin_floor": 1.0}, tmp_path / "m.png"))
+    without = imread(clearance_histograms(values, {"basin_floor": None}, tmp_path / "n.png"))
+    assert _red_pixels(with_margin) > _red_pixels(without) + 100
+    empty = clearance_histograms({"basin_floor": np.array([np.nan])}, {}, tmp_path / "e.png")
+    assert imread(empty).shape[:2] == (300, 400)
+
+
+def test_a_scatter_marks_failing_runs_red(tmp_path):
+    x = np.linspace(0.0, 1.0, 30)
+    y = x**2
+    all_pass = imread(
+        check_scatter(
+            x,
+            y,
+            np.ones(30, bool),
+            xlabel="x",
+            ylabel="y",
+            title="t",
+            bounds=[0.5],
+            path=tmp_path / "a.png",
+        )
+    )
+    some_fail = imread(
+        check_scatter(
+            x, y, y < 0.5, xlabel="x", ylabel="y", title="t", bounds=[0.5], path=tmp_path / "b.png"
+        )
+    )
+    assert all_pass.shape[:2] == some_fail.shape[:2] == (450, 600)
+    assert _red_pixels(some_fail) > _red_pixels(all_pass) + 20
+
+
+def test_convergence_draws_the_best_and_the_median_with_the_pass_line(tmp_path):
+    path = convergence(
+        [6, 12, 18], [-0.3, 0.1, 0.2], [-0.8, -0.2, 0.0], title="tune", path=tmp_path / "c.png"
+    )
+    img = imread(path)
+    assert img.shape[:2] == (400, 600)
+    assert _red_pixels(img) > 50  # the pass line at 0
+    assert img[..., :3].std() > 0.05
+
+
+DEPTH_HOLD = PaperCheck(
+    id="depth_hold",
+    statement="Over 15-20 s depth stays within 0.05 m of 0.5 m",
+    kind="max_error",
+    signal="depth",
+    window_s=(15.0, 19.9),
+    limit=0.05,
+)
+
+
+def test_the_scatters_axes_are_named_with_their_units():
+    """The sweep hands the scatter its column names (`input.initial.psi_deg`) and the check's
+    id: the axes read as quantities with units, the value's as its check measures it."""
+    x = np.linspace(-5.0, 5.0, 20)
+    y = 0.04 + 0.003 * x
+    fig = check_scatter_figure(
+        x,
+        y,
+        y < 0.05,
+        xlabel="input.initial.psi_deg",
+        ylabel="depth_hold (measured)",
+        title=DEPTH_HOLD.statement,
+        bounds=[0.05],
+        check=DEPTH_HOLD,
+    )
+    [ax] = fig.axes
+    assert ax.get_xlabel() == "initial heading ψ (deg)"
+    assert ax.get_ylabel() == "largest |depth error|, 15–19.9 s (m)"
+    # A basin margin's check, as the sweep names it: its clearance in metres.
+    fig = check_scatter_figure(
+        x,
+        y,
+        y < 0.05,
+        xlabel="input.rigid_body.y_G",
+        ylabel="clearance.basin_floor (measured)",
+        title="t",
+        bounds=[1.0],
+    )
+    assert fig.axes[0].get_xlabel() == "rigid body y_G (m)"
+    assert fig.axes[0].get_ylabel() == "minimum clearance to the basin floor (m)"
+
+
+@pytest.mark.parametrize("sweep", ["tank_montecarlo.toml", "tank_nav_montecarlo.toml"])
+def test_every_input_and_check_of_the_shipped_sweeps_has_a_unit(sweep):
+    """Every numeric input column a shipped sweep makes, and every check of its base, is
+    labelled with a unit in parentheses and without the column's raw spelling."""
+    from sim.study.sweep.plan import plan_sweep
+    from sim.study.sweep.spec import load_sweep
+
+    plan = plan_sweep(load_sweep(SCENARIOS / sweep))
+    numeric = [c for c, v in plan.inputs.items() if not isinstance(v[0], str)]
+    labels = {c: axis_label(c) for c in numeric}
+    labels |= {c.id: check_label(c.id, c) for c in plan.checks}
+    labels |= {g: axis_label(f"clearance.{g} (measured)") for g in plan.geoms}
+    for name, label in labels.items():
+        assert label.endswith(")") and "(" in label, (name, label)
+        assert "input." not in label and "_deg" not in label and "_m " not in label, label
+    assert len(set(labels.values())) == len(labels)  # no two inputs read alike
+
+
+def _inside(fig, text) -> bool:
+    fig.canvas.draw()
+    box, frame = text.get_window_extent(), fig.bbox
+    return frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+
+
+def test_a_long_title_is_wrapped_inside_the_figure():
+    """A tune of every LQ weight names ten of them: drawn on one line, the title runs past
+    the figure's edges; wrapped, its rendered box lies inside, every word kept."""
+    names = "Q.u, Q.q, Q.r, Q.Z, Q.theta, Q.psi, Q.int_u, Q.int_Z, Q.int_psi, R.uT"
+    title = f"auvsim tune tank_test: {names}"
+    fig = convergence_figure([6, 12], [-0.3, 0.1], [-0.8, -0.2], title=title)
+    [ax] = fig.axes
+    assert _inside(fig, ax.title)
+    assert ax.title.get_text().split() == title.split()
+    assert "\n" in ax.title.get_text()
+    # The same title unwrapped does not fit: the test would catch a title left as it is.
+    ax.set_title(title, fontsize=9)
+    assert not _inside(fig, ax.title)
+    # A short one stays on one line.
+    short = convergence_figure([6], [0.1], [0.0], title="auvsim tune tank_test: Q.Z")
+    assert short.axes[0].title.get_text() == "auvsim tune tank_test: Q.Z"

@@ -1,0 +1,200 @@
+"""What `auvsim tune` writes (sim/outputs/tune_files.py): the best weights as a weights file
+that reads back to them, tune.json with the search and its checks, the convergence plot; all
+or nothing, into a directory that holds a tune's files or nothing."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from controllers.config import Q_KEYS, load_lq_config
+from controllers.pid import load_pid_gains
+from sim.errors import InputError, shown_path
+from sim.outputs.tune_files import (
+    GAINS_NAME,
+    PLOT_NAME,
+    TUNE_NAME,
+    WEIGHTS_NAME,
+    check_tune_target,
+    gains_file_text,
+    is_tune_directory,
+    weights_file_text,
+    write_tune,
+)
+from sim.run.control import load_controller_config, load_pid_config
+from sim.study.tune import PID_NAMES, TuneResult
+from tests.conftest import short_tank_test
+
+
+@pytest.fixture
+def result() -> TuneResult:
+    """A search of R.uT and Q.Z that found R.uT = 0.25 and Q.Z = 3000 (no simulation: the
+    result as the tuner hands it to the writer)."""
+    sc = short_tank_test(3.0)
+    config = load_controller_config(sc).config
+    start = {f"Q.{k}": getattr(config.Q, k) for k in Q_KEYS} | {"R.uT": config.R.uT}
+    return TuneResult(
+        scenario=sc,
+        names=("R.uT", "Q.Z"),
+        start=start,
+        bounds={"R.uT": (0.01, 100.0), "Q.Z": (20.0, 200000.0)},
+        best={"R.uT": 0.25, "Q.Z": 3000.0},
+        best_margin=0.12,
+        best_outputs={"status": "ok"},
+        budget=12,
+        population=6,
+        seed=0,
+        decades=2.0,
+        evaluations=12,
+        start_margin=-0.4,
+        history=[
+            {
+                "generation": 1,
+                "evaluations": 6,
+                "best": -0.1,
+                "generation_median": -0.5,
+                "generation_best": -0.1,
+            },
+            {
+                "generation": 2,
+                "evaluations": 12,
+                "best": 0.12,
+                "generation_median": 0.0,
+                "generation_best": 0.12,
+            },
+        ],
+        checks=[{"id": "c", "statement": "c", "measured": 0.01, "pass": True, "margin": 0.12}],
+        check_status="ok",
+    )
+
+
+def test_the_weights_file_reads_back_to_the_best_weights(result, tmp_path):
+    path = tmp_path / WEIGHTS_NAME
+    path.write_text(weights_file_text(result))
+    loaded = load_lq_config(path)
+    assert loaded.config.R.uT == 0.25 and loaded.config.Q.Z == 3000.0
+    start = load_controller_config(result.scenario).config
+    assert loaded.config.Q.psi == start.Q.psi and loaded.config.design == start.design
+    where = shown_path(result.scenario.path)  # the scenario as errors show it: portable
+    assert loaded.provenance["Q.Z"].startswith(f"auvsim tune on {where}: ")
+    assert (
+        "2 decades, 12 simulations (seed 0); smallest normalised margin 0.1200"
+        in loaded.provenance["R.uT"]
+    )
+    assert loaded.provenance["Q.psi"] == f"not tuned: as in {where}"
+    # The tables the search leaves alone are the weights file's, so the file serves the LQG
+    # and the reconfigured LQ too.
+    base = load_controller_config(result.scenario)
+    assert loaded.config.kalman == base.config.kalman
+    assert loaded.config.reconfigured_Q == base.config.reconfigured_Q
+    assert path.read_text().startswith("# LQ weights tuned by `auvsim tune` for tank_test")
+
+
+def test_write_tune_writes_the_three_files_whole(result, tmp_path):
+    out = tmp_path / "tuned"
+    summary = write_tune(result, out)
+    assert sorted(p.name for p in out.iterdir()) == sorted([WEIGHTS_NAME, TUNE_NAME, PLOT_NAME])
+    assert json.loads((out / TUNE_NAME).read_text()) == summary
+    assert summary["weights_file"] == str(out / WEIGHTS_NAME)
+    assert summary["searched"] == ["R.uT", "Q.Z"] and summary["best"] == result.best
+    assert summary["start"] == {"R.uT": result.start["R.uT"], "Q.Z": result.start["Q.Z"]}
+    assert summary["bounds"] == {"R.uT": [0.01, 100.0], "Q.Z": [20.0, 200000.0]}
+    assert summary["passed"] is True and summary["status"] == "ok"
+    assert (out / PLOT_NAME).stat().st_size > 1000
+    assert [p.name for p in tmp_path.iterdir()] == ["tuned"]  # nothing staged left beside it
+    write_tune(result, out)  # a previous tune's directory is replaced
+    assert is_tune_directory(out)
+
+
+def test_a_directory_with_other_files_is_not_a_tunes(tmp_path):
+    assert is_tune_directory(tmp_path)
+    (tmp_path / WEIGHTS_NAME).write_text("x")
+    assert is_tune_directory(tmp_path)
+    (tmp_path / "notes.txt").write_text("mine")
+    assert not is_tune_directory(tmp_path)
+    with pytest.raises(InputError, match="--out: exists and is not a previous tune directory"):
+        check_tune_target(tmp_path)
+    assert check_tune_target(tmp_path / "new") == tmp_path / "new"
+
+
+@pytest.fixture
+def pid_result() -> TuneResult:
+    """A PID search of heading.kp and pitch.kd that found 30 and 12 (no simulation)."""
+    sc = short_tank_test(3.0, controller={"type": "pid"})
+    config = load_pid_config(sc).config
+    start = {n: config.value(n) for n in PID_NAMES}
+    return TuneResult(
+        scenario=sc,
+        names=("heading.kp", "pitch.kd"),
+        start=start,
+        bounds={"heading.kp": (2.5, 250.0), "pitch.kd": (0.1, 10.0)},
+        best={"heading.kp": 30.0, "pitch.kd": 12.0},
+        best_margin=0.3,
+        best_outputs={"status": "ok"},
+        budget=12,
+        population=6,
+        seed=1,
+        decades=1.0,
+        evaluations=12,
+        start_margin=0.1,
+        history=[
+            {
+                "generation": 0,
+                "evaluations": 12,
+                "best": 0.3,
+                "generation_median": 0.2,
+                "generation_best": 0.3,
+            }
+        ],
+        checks=[{"id": "c", "statement": "c", "measured": 0.01, "pass": True, "margin": 0.3}],
+        check_status="ok",
+        controller="pid",
+    )
+
+
+def test_a_pid_tune_writes_a_gains_file_that_reads_back_to_the_best_gains(pid_result, tmp_path):
+    out = tmp_path / "tuned"
+    summary = write_tune(pid_result, out)
+    assert sorted(p.name for p in out.iterdir()) == sorted([GAINS_NAME, TUNE_NAME, PLOT_NAME])
+    assert summary["gains_file"] == str(out / GAINS_NAME) and "weights_file" not in summary
+    loaded = load_pid_gains(out / GAINS_NAME)
+    start = load_pid_config(pid_result.scenario).config
+    assert loaded.config.heading.kp == 30.0 and loaded.config.pitch.kd == 12.0
+    assert loaded.config.speed == start.speed and loaded.config.depth == start.depth
+    assert loaded.config.heading.ki == start.heading.ki
+    assert "1 decades, 12 simulations (seed 1)" in loaded.provenance["heading.kp"]
+    assert loaded.provenance["depth.pitch_limit"].startswith("not tuned: as in ")
+    raw = (out / GAINS_NAME).read_text()
+    assert raw.startswith("# PID gains tuned by `auvsim tune` for tank_test")
+    assert 'unit = "rev/s per rad"' in gains_file_text(pid_result)
+    assert is_tune_directory(out)
+
+
+def test_the_convergence_plots_title_fits_with_every_weight_searched(result, tmp_path, monkeypatch):
+    """A search of all ten LQ weights: the title write_tune gives the convergence plot names
+    them all, and its rendered box lies inside the figure (on one line it would be cut off)."""
+    import dataclasses
+
+    from sim.outputs import sweep_plots
+
+    names = (*(f"Q.{k}" for k in Q_KEYS), "R.uT")
+    wide = dataclasses.replace(
+        result,
+        names=names,
+        bounds={n: (result.start[n] / 100.0, result.start[n] * 100.0) for n in names},
+    )
+    drawn = []
+    save = sweep_plots._save
+    monkeypatch.setattr(
+        sweep_plots, "_save", lambda fig, path: drawn.append(fig) or save(fig, path)
+    )
+    write_tune(wide, tmp_path / "tuned")
+    [fig] = drawn
+    [ax] = fig.axes
+    fig.canvas.draw()
+    box, frame = ax.title.get_window_extent(), fig.bbox
+    assert frame.x0 <= box.x0 and box.x1 <= frame.x1, (box, frame)
+    assert frame.y0 <= box.y0 and box.y1 <= frame.y1, (box, frame)
+    text = ax.title.get_text()
+    assert all(n in text for n in names) and text.startswith("auvsim tune tank_test")

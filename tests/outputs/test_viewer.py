@@ -1,0 +1,85 @@
+"""The Rerun viewer (sim/outputs/viewer.py): its command lines bound to 127.0.0.1, the web
+viewer served without opening a browser, free ports, the binary, and no display."""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+
+import pytest
+
+from sim.errors import InputError
+from sim.outputs.recording import record_run
+from sim.outputs.viewer import (
+    display_problem,
+    free_port,
+    rerun_executable,
+    view,
+    viewer_command,
+    web_url,
+)
+from sim.run.runner import run_scenario
+from sim.run.scenario import load_scenario
+from tests.conftest import SCENARIOS
+
+
+@pytest.fixture(scope="module")
+def rrd(tmp_path_factory):
+    result = run_scenario(load_scenario(SCENARIOS / "open_loop_cruise.toml"))
+    return record_run(result, tmp_path_factory.mktemp("rrd") / "cruise.rrd")
+
+
+def test_native_viewer_command_binds_loopback(rrd):
+    cmd = viewer_command([rrd, rrd])
+    assert cmd == [rerun_executable(), "--bind", "127.0.0.1", str(rrd), str(rrd)]
+    assert os.access(cmd[0], os.X_OK)
+
+
+def test_web_viewer_command_serves_on_loopback_without_a_browser(rrd):
+    cmd = viewer_command([rrd], web=True, web_port=9101, grpc_port=9102)
+    assert cmd[1:] == [
+        "--bind",
+        "127.0.0.1",
+        "--serve-web",
+        "--web-viewer-port",
+        "9101",
+        "--port",
+        "9102",
+        str(rrd),
+    ]
+    assert "--web-viewer" not in cmd  # that one would open a browser here
+    assert web_url(9101, 9102) == (
+        "http://127.0.0.1:9101/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9102%2Fproxy"
+    )
+
+
+def test_the_web_viewer_needs_both_ports(rrd):
+    with pytest.raises(ValueError, match="`web_port` and `grpc_port` must be set"):
+        viewer_command([rrd], web=True, web_port=9101)
+
+
+def test_a_free_port_is_one_that_can_be_bound_on_loopback():
+    port = free_port()
+    assert 0 < port < 65536
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", port))  # free indeed
+
+
+def test_the_viewer_binary_can_be_named_by_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("RERUN_CLI_PATH", str(tmp_path / "my-rerun"))
+    assert rerun_executable() == str(tmp_path / "my-rerun")
+    assert viewer_command([tmp_path / "a.rrd"])[0] == str(tmp_path / "my-rerun")
+
+
+def test_without_a_display_the_native_viewer_points_to_the_web_one(monkeypatch, rrd):
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert display_problem() == "no display here ($DISPLAY and $WAYLAND_DISPLAY are unset)"
+    with pytest.raises(InputError, match=rf"view: no display here .* auvsim view --web {rrd}"):
+        view([rrd])
+    monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")
+    assert display_problem() is None
+    with pytest.raises(InputError, match=r"FILE: give at least one \.rrd file"):
+        view([])

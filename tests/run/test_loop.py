@@ -1,0 +1,162 @@
+"""The loop (sim/run/loop.py): `observe` gives the measurement and the command of the sample,
+`act` holds the propeller commands over its physics steps and logs it, `finish` gives each
+vehicle's result. Driven by hand it is the runner; a vehicle that diverges stops, dated, and the
+others go on; a batch's vehicles are their single runs."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from sim.run.loop import Loop, grid_of
+from sim.run.result import BASE_COLUMNS
+from sim.run.runner import run_batch, run_scenario
+from sim.run.scenario import parse_scenario
+from sim.tomlfile import read_toml
+from tests.conftest import SCENARIOS, scenario_with, short_tank_test
+
+CRUISE = SCENARIOS / "open_loop_cruise.toml"
+MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
+
+
+def _diverging(**run):
+    """The cruise with eq. (10)'s low-speed guard almost gone and thrust at rest from 1 s:
+    the state explodes within a step of 1.0 s (tests/world/test_plant.py dates it)."""
+    data = copy.deepcopy(read_toml(CRUISE))
+    data["vehicle"] = {"overrides": {"thrust": {"u_low": 1e-9}}}
+    data["initial"] = {"z_m": 1.0}
+    data["open_loop"] = {
+        "steps": [{"t_s": 0.0, "n_rps": [0.0] * 4}, {"t_s": 1.0, "n_rps": [5.2] * 4}]
+    }
+    data["run"] = {"duration_s": 3.0, "dt_s": 0.01, **run}
+    return parse_scenario(data, CRUISE)
+
+
+def test_driven_by_hand_it_is_the_runner_bit_for_bit():
+    sc = scenario_with(MANOEUVRE, run={"duration_s": 12.0})
+    loop = Loop([sc])
+    samples = 0
+    while not loop.done:
+        meas, cmd = loop.observe()
+        assert meas.t[0] == pytest.approx(loop.t) == pytest.approx(0.1 * samples)
+        assert np.isnan(cmd.values).all()  # an open-loop scenario commands nothing
+        loop.act(loop.control.controller(meas, cmd))
+        samples += 1
+    assert samples == sc.run.samples + 1 == 121
+    [mine] = loop.finish()
+    np.testing.assert_array_equal(mine.table, run_scenario(sc).table)
+    assert mine.columns == BASE_COLUMNS
+
+
+def test_the_measurement_is_the_state_the_sample_logs():
+    """With ideal instruments each sample's measurement is the trajectory's row, to the
+    sensors' rounding; and the propellers do what `act` was given."""
+    loop = Loop([short_tank_test(3.0)])
+    seen, given = [], []
+    rng = np.random.default_rng(0)
+    while not loop.done:
+        meas, _ = loop.observe()
+        seen.append(
+            meas.rows(("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"))[0]
+        )
+        n = rng.uniform(-2.6, 5.2, (1, 4))
+        given.append(n[0])
+        loop.act(n)
+    [r] = loop.finish()
+    np.testing.assert_allclose(np.array(seen), r.table[:, 1:13], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(r.table[:, 13:17], np.array(given))
+
+
+def test_stop_keeps_the_partial_log_of_every_vehicle():
+    loop = Loop([short_tank_test(3.0), short_tank_test(3.0, initial={"psi_deg": 70.0})])
+    for _ in range(7):
+        loop.act(loop.control.controller(*loop.observe()))
+    loop.stop("failed", "t = 0.700 s: the controller gave up")
+    assert loop.done
+    results = loop.finish()
+    for r in results:
+        assert r.status == "failed" and r.partial
+        assert r.message == "t = 0.700 s: the controller gave up"
+        assert r.table.shape[0] == 7  # the samples 0 .. 0.6 s
+        assert r.steps == 7 * 10
+    assert not np.array_equal(results[0].column("psi"), results[1].column("psi"))
+
+
+@pytest.mark.parametrize("physics", ["plugin", "python"])
+def test_a_vehicle_that_diverges_stops_dated_and_the_others_go_on(physics):
+    sick = _diverging(physics=physics)
+    well = scenario_with(CRUISE, run={"duration_s": 3.0, "physics": physics})
+    sick_r, well_r = run_batch([sick, well])
+    assert sick_r.status == "diverged" and well_r.status == "ok"
+    when = float(sick_r.message.split("t = ")[1].split(" s")[0])
+    assert 1.0 < when <= 1.0 + 0.011
+    assert sick_r.column("t")[-1] == pytest.approx(1.0) and np.all(np.isfinite(sick_r.table))
+    assert well_r.table.shape[0] == 31 and well_r.steps == 300
+    # The healthy vehicle's run is its run alone.
+    np.testing.assert_array_equal(well_r.table, run_scenario(well).table)
+
+
+def test_a_batch_of_closed_loop_vehicles_is_their_single_runs():
+    scenarios = [
+        short_tank_test(4.0),
+        short_tank_test(
+            4.0, initial={"psi_deg": 65.0}, controller={"type": "lq", "Q": {"psi": 2000.0}}
+        ),
+        short_tank_test(
+            4.0, vehicle={"roll_bias_deg": 8.4, "overrides": {"damping": {"Z_w": -0.1}}}
+        ),
+    ]
+    together = run_batch(scenarios)
+    for sc, batched in zip(scenarios, together, strict=True):
+        np.testing.assert_array_equal(batched.table, run_scenario(sc).table)
+    assert np.abs(together[0].column("psi") - together[1].column("psi")).max() > 1e-3
+
+
+def test_a_batch_must_share_its_grid_basin_physics_and_controller():
+    sc = short_tank_test(3.0)
+    with pytest.raises(ValueError, match="must share dt_s, control_dt_s and duration_s"):
+        grid_of([sc, short_tank_test(4.0)])
+    assert grid_of([sc, sc]).samples == 30 and grid_of([sc]).substeps == 10
+    with pytest.raises(ValueError, match=r"must share \[run\] physics"):
+        Loop([sc, short_tank_test(3.0, run={"physics": "python"})])
+    with pytest.raises(ValueError, match="must share the basin"):
+        Loop([sc, short_tank_test(3.0, tank={"width_m": 31.0})])
+    with pytest.raises(ValueError, match="a batch mixes controllers"):
+        Loop([sc, scenario_with(CRUISE, run={"duration_s": 3.0})])
+
+
+def test_a_vehicle_started_again_is_a_fresh_run_bit_for_bit():
+    """Vehicle 0 of two, started again at sample 13 with its heading command ramping (its
+    times must be on the grid), its propellers at rest and its thrusters whole: from then on
+    its measurements, states and logged columns are a fresh run's, and vehicle 1 goes on as
+    if nothing happened."""
+    commands = [
+        {"t_s": 0.0, "speed_mps": 1.0, "depth_m": 0.5, "heading_deg": 60.0},
+        {"t_s": 1.0, "heading_deg": 80.0, "ramp_s": 1.5},
+    ]
+    sc = short_tank_test(3.0, commands=commands, sensors={"grade": "paper"})
+    reference = run_scenario(sc).table
+
+    def drive(loop, samples, restart_at=None):
+        rows, meas = [], []
+        for k in range(samples):
+            if k == restart_at:
+                loop.restart(np.array([0]))
+            m, c = loop.observe()
+            meas.append(m.values.T.copy())
+            state = np.column_stack([np.broadcast_to(loop.run_time, (loop.n,)), loop.state()])
+            loop.act(loop.control.controller(m, c))
+            rows.append(np.concatenate([state, loop.last_logged()], axis=1))
+        return np.stack(rows, axis=1), np.stack(meas, axis=1)
+
+    rows, meas = drive(Loop([sc, sc], log=False), 13 + 31, restart_at=13)
+    np.testing.assert_array_equal(rows[0, 13:], reference)
+    np.testing.assert_array_equal(rows[1, :31], reference)
+    assert rows[0, 13:, 0].tolist() == (np.arange(31) * 0.1).tolist()
+    fresh_rows, fresh_meas = drive(Loop([sc], log=False), 31)
+    np.testing.assert_array_equal(meas[0, 13:], fresh_meas[0])
+    np.testing.assert_array_equal(fresh_rows[0], reference)
+    with pytest.raises(ValueError, match="finish"):
+        Loop([sc]).last_logged()
