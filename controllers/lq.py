@@ -249,7 +249,13 @@ def propeller_speed(ctrl: LQController, u: np.ndarray, u_T: np.ndarray) -> np.nd
     return (ctrl.n0 / ctrl.u0) * (u + smooth_abs(u, ctrl.u_low) * u_T)
 
 
-def lq_step(ctrl: LQController, y: np.ndarray, cmd: np.ndarray, integral: np.ndarray) -> LQOutput:
+def lq_step(
+    ctrl: LQController,
+    y: np.ndarray,
+    cmd: np.ndarray,
+    integral: np.ndarray,
+    gains: tuple[np.ndarray, np.ndarray] | None = None,
+) -> LQOutput:
     """One control sample. Pure: the same inputs give the same outputs, nothing is kept.
 
     Parameters
@@ -257,13 +263,15 @@ def lq_step(ctrl: LQController, y: np.ndarray, cmd: np.ndarray, integral: np.nda
     y : (..., 6) measured [u, q, r, Z, theta, psi] (DVL, gyro, depth sensor, compass).
     cmd : (..., 3) commanded [u_cmd (m/s), Z_cmd (m), psi_cmd (rad)].
     integral : (..., 3) integrals of the [u, Z, psi] errors so far.
+    gains : `gains_at(ctrl, cmd[..., 0])` if the caller has it (the commanded speed did not
+        change since it was computed), else computed here.
 
     The heading error is wrapped to (-pi, pi]. u_T is mapped to propeller speed by inverting
     eq. (10) with the measured u and the simulator's low-speed guard,
     n_i = n0/u0 (u + s(u) u_Ti), then saturated in [n_min, n_max]. Anti-windup: while any
     thruster is saturated the integrators hold (conditional integration)."""
     err, dx = servo_errors(y, cmd)
-    Kx, Ki = gains_at(ctrl, cmd[..., 0])
+    Kx, Ki = gains_at(ctrl, cmd[..., 0]) if gains is None else gains
     u_T = -(Kx @ dx[..., None])[..., 0] - (Ki @ integral[..., None])[..., 0]
     n = propeller_speed(ctrl, y[..., 0:1], u_T)
     n_cmd = np.minimum(np.maximum(n, ctrl.n_min), ctrl.n_max)  # np.clip, without its overhead

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.estimator import FilterBank
-from controllers.lq import LQController, LQOutput, lq_step
+from controllers.lq import LQController, LQOutput, gains_at, lq_step
 from controllers.protocol import Command, Measurement
 from controllers.reconfigure import (
     ControllerState,
@@ -77,6 +77,8 @@ class LQServo:
     # Per vehicle, what the controller did (its design switches).
     events: list[list[Reconfigured]] = field(init=False)
     _logged: np.ndarray = field(init=False)
+    _gains_speed: np.ndarray | None = field(init=False, default=None)
+    _gains_held: tuple[np.ndarray, np.ndarray] = field(init=False)
 
     def __post_init__(self) -> None:
         n = len(self.through_water)
@@ -85,6 +87,14 @@ class LQServo:
         if self.reconfiguration is not None:
             self.state = initial_state(n)
         self._logged = np.zeros((n, len(self.columns)))
+
+    def _gains(self, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The gains at the commanded speeds, interpolated again only when they change (the
+        commands hold for seconds: most samples reuse the last)."""
+        if self._gains_speed is None or not np.array_equal(speed, self._gains_speed):
+            self._gains_speed = speed.copy()
+            self._gains_held = gains_at(self.controller, speed)
+        return self._gains_held
 
     def restart(self, which: np.ndarray) -> None:
         """The vehicles `which` (indices) start again: integrators at 0, the nominal design,
@@ -126,7 +136,7 @@ class LQServo:
             seen = self.estimator.estimate(y, valid, cmd[:, 0])
         design = None
         if self.reconfiguration is None:
-            out = lq_step(self.controller, seen, cmd, self.integral)
+            out = lq_step(self.controller, seen, cmd, self.integral, self._gains(cmd[:, 0]))
         else:
             out, design = self._reconfigured(measurement.t, seen, cmd)
         self.integral = out.integral

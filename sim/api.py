@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,8 +32,6 @@ from sim.outputs.files import (
     write_outputs,
 )
 from sim.outputs.recording import read_recording, record_run
-from sim.outputs.sweep_files import SweepDir
-from sim.outputs.tune_files import check_tune_target, write_tune
 from sim.run.checks import check_scenario, static_check
 from sim.run.result import RunResult
 from sim.run.runner import run_batch
@@ -45,16 +43,24 @@ from sim.run.scenario import (
 from sim.run.scenario import load_scenario as _load_scenario_file
 from sim.run.setup import scene_for_export
 from sim.run.warnings import run_warnings
-from sim.study.executors import DaskTLS, check_chunk_size, make_executor
-from sim.study.sweep.drive import run_sweep
-from sim.study.sweep.plan import SweepPlan, plan_sweep
-from sim.study.sweep.spec import load_sweep
-from sim.study.sweep.stats import columns
-from sim.study.tune import TuneResult
-from sim.study.tune import tune as _tune
 from sim.world.scene import scene_xml
 
-pa = lazy_import("pyarrow")  # only a sweep's table needs it
+if TYPE_CHECKING:
+    from sim.study.executors import DaskTLS
+    from sim.study.sweep.plan import SweepPlan
+    from sim.study.tune import TuneResult
+
+# Many runs' machinery (and pyarrow, scipy.stats, scipy.optimize under it), loaded when a
+# sweep or a tune first needs it: `auvsim run` and a notebook's single runs start without.
+pa = lazy_import("pyarrow")
+_executors = lazy_import("sim.study.executors")
+_drive = lazy_import("sim.study.sweep.drive")
+_plan = lazy_import("sim.study.sweep.plan")
+_spec = lazy_import("sim.study.sweep.spec")
+_stats = lazy_import("sim.study.sweep.stats")
+_tuning = lazy_import("sim.study.tune")
+_sweep_files = lazy_import("sim.outputs.sweep_files")
+_tune_files = lazy_import("sim.outputs.tune_files")
 
 __all__ = [
     "Command",
@@ -179,7 +185,7 @@ def plot_runs(
 def sweep_plan(sweep_file: str | Path) -> SweepPlan:
     """A sweep file resolved against its base: its axes, each run's inputs, overrides and
     scenario (`plan.scenario(i)`), without running anything."""
-    return plan_sweep(load_sweep(sweep_file))
+    return _plan.plan_sweep(_spec.load_sweep(sweep_file))
 
 
 def sweep(
@@ -206,16 +212,16 @@ def sweep(
     total)` after each chunk."""
     if resume and out is None:
         raise InputError(None, "--resume", "needs the output directory (--out) to resume")
-    store = None if out is None else SweepDir(out)
+    store = None if out is None else _sweep_files.SweepDir(out)
     if store is not None:
         store.check()  # before any work: a bad --out costs nothing
     plan = sweep_plan(sweep_file)
-    check_chunk_size(chunk_size)
-    executor = make_executor(
+    _executors.check_chunk_size(chunk_size)
+    executor = _executors.make_executor(
         workers=workers, dask=dask, dask_timeout_s=dask_timeout_s, dask_tls=dask_tls
     )
     try:
-        table, _ = run_sweep(
+        table, _ = _drive.run_sweep(
             plan,
             executor,
             store=store,
@@ -225,7 +231,7 @@ def sweep(
         )
     finally:
         executor.close()
-    return columns(table) if as_numpy else table
+    return _stats.columns(table) if as_numpy else table
 
 
 def tune(
@@ -246,10 +252,10 @@ def tune(
     `[[paper_checks]]` (sim/study/tune.py); with `out`, write the weights (gains) file, the
     checks measured with it and the convergence plot there (sim/outputs/tune_files.py)."""
     if out is not None:
-        check_tune_target(out)  # before the search: a bad --out costs no simulation
-    executor = make_executor(workers=workers)
+        _tune_files.check_tune_target(out)  # before the search: a bad --out costs no simulation
+    executor = _executors.make_executor(workers=workers)
     try:
-        result = _tune(
+        result = _tuning.tune(
             scenario,
             executor=executor,
             budget=budget,
@@ -263,5 +269,5 @@ def tune(
     finally:
         executor.close()
     if out is not None:
-        result.summary = write_tune(result, out)
+        result.summary = _tune_files.write_tune(result, out)
     return result

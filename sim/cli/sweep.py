@@ -14,15 +14,22 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sim.api import sweep
 from sim.cli.base import EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, Command, Terminated, writing
 from sim.errors import InputError
+from sim.lazy import lazy_import
 from sim.outputs.files import default_out_dir
-from sim.outputs.sweep_files import SUMMARY_NAME
-from sim.study.executors import DaskTLS
-from sim.study.sweep.drive import SweepInterrupted
-from sim.study.sweep.spec import load_sweep
+from sim.outputs.kinds import SWEEP_SUMMARY_NAME
+
+if TYPE_CHECKING:
+    from sim.study.executors import DaskTLS
+
+# The sweep machinery loads when this command runs, not when the command line starts.
+_executors = lazy_import("sim.study.executors")
+_drive = lazy_import("sim.study.sweep.drive")
+_spec = lazy_import("sim.study.sweep.spec")
 
 
 def _args(p: argparse.ArgumentParser) -> None:
@@ -123,11 +130,11 @@ def _tls(args: argparse.Namespace) -> DaskTLS | None:
         return None
     if args.dask_tls_ca is None or args.dask_tls_cert is None:
         raise InputError(None, "--dask-tls-ca", "TLS needs --dask-tls-ca and --dask-tls-cert")
-    return DaskTLS(args.dask_tls_ca, args.dask_tls_cert, args.dask_tls_key)
+    return _executors.DaskTLS(args.dask_tls_ca, args.dask_tls_cert, args.dask_tls_key)
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    spec = load_sweep(args.sweep)
+    spec = _spec.load_sweep(args.sweep)
     out = args.out if args.out is not None else default_out_dir(spec.name, spec.path)
     try:
         with writing(out, "--out"):
@@ -142,7 +149,7 @@ def _sweep(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=progress_printer(),
             )
-    except SweepInterrupted as exc:
+    except _drive.SweepInterrupted as exc:
         what = "terminated" if isinstance(exc.signal, Terminated) else "interrupted"
         print(
             f"\nauvsim: {what}: {exc.done} of {exc.total} runs kept in {exc.out}; finish "
@@ -150,7 +157,7 @@ def _sweep(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_TERMINATED if isinstance(exc.signal, Terminated) else EXIT_INTERRUPTED
-    summary = json.loads((out / SUMMARY_NAME).read_text(encoding="utf-8"))
+    summary = json.loads((out / SWEEP_SUMMARY_NAME).read_text(encoding="utf-8"))
     _report(summary)
     print(f"  -> {out}")
     return EXIT_OK

@@ -54,8 +54,9 @@ from sim.run.setup import (
 from sim.world import frames
 from sim.world.plant import Plant, PluginPlant, PluginVehicle, PythonPlant
 from sim.world.vehicle_model import (
+    COMPASS,
     hull_capsule,
-    readings_from_sensordata,
+    linear_reading_columns,
     sensor_slices,
     surface_model,
     vehicle_geometry,
@@ -63,12 +64,29 @@ from sim.world.vehicle_model import (
 
 # Where each truth of the sensors goes in the measurement buffer (controllers/protocol.py).
 _ROW = {name: i for i, name in enumerate(MEASURED)}
-_POSITION_ROWS = [_ROW["x"], _ROW["y"]]
-_VELOCITY_ROWS = [_ROW[n] for n in ("u", "v", "w")]
-_WATER_ROWS = [_ROW[n] for n in ("u_r", "v_r", "w_r")]
-_GYRO_ROWS = [_ROW[n] for n in ("p", "q", "r")]
-_ACCEL_ROWS = [_ROW[n] for n in ("ax", "ay", "az")]
 _ATTITUDE_ROWS = [_ROW[n] for n in ("phi", "theta", "psi")]
+# The measurement's rows that are a reading's components: the position fix and the depth,
+# the DVL in bottom track and (in still water; a current's part corrects it) in water track,
+# the gyros and the accelerometers.
+_READING_ROWS = (
+    ("position", ("x", "y", "z")),
+    ("velocity", ("u", "v", "w")),
+    ("velocity", ("u_r", "v_r", "w_r")),
+    ("gyro", ("p", "q", "r")),
+    ("accel", ("ax", "ay", "az")),
+)
+
+
+def _reading_gather(sensors: dict[str, slice]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, sensordata columns, signs) so that meas.values[rows] = signs * sensordata[:,
+    cols].T is every linear reading at once."""
+    rows, cols, signs = [], [], []
+    for reading, names in _READING_ROWS:
+        c, sign = linear_reading_columns(sensors, reading)
+        rows += [_ROW[n] for n in names]
+        cols += c
+        signs += list(sign)
+    return np.array(rows), np.array(cols), np.array(signs, dtype=float)[:, None]
 
 
 @dataclass(frozen=True)
@@ -176,6 +194,9 @@ class Loop:
             scenarios, list(controller_vehicles or vehicles), faults, controller=controller
         )
         self.sensors = sensor_slices(model)
+        self._gather = _reading_gather(self.sensors)
+        compass = self.sensors[COMPASS]
+        self._compass = list(range(compass.start, compass.stop))
         self.geometry = vehicle_geometry(model)
         closed = any(sc.controller is not None for sc in scenarios)
         plant = self.plant
@@ -252,17 +273,14 @@ class Loop:
 
     def _measure(self, t: float | np.ndarray) -> None:
         """The truth at the sensors into the measurement buffer, then what the parts make of
-        it (the water-track truth, the instruments' readings)."""
-        s = readings_from_sensordata(self.plant.sensordata(), self.sensors)
+        it (the water-track truth, the instruments' readings): `readings_from_sensordata`'s
+        readings, gathered straight into the buffer's rows."""
+        s = self.plant.sensordata()
         values = self.meas.values
         values[_ROW["t"]] = t
-        values[_POSITION_ROWS] = s.position[:, :2].T
-        values[_ROW["z"]] = s.depth
-        values[_ATTITUDE_ROWS] = s.attitude.T
-        values[_VELOCITY_ROWS] = s.velocity.T
-        values[_WATER_ROWS] = s.velocity.T  # still water; a current's part corrects it
-        values[_GYRO_ROWS] = s.gyro.T
-        values[_ACCEL_ROWS] = s.accel.T
+        rows, cols, signs = self._gather
+        values[rows] = s[:, cols].T * signs
+        values[_ATTITUDE_ROWS] = frames.euler_from_quat(s[:, self._compass]).T
         self.meas.valid[:] = True
 
     def observe(self) -> tuple[Measurement, Command]:

@@ -65,6 +65,16 @@ class Steps:
         return np.arange(self.t.shape[0])[None, :] < self.done[:, None]
 
 
+def _all_below(qvel: np.ndarray, max_speed: float, max_rate: float) -> bool:
+    """Every step's speed and rate below their limits, by the largest component: |v| < max
+    if every |v_i| < max / sqrt(3). One reduction each; an inconclusive case (or a NaN)
+    goes to the exact test."""
+    return bool(
+        np.abs(qvel[..., :3]).max(initial=0.0) < max_speed / math.sqrt(3.0)
+        and np.abs(qvel[..., 3:]).max(initial=0.0) < max_rate / math.sqrt(3.0)
+    )
+
+
 @contextlib.contextmanager
 def mujoco_messages() -> Iterator[list[str]]:
     """Collect MuJoCo's warning messages while the block runs (from any thread: a batch's
@@ -308,23 +318,31 @@ class PluginPlant:
         )
         self.limits = np.empty((N, 2))
         slots: dict[str, tuple[int, int]] = {}  # numeric name -> (adr, size), looked up once
+        # Vehicles alike (a batch of one scenario's starts) share their numerics row and
+        # inertia, made once: a thousand vehicles cost one layout, not a thousand.
+        made: dict[tuple, tuple[np.ndarray, tuple]] = {}
         for i, v in enumerate(vehicles):
-            layout = plugin.numeric_layout(
-                v.params, terms=v.terms, surface=v.surface, capsule=capsule, current=v.current
-            )
-            for name, values in layout.items():
-                if name not in slots:
-                    found = model.numeric(name)
-                    slots[name] = (int(found.adr[0]), int(found.size[0]))
-                adr, size = slots[name]
-                if values.size != size:
-                    # Only the current profile's table can differ: its length is structure.
-                    raise ValueError(
-                        f"a batch's vehicles must share the size of numeric {name!r} "
-                        f"({size}, vehicle {i}: {values.size})"
-                    )
-                numeric[i, adr : adr + values.size] = values
-            mass, ipos, iquat, inertia = body_inertia_fields(v.params)
+            key = (v.params.model_dump_json(), v.terms, v.surface, v.current)
+            if key not in made:
+                layout = plugin.numeric_layout(
+                    v.params, terms=v.terms, surface=v.surface, capsule=capsule, current=v.current
+                )
+                row = numeric[i].copy()
+                for name, values in layout.items():
+                    if name not in slots:
+                        found = model.numeric(name)
+                        slots[name] = (int(found.adr[0]), int(found.size[0]))
+                    adr, size = slots[name]
+                    if values.size != size:
+                        # Only the current profile's table can differ: its length is structure.
+                        raise ValueError(
+                            f"a batch's vehicles must share the size of numeric {name!r} "
+                            f"({size}, vehicle {i}: {values.size})"
+                        )
+                    row[adr : adr + values.size] = values
+                made[key] = (row, body_inertia_fields(v.params))
+            row, (mass, ipos, iquat, inertia) = made[key]
+            numeric[i] = row
             fields["body_mass"][i, body] = mass
             fields["body_ipos"][i, body] = ipos
             fields["body_iquat"][i, body] = iquat
@@ -339,6 +357,7 @@ class PluginPlant:
         self._lo, self._hi = self.limits[:, :1].copy(), self.limits[:, 1:].copy()
         self._userdata[:, self._slots["thrust_factor"]] = 1.0
         self._warnings = b.warning[..., 1].copy()
+        self._steps: dict[int, np.ndarray] = {}
 
     def set_joint_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Place every vehicle: free-joint qpos (N, 7) and qvel (N, 6); forward after."""
@@ -395,19 +414,22 @@ class PluginPlant:
                     rec = self.batch.rollout(nstep, record=_RECORD, ids=ids)
                     qpos[ids], qvel[ids] = rec["qpos"], rec["qvel"]
                     t_rec[ids] = rec[mujoco.mjtState.mjSTATE_TIME][..., 0]
-        ids_all = ids
-        t = t0 + self.dt * np.arange(1, nstep + 1)
+        t = t0 + self._step_times(nstep)
         done = np.full(N, nstep)
-        failure = [""] * N
+        done[~active] = 0
         failure_t = np.full(N, np.nan)
         warnings = self.batch.warning[..., 1]
         rose = (warnings > self._warnings).any(axis=1)
+        if not rose.any() and _all_below(qvel, MAX_SPEED_MPS, MAX_RATE_RADPS):
+            # The sample every healthy run has: nothing diverged, MuJoCo said nothing.
+            return Steps(t, qpos, qvel, done, [""] * N, failure_t, [[] for _ in range(N)])
         if rose.any():
             self._warnings = warnings.copy()
+        failure = [""] * N
         lin, ang = qvel[..., :3], qvel[..., 3:]
         v2 = (lin * lin).sum(axis=-1)
         w2 = (ang * ang).sum(axis=-1)
-        ids = np.arange(N) if everyone else ids_all
+        ids = np.arange(N) if everyone else ids
         bad = ~((v2 < MAX_SPEED_MPS**2) & (w2 < MAX_RATE_RADPS**2))
         bad |= rose[:, None] & (np.abs(t_rec - t[None, :]) > 0.5 * self.dt)
         for i in ids[bad[ids].any(axis=1)]:
@@ -430,6 +452,13 @@ class PluginPlant:
         # vehicles whose warning counters rose in this call.
         said = [list(messages) if rose[i] else [] for i in range(N)]
         return Steps(t, qpos, qvel, done, failure, failure_t, said)
+
+    def _step_times(self, nstep: int) -> np.ndarray:
+        """dt, 2 dt, ... nstep dt: the steps' times after the sample's start (made once)."""
+        times = self._steps.get(nstep)
+        if times is None:
+            times = self._steps[nstep] = self.dt * np.arange(1, nstep + 1)
+        return times
 
     def sensordata(self) -> np.ndarray:
         self.batch.forward()  # sensors describe the state a step ago until a forward pass

@@ -54,7 +54,7 @@ from sim.world.vehicle_model import (
     THRUSTERS,
     FreeSurface,
     apply_vehicle_params,
-    hull_capsule,
+    hull_capsule_of_spec,
     load_spec,
 )
 
@@ -262,7 +262,7 @@ def add_hydrodynamics(
     load_library()
     apply_vehicle_params(spec, params)
     # The hull as MuJoCo compiles it (fromto -> pos, quat): the capsule the Python path reads.
-    capsule = hull_capsule(spec.copy().compile())
+    capsule = hull_capsule_of_spec(spec)
     layout = numeric_layout(params, terms=terms, surface=surface, capsule=capsule, current=current)
     law = (surface or default_free_surface()).params.emergence.law
     for name, values in layout.items():

@@ -23,6 +23,7 @@ from sim.world import frames
 
 BODY = "dusauv"
 THRUSTERS = ("thruster_1", "thruster_2", "thruster_3", "thruster_4")
+HULL_GEOM = "hull"  # the capsule the hull is: its clearance, its surface effects
 # A state this far out means the integration has diverged, not that the vehicle is fast.
 MAX_SPEED_MPS = 100.0
 MAX_RATE_RADPS = 100.0
@@ -52,18 +53,37 @@ class SensorReadings:
     water_track: np.ndarray | None = None
 
 
+# The readings that are a MuJoCo sensor's values turned into the paper's frame (FLU -> FRD:
+# each component times frames.FLIP): which sensor each is. The depth is the position's third
+# component; the attitude comes from the compass's quaternion (frames.euler_from_quat).
+LINEAR_READINGS = {
+    "gyro": "imu_gyro",
+    "accel": "imu_accel",
+    "velocity": "dvl_velocity",
+    "position": "depth_pressure",
+}
+COMPASS = "compass_quat"
+
+
+def linear_reading_columns(sensors: dict[str, slice], reading: str) -> tuple[list[int], np.ndarray]:
+    """Where a linear reading's three components are in `sensordata` and the sign each takes
+    into the paper's frame: reading = sign * sensordata[cols] (`readings_from_sensordata`)."""
+    sl = sensors[LINEAR_READINGS[reading]]
+    return list(range(sl.start, sl.stop)), frames.FLIP
+
+
 def readings_from_sensordata(sensordata: np.ndarray, sensors: dict[str, slice]) -> SensorReadings:
     """The sensors' readings in the paper's frames from MuJoCo's `sensordata` (..., n), one
     vehicle or many (rows): `sensors` gives each named sensor's slice."""
     s = np.asarray(sensordata, dtype=float)
-    depth = s[..., sensors["depth_pressure"]]
+    lin = {name: frames.FLIP * s[..., sensors[sensor]] for name, sensor in LINEAR_READINGS.items()}
     return SensorReadings(
-        gyro=frames.FLIP * s[..., sensors["imu_gyro"]],
-        accel=frames.FLIP * s[..., sensors["imu_accel"]],
-        depth=-depth[..., 2],
-        velocity=frames.FLIP * s[..., sensors["dvl_velocity"]],
-        attitude=frames.euler_from_quat(s[..., sensors["compass_quat"]]),
-        position=frames.FLIP * depth,
+        gyro=lin["gyro"],
+        accel=lin["accel"],
+        depth=lin["position"][..., 2],
+        velocity=lin["velocity"],
+        attitude=frames.euler_from_quat(s[..., sensors[COMPASS]]),
+        position=lin["position"],
     )
 
 
@@ -110,10 +130,37 @@ def load_spec(xml_path: str | Path) -> mujoco.MjSpec:
         raise InputError(xml_path, None, f"cannot load MJCF: {one_line(exc)}") from None
 
 
+def hull_capsule_of_spec(spec: mujoco.MjSpec) -> Capsule:
+    """`hull_capsule` of the model `spec` compiles to, without compiling the scene: the hull
+    geom alone is compiled, on a body of its own with the spec's compiler settings, which
+    turns its fromto (or euler, axis-angle, ...) into the same position and orientation, bit
+    for bit (tests/world/test_vehicle_model.py), at a fiftieth of the scene's compile."""
+    try:
+        g = spec.geom(HULL_GEOM)
+    except (KeyError, ValueError):
+        g = None
+    if g is None:
+        raise InputError(None, "hull", "the model has no hull geom")
+    if g.frame is not None:  # placed through a frame: the whole model says where
+        return hull_capsule(spec.copy().compile())
+    mini = mujoco.MjSpec()
+    mini.compiler.degree = spec.compiler.degree
+    mini.compiler.eulerseq = spec.compiler.eulerseq
+    body = mini.worldbody.add_body(name=BODY)
+    body.add_freejoint()
+    hull = body.add_geom(
+        name=HULL_GEOM, type=g.type, size=g.size, fromto=g.fromto, pos=g.pos, quat=g.quat
+    )
+    hull.alt = g.alt
+    if g.parent.name != BODY:
+        raise InputError(None, "hull", "the hull geom must belong to the vehicle body")
+    return hull_capsule(mini.compile())
+
+
 def hull_capsule(model: mujoco.MjModel) -> Capsule:
     """The `hull` geom of a compiled model as a capsule (centre, unit axis, cylinder
     half-length, radius) in the body frame (FRD, m)."""
-    g = model.geom("hull").id
+    g = model.geom(HULL_GEOM).id
     if int(model.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_CAPSULE):
         raise InputError(None, "hull", "the hull geom must be a capsule")
     if int(model.geom_bodyid[g]) != model.body(BODY).id:

@@ -35,7 +35,7 @@ from sim.tomlfile import read_toml
 from sim.world import frames, plugin
 from sim.world.python_physics import AUVPhysics
 from sim.world.tank import add_world
-from sim.world.vehicle_model import FreeSurface
+from sim.world.vehicle_model import FreeSurface, hull_capsule
 from tests.conftest import SCENARIOS, VEHICLE_TOML, VEHICLE_XML, run_open_loop, table1
 from tests.dynamics.test_reference import SCHEDULE
 from tests.world.test_python_physics import IDEAL, symmetric_vehicle
@@ -102,6 +102,32 @@ def test_the_plugin_rejects_a_bad_profile_at_load(vehicle):
     kind.numeric("auvsim.current.profile").data = [3.0]
     with pytest.raises(ValueError, match=r"'auvsim.current.profile' must be 0 \(uniform\)"):
         kind.compile()
+
+
+@pytest.mark.parametrize(
+    ("depths", "element"),
+    [([0.0, 1.0, 1.0], "element 2: 1 after 1"), ([1.5, 1.5, 2.0], "element 1: 1.5 after 1.5")],
+)
+def test_a_repeated_depth_is_refused_by_python_and_by_the_plugin(vehicle, depths, element):
+    """A current table with two equal depths (a piece of zero length): the Python profile
+    refuses it, and so does the plugin's load when the model's numeric holds it; the
+    same depths an ulp apart load."""
+    with pytest.raises(ValueError, match="profile depths must increase"):
+        Profile("table", depths_m=tuple(depths), factors=(1.0, 0.5, 0.2))
+    spec = mujoco.MjSpec.from_file(str(VEHICLE_XML))
+    table = Profile("table", depths_m=(0.0, 1.0, 2.0), factors=(1.0, 0.5, 0.2))
+    plugin.add_hydrodynamics(spec, vehicle.params, current=table)
+    spec.numeric("auvsim.current.depths_m").data = depths
+    with pytest.raises(
+        ValueError, match=rf"'auvsim.current.depths_m' must increase \({re.escape(element)}\)"
+    ):
+        spec.compile()
+    apart = list(depths)
+    i = int(element.split()[1].rstrip(":"))
+    apart[i] = math.nextafter(apart[i], math.inf)
+    spec.numeric("auvsim.current.depths_m").data = apart
+    model = spec.compile()
+    assert list(model.numeric("auvsim.current.depths_m").data) == apart
 
 
 NONE = Terms(coriolis=False, damping=False, restoring=False, thrust=False)
@@ -531,7 +557,7 @@ def all_numeric_names() -> list[str]:
     from sim.dynamics.vehicle import load_vehicle
 
     params = load_vehicle(VEHICLE_TOML).params
-    capsule = plugin.hull_capsule(mujoco.MjModel.from_xml_path(str(VEHICLE_XML)))
+    capsule = hull_capsule(mujoco.MjModel.from_xml_path(str(VEHICLE_XML)))
     return sorted(plugin.numeric_layout(params, capsule=capsule))
 
 

@@ -18,6 +18,7 @@ from sim.world.vehicle_model import (
     SENSORS,
     apply_vehicle_params,
     hull_capsule,
+    hull_capsule_of_spec,
     load_spec,
     readings_from_sensordata,
     sensor_slices,
@@ -219,3 +220,34 @@ def test_surface_effects_off_mean_no_hook(physics, vehicle):
     assert surface_model(physics.model, vehicle.params, Terms(), None) is None
     with pytest.raises(ValueError, match="must say where the surface is"):
         surface_model(physics.model, vehicle.params, Terms(buoyancy=True), None)
+
+
+_HULLS = {
+    "fromto (the shipped hull)": None,
+    "pos and euler, degrees": ('<compiler angle="degree"/>', 'pos="0.1 0 0.02" euler="0 80 5"'),
+    "pos and euler, radians": ('<compiler angle="radian"/>', 'pos="0 0.01 0" euler="0.1 1.4 0"'),
+    "axis-angle": ("", 'pos="0.05 0 0" axisangle="0 1 0.1 85"'),
+    "zaxis": ("", 'pos="0 0 -0.01" zaxis="1 0.02 0.01"'),
+    "xyaxes": ("", 'xyaxes="0 0 1 0 1 0"'),
+}
+
+
+@pytest.mark.parametrize("case", list(_HULLS))
+def test_the_hull_from_the_spec_is_the_compiled_one_bit_for_bit(case):
+    """The capsule the plugin is configured with comes from the hull geom compiled alone
+    (sim/world/vehicle_model.py::hull_capsule_of_spec): it must be the whole model's."""
+    text = VEHICLE_XML.read_text(encoding="utf-8")
+    if _HULLS[case] is not None:
+        compiler, placement = _HULLS[case]
+        shipped = 'fromto="-0.95 0 0 0.95 0 0" size="0.3"'
+        assert shipped in text
+        text = text.replace(shipped, f'{placement} size="0.3 0.95"', 1)
+        if compiler:
+            text = re.sub(r"<compiler[^>]*/>", "", text)
+            text = re.sub(r"(<mujoco[^>]*>)", r"\1" + compiler, text, count=1)
+    spec = mujoco.MjSpec.from_string(text)
+    whole = hull_capsule(spec.copy().compile())
+    alone = hull_capsule_of_spec(spec)
+    for a, b in ((whole.centre, alone.centre), (whole.axis, alone.axis)):
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), case
+    assert (whole.half_length, whole.radius) == (alone.half_length, alone.radius)
