@@ -346,3 +346,21 @@ def test_a_bad_override_names_the_scenario_and_its_key(tmp_path):
     loaded = load_pid_gains(GAINS, overrides={"heading": {"kp": 7.0}}, overrides_source=scenario)
     assert loaded.config.heading.kp == 7.0
     assert loaded.provenance["heading.kp"] == f"override: {scenario}"
+
+
+def test_a_propeller_exactly_at_its_limit_is_saturated_and_holds_the_integrator(config, vehicle):
+    """Top speed commanded (2 m/s: the feed-forward is n_max itself) at 1.5 m/s, with a
+    speed integral that brings the loop's output back to exactly n_max: all four propellers
+    sit at their limit, so they count as saturated, and the speed error, which would push
+    them further, does not integrate; the same error below the limit does."""
+    ctrl = controller(config, vehicle)
+    n_max = vehicle.params.thrust.n_max
+    start = np.array([-2.0, 0.0, 0.0])  # speed_ki * -2 = -1 rev/s against kp e_u = +1 rev/s
+    out = pid_step(ctrl, _y(u=1.5), np.array([2.0, 0.5, 0.0]), start)
+    np.testing.assert_array_equal(out.n_cmd, [n_max] * 4)
+    np.testing.assert_array_equal(out.loops, [n_max, 0.0, 0.0])  # not clipped: exactly there
+    assert out.saturated.all()
+    np.testing.assert_array_equal(out.integral, start)
+    below = pid_step(ctrl, _y(u=1.5), np.array([1.9, 0.5, 0.0]), start)
+    assert not below.saturated.any() and below.n_cmd.max() < n_max
+    assert below.integral[0] == pytest.approx(-2.0 + DT * 0.4, abs=1e-12)

@@ -60,3 +60,30 @@ def test_gauss_markov_variation_is_the_exact_discretisation():
     np.testing.assert_array_equal(again, knots[:50])
     other = CurrentField((1.0, 0.0, 0.0), variation=Variation(std, tau, 0.07, 5.0, seed=12))
     assert not np.array_equal(BaseProcess(other, h).knots(50), again)
+
+
+@pytest.mark.parametrize(
+    "depths",
+    [(0.0, 1.0, 1.0), (1.0, 1.0, 2.0), (0.0, 2.0, 1.0)],
+    ids=["last-two-equal", "first-two-equal", "decreasing"],
+)
+def test_a_table_whose_depths_do_not_strictly_increase_is_refused(depths):
+    """Two equal depths make a piece of zero length (its slope 0/0): refused like a
+    decreasing pair; strictly increasing depths, however close, are a table."""
+    with pytest.raises(ValueError, match="profile depths must increase"):
+        Profile("table", depths_m=depths, factors=(1.0, 0.5, 0.2))
+    close = Profile("table", depths_m=(0.0, 1.0, 1.0 + 1e-9), factors=(1.0, 0.5, 0.2))
+    assert close.factor(1.0 + 1e-9) == (0.2, 0.0)
+
+
+def test_a_varying_speed_never_reverses_the_current():
+    """A slow current (2 cm/s north) whose speed varies by 0.2 m/s: the speed is held at 0
+    where the deviation would make it negative, so the water never flows against its
+    direction (a reversal would be a 180 deg turn of the direction, not a variation of the
+    speed); with no direction variation it flows north only."""
+    var = Variation(0.2, 1.0, 0.0, None, seed=2)
+    knots = BaseProcess(CurrentField((0.02, 0.0, 0.0), variation=var), 0.1).knots(2000)
+    north = knots[:, 0]
+    assert (north >= 0.0).all() and (north == 0.0).sum() > 200  # held at 0, often
+    assert north.max() > 0.2
+    np.testing.assert_array_equal(knots[:, 1:], np.zeros((2000, 2)))

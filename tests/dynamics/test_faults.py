@@ -58,6 +58,43 @@ def test_apply_faults_over_a_batch_of_vehicles():
     assert n1[1, 1] == 0.0 and n1[1, 2] == 4.5  # 1.99 s: lost yes, degraded not yet
 
 
+def test_a_limited_thruster_is_clipped_at_both_ends_of_its_range():
+    """Thruster 3 limited to [-1, 3] rev/s from 0.5 s: a command below -1 turns at -1, one
+    above 3 at 3, one inside as commanded; before the onset, and on the other thrusters,
+    every command passes; the controller knows both ends once it is detected."""
+    fault = Fault(
+        thruster=3, kind="limited", t_s=0.5, detection_delay_s=0.5, n_min_rps=-1.0, n_max_rps=3.0
+    )
+    s = schedule_from_faults([[fault]], n_min=N_MIN, n_max=N_MAX)
+    for given, applied in [(-2.6, -1.0), (-1.0, -1.0), (-0.4, -0.4), (2.9, 2.9), (5.2, 3.0)]:
+        cmd = np.array([[given, given, given, given]])
+        n, f = apply_faults(s, 0.5, cmd)
+        np.testing.assert_array_equal(n, [[given, given, applied, given]])
+        np.testing.assert_array_equal(f, np.ones((1, 4)))  # a limit is no thrust factor
+        np.testing.assert_array_equal(apply_faults(s, 0.4, cmd)[0], cmd)  # not yet
+    assert known_health(s, 0.9).n_lo[0, 2] == N_MIN  # not detected yet
+    h = known_health(s, 1.0)
+    np.testing.assert_array_equal(h.n_lo[0], [N_MIN, N_MIN, -1.0, N_MIN])
+    np.testing.assert_array_equal(h.n_hi[0], [N_MAX, N_MAX, 3.0, N_MAX])
+    assert not h.pinned.any() and (h.scale == 1.0).all()
+    assert dict(fault_events(s, 0)[0].values) == {"n_min_rps": -1.0, "n_max_rps": 3.0}
+
+
+@pytest.mark.parametrize(
+    ("lo", "hi"),
+    [(-2.7, 3.0), (0.0, 5.3), (2.0, 2.0), (-3.0, -2.8)],
+    ids=["below-n_min", "above-n_max", "empty", "both-below"],
+)
+def test_a_limited_range_must_lie_in_the_vehicles_and_not_be_empty(lo, hi):
+    fault = Fault(thruster=2, kind="limited", t_s=0.0, n_min_rps=lo, n_max_rps=hi)
+    with pytest.raises(ValueError, match=r"`n_min_rps` < `n_max_rps` must lie in \[-2.6, 5.2\]"):
+        schedule_from_faults([[fault]], n_min=N_MIN, n_max=N_MAX)
+    # The vehicle's own range is a range a thruster can be limited to.
+    whole = Fault(thruster=2, kind="limited", t_s=0.0, n_min_rps=N_MIN, n_max_rps=N_MAX)
+    s = schedule_from_faults([[whole]], n_min=N_MIN, n_max=N_MAX)
+    assert (s.n_lo[0, 1], s.n_hi[0, 1]) == (N_MIN, N_MAX)
+
+
 def test_one_vehicle_alone_is_its_row_of_the_batch():
     faults = [
         [Fault(thruster=2, kind="lost", t_s=1.0)],

@@ -82,6 +82,12 @@ def test_a_speed_at_the_top_speed_is_followed_and_above_it_is_not(vehicle):
             "open_loop.steps[1].n_rps[2]",
         ),
         ("tank_test.toml", {"initial": {"n_rps": [1.0, 5.3, 1.0, 1.0]}}, "initial.n_rps[1]"),
+        ("tank_test.toml", {"initial": {"n_rps": [1.0, 1.0, -2.7, 1.0]}}, "initial.n_rps[2]"),
+        (
+            "open_loop_cruise.toml",
+            {"initial": {"n_rps": [-3.0, 2.6, 2.6, 2.6]}},
+            "initial.n_rps[0]",
+        ),
     ],
 )
 def test_a_propeller_speed_outside_the_limits_names_its_key(vehicle, path, tables, key):
@@ -95,3 +101,28 @@ def test_a_propeller_speed_outside_the_limits_names_its_key(vehicle, path, table
     # The limits are the vehicle's: with the range widened the same speeds are followed.
     wide = vehicle.params.replace("thrust", n_min=-4.0, n_max=6.0)
     check_commands(sc, Vehicle(wide, vehicle.provenance, vehicle.path))
+
+
+@pytest.mark.parametrize(
+    ("n_rps", "key", "said"),
+    [
+        ("[1.0, 1.0, 1.0, 6.0]", "initial.n_rps[3]", "6 rev/s"),
+        ("[-2.61, 1.0, 1.0, 1.0]", "initial.n_rps[0]", "-2.61 rev/s"),
+    ],
+)
+def test_initial_propeller_speeds_outside_the_limits_are_bad_input(
+    tmp_path, capsys, n_rps, key, said
+):
+    """`[initial] n_rps` beyond [n_min, n_max] would be clipped silently: `auvsim run` exits
+    2 with one line naming the file and the key, and writes nothing."""
+    text = TANK.replace('preset = "table1"', f'preset = "table1"\nn_rps = {n_rps}')
+    code, err = _run(tmp_path, text, capsys)
+    assert code == 2
+    assert f"s.toml: {key}: {said} is outside the propeller speed limits" in err
+    assert "[n_min, n_max] = [-2.6, 5.2] rev/s" in err
+
+
+def test_initial_propeller_speeds_at_the_limits_are_followed(vehicle):
+    t = vehicle.params.thrust
+    sc = _with(initial={"preset": "table1", "n_rps": [t.n_min, t.n_max, t.n_max, t.n_min]})
+    check_commands(sc, vehicle)

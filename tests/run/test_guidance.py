@@ -74,3 +74,25 @@ def test_the_report_says_which_waypoints_were_reached_and_when():
     assert not report.finished
     assert [(w.index, w.reached_s) for w in report.waypoints] == [(0, 4.0), (1, None), (2, None)]
     assert [(w.x_m, w.y_m, w.depth_m) for w in report.waypoints] == g.waypoints
+
+
+def test_a_waypoint_at_the_acceptance_radius_is_reached_and_just_outside_it_is_not():
+    """The acceptance circle is closed: 2 m short of a waypoint with a 2 m radius (exactly,
+    in binary) reaches it; one ulp farther, on the leg, does not."""
+
+    def guidance() -> LOSGuidance:
+        g = LOSGuidance(
+            waypoints=[(16.0, 0.0, None), (16.0, 8.0, None)],
+            lookahead_m=4.0,
+            acceptance_radius_m=2.0,
+            from_s=0.0,
+        )
+        g.update(0.0, 0.0, 0.0)
+        return g
+
+    at = guidance()
+    at.update(1.0, 14.0, 0.0)
+    assert [e.index for e in at.events] == [0] and at.leg == 1
+    outside = guidance()
+    psi, _ = outside.update(1.0, math.nextafter(14.0, 0.0), 0.0)
+    assert outside.events == [] and outside.leg == 0 and psi == 0.0

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from sim.cli import main
 from sim.dynamics.kinematics import wrap_angle
 from sim.run.paper_checks import (
     describe,
+    evaluate,
     longest_run,
     normalised_margin,
     saturation_mask,
@@ -305,3 +307,76 @@ def test_describe_writes_every_value_with_its_unit():
         )
         == "[pass] All four: measured 4.8 s from t = 20 s (at least 1 s)"
     )
+
+
+def _trajectory(vehicle):
+    """A run's columns by hand: 11 samples, 0.1 s apart, every value a plain number."""
+    t = np.arange(11) * 0.1
+    rng = np.random.default_rng(5)
+    n_max = vehicle.params.thrust.n_max
+    saturated = np.array([0, 1, 1, 1, 0, 1, 1, 0, 0, 0, 0], dtype=bool)
+    cols = {
+        "t": t,
+        "u": 1.0 + rng.normal(0, 0.1, 11),
+        "u_cmd": np.full(11, 1.0),
+        "z": 0.5 + rng.normal(0, 0.05, 11),
+        "z_cmd": np.full(11, 0.5),
+        "psi": rng.normal(1.0, 0.05, 11),
+        "psi_cmd": np.full(11, 1.0),
+        "phi": np.radians(8.4 + rng.normal(0, 0.5, 11)),
+    }
+    for i in range(1, 5):
+        cols[f"n{i}"] = np.where(saturated, n_max, 2.0)
+    return SimpleNamespace(column=cols.__getitem__, partial=False, vehicle=vehicle)
+
+
+@pytest.mark.parametrize(
+    ("check", "bound", "beyond"),
+    [
+        ({"kind": "max_error", "signal": "depth", "window_s": [0.2, 0.8]}, "limit", -1),
+        ({"kind": "max_error", "signal": "heading", "window_s": [0.0, 1.0]}, "limit", -1),
+        ({"kind": "error_at", "signal": "speed", "t_s": 0.5}, "limit", -1),
+        (
+            {"kind": "mean_in_window", "signal": "roll", "window_s": [0.1, 0.9], "target": 8.0},
+            "limit",
+            -1,
+        ),
+        ({"kind": "min_in_window", "signal": "speed", "window_s": [0.0, 1.0]}, "range.lo", 1),
+        ({"kind": "min_in_window", "signal": "speed", "window_s": [0.0, 1.0]}, "range.hi", -1),
+        ({"kind": "all_saturated", "window_s": [0.0, 1.0]}, "min_duration_s", 1),
+    ],
+    ids=[
+        "max_error",
+        "max_error_heading",
+        "error_at",
+        "mean_in_window",
+        "min_in_window_lo",
+        "min_in_window_hi",
+        "all_saturated",
+    ],
+)
+def test_a_value_at_its_bound_passes_and_one_ulp_beyond_fails(vehicle, check, bound, beyond):
+    """Every bound is inclusive: the statement's bound set to what the run measured (its
+    error, the distance of a mean from its target, a range's end, a saturation's length)
+    passes, and the bound moved one ulp past it fails."""
+    result = _trajectory(vehicle)
+    base = {"id": "x", "statement": "x", **check}
+
+    def with_bound(value):
+        if bound == "range.lo":
+            return {"range": [value, 1e3]}
+        if bound == "range.hi":
+            return {"range": [-1e3, value]}
+        return {bound: value}
+
+    loose = {"range.lo": -1e3, "range.hi": 1e3, "limit": 1e3, "min_duration_s": 0.0}[bound]
+    probe = evaluate(PaperCheck(**base, **with_bound(loose)), result)
+    measured = probe["measured"]
+    assert probe["pass"] and measured is not None and measured > 0
+    at = abs(measured - check["target"]) if check["kind"] == "mean_in_window" else measured
+    past = math.nextafter(at, beyond * math.inf)
+
+    on = evaluate(PaperCheck(**base, **with_bound(at)), result)
+    off = evaluate(PaperCheck(**base, **with_bound(past)), result)
+    assert on["measured"] == off["measured"] == measured
+    assert on["pass"] is True and off["pass"] is False

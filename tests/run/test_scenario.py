@@ -67,6 +67,13 @@ def scenario(path, *, current=None, **sections):
         (
             {
                 "north_mps": 0.1,
+                "profile": {"kind": "table", "depths_m": [0.0, 1.0, 1.0], "factors": [1, 1, 1.0]},
+            },
+            "current.profile.depths_m[2]",
+        ),
+        (
+            {
+                "north_mps": 0.1,
                 "profile": {"kind": "table", "depths_m": [0.0, 2.0], "factors": [1.0]},
             },
             "current.profile.factors",
@@ -92,6 +99,7 @@ def scenario(path, *, current=None, **sections):
         "linear-without-shear",
         "key-of-another-kind",
         "depths-not-increasing",
+        "depths-repeated",
         "factors-short",
         "zero-time-constant",
         "std-without-time-constant",
@@ -142,10 +150,12 @@ def with_(data, path, value):
         ("surface.spray", True, "surface.spray", "unknown key"),
         ("checks.wall_m", -0.5, "checks.wall_m", "greater than or equal to 0"),
         ("checks.surface_from_s", 99.0, "checks.surface_from_s", "after the run ends"),
+        ("checks.surface_from_s", 45.1, "checks.surface_from_s", "after the run ends"),
         ("checks.surface_m", float("nan"), "checks.surface_m", "finite"),
         ("commands.1.t_s", 0.0, "commands[1].t_s", "must increase"),
         ("commands.1.t_s", 50.0, "commands[1].t_s", "after the run ends"),
         ("commands.1.depth_m", 3.2, "commands[1].depth_m", "below the basin floor"),
+        ("commands.1.depth_m", 2.8, "commands[1].depth_m", "at or below the basin floor"),
         ("commands.1.depth_m", -0.7, "commands[1].depth_m", "above the water surface"),
         ("commands.0.speed_mps", True, "commands[0].speed_mps", "valid number"),
         ("run.duration_s", "45", "run.duration_s", "valid number"),
@@ -163,6 +173,17 @@ def test_bad_values_name_their_key(path, value, key, needle):
     assert needle in err.value.detail
     assert str(err.value).startswith(f"{shown_path(TANK)}: {key}: ")
     assert "\n" not in str(err.value)
+
+
+def test_the_limits_themselves_are_accepted():
+    """A surface margin from the run's last instant, and a depth command just above the
+    floor (2.8 m in the basin) or just below the surface (-0.7 m), are inside the limits."""
+    sc = parse_scenario(with_(tank_data(), "checks.surface_from_s", 45.0), TANK)
+    assert sc.checks.surface_from_s == sc.run.duration_s == 45.0
+    assert (sc.basin.floor_z_m, sc.basin.surface_z_m) == (2.8, -0.7)
+    for depth in (2.79, -0.69):
+        sc = parse_scenario(with_(tank_data(), "commands.1.depth_m", depth), TANK)
+        assert sc.commands[1].depth_m == depth
 
 
 def test_open_water_has_no_floor_or_walls():

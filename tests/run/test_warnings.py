@@ -5,15 +5,17 @@ with its unit."""
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from sim.cli import main
+from sim.events import Contact, ContactEnd
 from sim.run.paper_checks import saturation_mask
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario
-from sim.run.warnings import CONTACT_EPISODE_GAP_S, run_warnings
+from sim.run.warnings import CONTACT_EPISODE_GAP_S, contact_episodes, run_warnings
 from tests.conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
 
 CORNER = TEST_SCENARIOS / "corner_chatter.toml"
@@ -182,3 +184,39 @@ def test_a_diverged_run_says_so_and_stops_early(tmp_path, capsys):
     assert lines[-1] == f"stopped early with {len(warnings)} warning" + (
         "" if len(warnings) == 1 else "s"
     )
+
+
+def test_an_episode_goes_on_while_any_geom_is_touched_and_ends_after_a_clear_gap():
+    """Contacts by hand: the east wall touched from 1 s to 5 s while the north wall is
+    touched, left for 2 s and touched again (one episode: the hull never cleared the
+    basin), the floor 0.5 s after (still that episode); then clear for 1.5 s (a new
+    episode), and clear for exactly CONTACT_EPISODE_GAP_S (not more: the same one)."""
+    assert CONTACT_EPISODE_GAP_S == 1.0
+
+    def hit(t, geom):
+        return Contact(t_s=t, what="hit", geom=geom, position=(t, 0.0, 0.0), approach_speed_mps=t)
+
+    def leave(t, geom):
+        return ContactEnd(t_s=t, what="leave", geom=geom, max_penetration_m=0.001 * t)
+
+    east, north, floor = "basin_wall_east", "basin_wall_north", "basin_floor"
+    events = [
+        hit(1.0, east),
+        hit(1.5, north),
+        leave(2.0, north),
+        hit(4.0, north),  # 2 s after the north wall was left, the east one still touched
+        leave(4.5, north),
+        leave(5.0, east),
+        hit(5.5, floor),
+        leave(6.0, floor),
+        hit(7.5, east),  # 1.5 s clear of everything: a new episode
+        leave(7.75, east),
+        hit(8.75, east),  # 1 s clear: not more than the gap
+        leave(9.0, east),
+    ]
+    result = SimpleNamespace(events=events, column=lambda name: np.array([0.0, 10.0]))
+    episodes = contact_episodes(result)
+    assert [(w["t_s"], w["count"], w["end_s"]) for w in episodes] == [(1.0, 4, 6.0), (7.5, 2, 9.0)]
+    assert episodes[0]["geoms"] == [east, north, floor]
+    assert episodes[0]["max_approach_speed_mps"] == 5.5
+    assert episodes[1]["geoms"] == [east] and episodes[1]["in_contact_at_end"] is False

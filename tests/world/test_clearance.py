@@ -238,6 +238,45 @@ def test_margins_date_the_first_time_under_them_and_judge_each_geom():
         tracker.series("basin_floor")
 
 
+def _level_at_surface_clearances(clearances):
+    """Level poses north-bound in mid-basin whose hull clears the surface by `clearances` (m)."""
+    return [[5.0, 10.0, TANK.surface_z_m + HULL_RADIUS_M + c, 0.0, 0.0, 0.0] for c in clearances]
+
+
+def test_under_the_margin_before_its_window_is_not_below_it():
+    """The surface margin (0.2 m from 0.5 s): awash until 0.4 s (0.05 m), clear from 0.5 s
+    (0.5 m), then 0.1 m at 0.8 s. The first time below the margin is 0.8 s, inside the
+    window, not 0 s; the minimum is the window's. Awash only before the window, the margin
+    holds and no time below it is given."""
+    margins = Margins(surface_m=0.2, surface_from_s=0.5)
+    t = np.arange(0, 11) * 0.1
+    dips = [0.05] * 5 + [0.5, 0.5, 0.5, 0.1, 0.3, 0.3]
+    tracker = _tracker(margins=margins)
+    _feed(tracker, t, _level_at_surface_clearances(dips))
+    surface = tracker.report(0, scenario="s", path="s.toml", tank=TANK, dt_s=0.1).clearance(SURFACE)
+    assert surface.first_below_s == pytest.approx(0.8)
+    assert surface.min_m == pytest.approx(0.1, abs=1e-9) and surface.t_s == pytest.approx(0.8)
+    assert surface.window_s == (0.5, 1.0) and not surface.ok
+    assert surface.as_dict()["first_below_s"] == pytest.approx(0.8)
+    early = _tracker(margins=margins)
+    _feed(early, t, _level_at_surface_clearances([0.05] * 5 + [0.5] * 6))
+    report = early.report(0, scenario="s", path="s.toml", tank=TANK, dt_s=0.1)
+    surface = report.clearance(SURFACE)
+    assert surface.first_below_s is None and surface.as_dict()["first_below_s"] is None
+    assert surface.ok and surface.min_m == pytest.approx(0.5, abs=1e-9)
+    assert not early.margin_broken[0] and report.passed
+    # Started again at 7 s awash: its window starts at 7.5 s, so that first pose is not below.
+    again = _tracker(margins=margins)
+    _feed(again, t, _level_at_surface_clearances([0.5] * 11))
+    [awash] = _level_at_surface_clearances([0.05])
+    again.restart(np.array([0]), 7.0, np.array([awash[:3]]), np.array([np.eye(3)]))
+    assert not again.margin_broken[0]
+    _feed(again, 7.0 + t[1:], _level_at_surface_clearances([0.05] * 4 + [0.5] * 6))
+    surface = again.report(0, scenario="s", path="s.toml", tank=TANK, dt_s=0.1).clearance(SURFACE)
+    assert surface.first_below_s is None and surface.window_s == (7.5, 8.0)
+    assert not again.margin_broken[0]
+
+
 def test_open_water_has_only_the_surface():
     tank = make_tank({"kind": "open_water"}, source="test")
     assert [f.name for f in basin_faces(tank)] == ["water_surface"]

@@ -9,10 +9,11 @@ import pytest
 
 import sim.run.parts.clearance as part
 from sim.dynamics.kinematics import rotation_ned
+from sim.outputs.files import summary
 from sim.run.loop import Loop
 from sim.run.runner import run_batch, run_scenario
 from sim.world import frames
-from tests.conftest import TEST_SCENARIOS, scenario_with
+from tests.conftest import TEST_SCENARIOS, scenario_with, short_tank_test
 
 WALL_STRIKE = TEST_SCENARIOS / "wall_strike.toml"
 HULL_RADIUS_M = 0.3
@@ -92,3 +93,30 @@ def test_flushing_only_near_a_face_keeps_contacts_and_margins_current():
     ra, rb = (x.report(0, scenario="s", path="s", tank=near.tank, dt_s=0.01) for x in (a, b))
     assert ra.as_dict() == rb.as_dict()
     assert [e.as_json() for e in a.events[0]] == [e.as_json() for e in b.events[0]]
+
+
+def test_summary_dates_the_surface_margin_within_its_window_only():
+    """The tank test starts awash (Table 1): its hull is out of the water for its first
+    seconds, under any surface margin. summary.json's clearance gives the first time below
+    the margin within the window [surface_from_s, end] alone (None where the run keeps it
+    there), and the minimum over that window, from the run's own per-step series."""
+    margin = 0.25
+    for start in (1.0, 5.0):
+        r = run_scenario(
+            short_tank_test(6.0, checks={"surface_m": margin, "surface_from_s": start})
+        )
+        t, d = r.clearance.series("water_surface")
+        inwin = t >= start - 1e-9
+        assert (d[~inwin] < margin).any()  # awash before the window
+        below = inwin & (np.round(d, 9) < margin)
+        entry = next(
+            c for c in summary(r)["clearance"]["clearances"] if c["geom"] == "water_surface"
+        )
+        assert entry["window_s"] == [start, 6.0]
+        assert entry["min_m"] == pytest.approx(d[inwin].min(), abs=1e-9)
+        if below.any():
+            assert entry["first_below_s"] == pytest.approx(t[below][0], abs=1e-9)
+            assert entry["first_below_s"] >= start and entry["ok"] is False
+        else:
+            assert entry["first_below_s"] is None and entry["ok"] is True
+        assert r.clearance.passed == (not below.any())

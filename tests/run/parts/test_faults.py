@@ -51,6 +51,14 @@ def _with_fault(body: str, controller: str = "") -> str:
             'thruster = 1\nkind = "limited"\nt_s = 15.0\nn_min_rps = 0.0\nn_max_rps = 9.0\n',
             "faults[0].n_max_rps",
         ),
+        (
+            'thruster = 1\nkind = "limited"\nt_s = 15.0\nn_min_rps = -3.0\nn_max_rps = 3.0\n',
+            "faults[0].n_min_rps: -3.0 is outside the propeller range [-2.6, 5.2] rev/s",
+        ),
+        (
+            'thruster = 1\nkind = "limited"\nt_s = 15.0\nn_min_rps = 3.0\nn_max_rps = 3.0\n',
+            "n_min_rps must be below n_max_rps",
+        ),
         ('thruster = 1\nkind = "bent"\nt_s = 15.0\n', "faults[0].kind"),
         ('thruster = 1\nkind = "lost"\nt_s = 15.05\n', "faults[0].t_s"),
         ('thruster = 1\nkind = "lost"\nt_s = 50.0\n', "faults[0].t_s: is after the run ends"),
@@ -120,6 +128,20 @@ def test_a_fault_speed_outside_the_vehicles_range_names_its_key(vehicle):
         fault_schedule_for([sc, sc], [vehicle, other])
 
 
+def test_a_limited_range_below_the_vehicles_names_its_lower_bound(vehicle):
+    """The lower end of a limited range is held to the vehicle's n_min as the upper one to
+    its n_max: with n_min = -2 rev/s a thruster cannot be limited to [-2.5, 3]."""
+    limited = [{"thruster": 3, "kind": "limited", "t_s": 1.0, "n_min_rps": -2.5, "n_max_rps": 3.0}]
+    sc = short_tank_test(3.0, faults=limited)
+    s = fault_schedule_for([sc], [vehicle])  # inside [-2.6, 5.2]: the schedule has it
+    assert (s.n_lo[0, 2], s.n_hi[0, 2]) == (-2.5, 3.0)
+    narrow = Vehicle(vehicle.params.replace("thrust", n_min=-2.0), vehicle.provenance, vehicle.path)
+    with pytest.raises(InputError) as info:
+        fault_schedule_for([sc], [narrow])
+    assert info.value.key == "faults[0].n_min_rps"
+    assert "-2.5 is outside the propeller range [-2, 5.2] rev/s" in info.value.detail
+
+
 class _Plant:
     def __init__(self) -> None:
         self.inputs: list[dict] = []
@@ -154,6 +176,18 @@ def test_the_part_acts_the_faults_on_the_commands_and_the_plant(vehicle):
         "nominal",
         "thruster 2 removed",
     )
+
+
+def test_the_part_holds_a_limited_thruster_inside_both_ends_of_its_range(vehicle):
+    limited = [{"thruster": 4, "kind": "limited", "t_s": 1.0, "n_min_rps": -1.0, "n_max_rps": 2.0}]
+    sc = short_tank_test(3.0, faults=limited)
+    plant = _Plant()
+    part = FaultPart([sc, sc], fault_schedule_for([sc, sc], [vehicle, vehicle]), plant)
+    cmd = np.array([[-2.6, -2.6, -2.6, -2.6], [5.2, 5.2, 5.2, 5.2]])
+    np.testing.assert_array_equal(part.actuate(0, 0.9, cmd), cmd)  # before the onset
+    n = part.actuate(0, 1.0, cmd)
+    np.testing.assert_array_equal(n, [[-2.6, -2.6, -2.6, -1.0], [5.2, 5.2, 5.2, 2.0]])
+    np.testing.assert_array_equal(plant.inputs[-1]["thrust_factor"], np.ones((2, 4)))
 
 
 def test_a_vehicle_started_again_has_whole_thrusters_until_its_faults_come(vehicle):

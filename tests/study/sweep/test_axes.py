@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sim.api import load_scenario, sweep_plan
@@ -14,7 +15,8 @@ from sim.errors import InputError
 from sim.run.control import load_controller_config
 from sim.run.perturbed import design_vehicle, plant_scenario
 from sim.run.setup import initial_state, load_vehicle_for
-from sim.study.sweep.axes import PMM_SECTIONS
+from sim.study.sweep.axes import PMM_SECTIONS, AxisPlan
+from sim.study.sweep.spec import Axis
 
 
 def _write(folder: Path, name: str, text: str) -> Path:
@@ -218,3 +220,16 @@ def test_the_digest_of_a_sweep_without_the_new_tables_is_as_it_was(sweep_dir):
     old = plan.spec.model_dump(mode="json", exclude={"path", "sensors", "navigation"})
     digest = hashlib.sha256(json.dumps([old, plan.content], sort_keys=True).encode()).hexdigest()
     assert plan.spec_hash() == digest[:24]
+
+
+def test_a_list_splits_the_unit_interval_into_equal_parts_one_per_value():
+    """A list of K values takes value j for u in [j/K, (j+1)/K): a random or Latin
+    hypercube sample gives each value its share; u = 1 (a grid's end) the last."""
+    plan = AxisPlan("x", "x", ("x",), Axis(values=["a", "b", "c", "d"]))
+    u = np.array([0.0, 0.2499, 0.25, 0.4999, 0.5, 0.7499, 0.75, 0.9999, 1.0])
+    assert plan.values(u) == ["a", "a", "b", "b", "c", "c", "d", "d", "d"]
+    counts = {v: plan.values(np.random.default_rng(1).random(4000)).count(v) for v in "abcd"}
+    assert all(abs(c - 1000) < 100 for c in counts.values()), counts
+    numbers = AxisPlan("n", "n", ("n",), Axis(values=[1, 2.5]))
+    assert numbers.values(np.array([0.0, 0.49, 0.5, 1.0])) == [1.0, 1.0, 2.5, 2.5]
+    assert numbers.support() == (1.0, 2.5)

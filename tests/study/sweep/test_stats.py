@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import pytest
 from sim.api import sweep_plan
 from sim.study.sweep.stats import (
     CheckColumns,
+    check_columns,
     columns,
     related_inputs,
     summarize,
@@ -48,6 +50,44 @@ def test_related_inputs_rank_the_driving_input_first():
     ranked = related_inputs({"input.a": a, "input.b": b, "input.c": c}, value)
     assert ranked[0]["input"] == "input.b" and ranked[0]["spearman_rho"] > 0.99
     assert "input.c" not in [r["input"] for r in ranked]  # a constant input has no rank
+
+
+def test_a_negatively_correlated_driver_ranks_first_with_its_sign():
+    """The value falls as b rises (rho near -1) and rises weakly with a: b is listed first,
+    its rho negative; the list is in decreasing |rho| whatever the signs, each rho scipy's
+    over the rows where both are finite (a run without a value is left out)."""
+    from scipy.stats import spearmanr
+
+    rng = np.random.default_rng(4)
+    a, b, c = rng.random(40), rng.random(40), rng.random(40)
+    value = np.exp(-3 * b) + 0.02 * a + 0.02 * c
+    value[[3, 17]] = np.nan  # two runs without a value
+    ranked = related_inputs({"input.a": a, "input.b": b, "input.c": c}, value)
+    assert ranked[0]["input"] == "input.b"
+    assert ranked[0]["spearman_rho"] < -0.95
+    rhos = [abs(r["spearman_rho"]) for r in ranked]
+    assert rhos == sorted(rhos, reverse=True)
+    keep = np.isfinite(value)
+    for r in ranked:
+        x = {"input.a": a, "input.b": b, "input.c": c}[r["input"]]
+        want = spearmanr(x[keep], value[keep])
+        assert r["spearman_rho"] == pytest.approx(float(want.statistic), abs=1e-12)
+        assert r["p_value"] == pytest.approx(float(want.pvalue), rel=1e-9)
+    # Equal |rho| of opposite signs: by name, the sign kept.
+    x = np.arange(6.0)
+    tie = related_inputs({"input.up": x, "input.down": -x}, x**3)
+    assert [(r["input"], r["spearman_rho"]) for r in tie] == [
+        ("input.down", pytest.approx(-1.0)),
+        ("input.up", pytest.approx(1.0)),
+    ]
+
+
+def test_three_finite_rows_are_enough_and_two_are_not():
+    x = np.array([1.0, 2.0, 3.0, 4.0])
+    three = related_inputs({"input.a": x}, np.array([3.0, np.nan, 2.0, 1.0]))
+    assert [r["input"] for r in three] == ["input.a"]
+    assert three[0]["spearman_rho"] == pytest.approx(-1.0)
+    assert related_inputs({"input.a": x}, np.array([3.0, np.nan, np.nan, 1.0])) == []
 
 
 def test_summary_figures_and_worst_cases(sweep_reference):
@@ -170,3 +210,54 @@ def test_by_choice_gives_each_value_its_margin_breaking_probability(tmp_path):
     assert none["navigation_max_error_m"]["p50"] == 1.5
     assert lbl["checks"]["clearance.basin_floor"]["count"] == 2
     assert n == 6 and json_key(True) == "true" and json_key("lbl") == "lbl"
+
+
+def test_a_clearance_at_its_margin_keeps_it_and_one_that_stopped_does_not():
+    """Four runs against a floor margin of 0.5 m, a surface margin of -0.25 m (a quarter of
+    a metre of hull out of the water allowed) and a wall margin of 0: a minimum exactly at
+    the margin passes and is not counted below it; one below fails; a run that diverged
+    fails whatever its minimum. The normalised margin is 0 at the margin, positive inside,
+    negative outside."""
+    import pyarrow as pa
+
+    margins = {
+        "basin_floor": 0.5,
+        "water_surface": -0.25,
+        "basin_wall_west": 0.0,
+        "basin_wall_east": None,
+    }
+    plan = SimpleNamespace(
+        checks=[], axes=[], geoms=list(margins), margins=lambda: margins, describe=lambda: {}
+    )
+    table = pa.table(
+        {
+            "status": ["ok", "ok", "ok", "diverged"],
+            "clearance.basin_floor.min_m": [0.5, 0.75, 0.25, 1.0],
+            "clearance.water_surface.min_m": [-0.25, 0.5, -0.5, 0.0],
+            "clearance.basin_wall_west.min_m": [0.0, 0.5, -0.125, 2.0],
+            "clearance.basin_wall_east.min_m": [0.1, 0.2, 0.3, 0.4],
+            "contacts": [0, 0, 1, 0],
+            "clearance.passed": [True, True, False, False],
+        }
+    )
+    checks = {c.id: c for c in check_columns(plan, columns(table))}
+    assert set(checks) == {f"clearance.{g}" for g in margins if margins[g] is not None}
+    floor, surface = checks["clearance.basin_floor"], checks["clearance.water_surface"]
+    west = checks["clearance.basin_wall_west"]
+    for c in (floor, surface, west):
+        assert c.passed.tolist() == [True, True, False, False], c.id
+    np.testing.assert_array_equal(floor.margin, [0.0, 0.5, -0.5, 1.0])  # (min - m) / m
+    # A margin of 0 or below has no scale: min - margin in metres (dividing by a negative
+    # margin would turn inside into outside).
+    np.testing.assert_array_equal(surface.margin, [0.0, 0.75, -0.25, 0.25])
+    np.testing.assert_array_equal(west.margin, [0.0, 0.5, -0.125, 2.0])
+    out = summarize(plan, table)
+    by_id = {c["id"]: c for c in out["checks"]}
+    assert by_id["clearance.basin_floor"]["passed"] == 2
+    assert by_id["clearance.water_surface"]["passed"] == 2
+    assert out["clearance"]["basin_floor"]["below_margin"] == 1  # 0.5 is not below 0.5
+    assert out["clearance"]["water_surface"]["below_margin"] == 1
+    assert out["clearance"]["basin_wall_west"]["below_margin"] == 1
+    assert "below_margin" not in out["clearance"]["basin_wall_east"]
+    assert by_id["clearance.basin_floor"]["worst_run"] == 2
+    assert out["runs"] == {"total": 4, "ok": 3, "diverged": 1, "failed": 0, "invalid": 0}
