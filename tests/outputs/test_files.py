@@ -407,3 +407,52 @@ def test_summary_separates_where_it_thought_it_was_from_where_it_was(tmp_path):
     units = files.summary(run_scenario(paper))["sensors"]["units"]
     assert "lbl.range_noise_std" not in units and "dvl.scale_sigma" not in units
     assert not any(k.startswith("grades.navigation") for k in units)
+
+
+def test_the_readme_lists_every_column_a_run_can_log():
+    """README.md's trajectory.csv paragraph names every column of every feature's table of
+    columns (a range `a ... b` for a table's first and last), in the table's order."""
+    import re
+
+    from controllers.pid import PID_COLUMNS
+    from controllers.protocol import COMMANDED
+    from controllers.servo import FAULT_COLUMNS, HAT_COLUMNS, UT_COLUMNS
+    from sim.run.parts.navigation import NAV_COLUMNS
+    from sim.run.parts.sensing import MEAS_COLUMNS
+    from sim.run.result import BASE_COLUMNS, CURRENT_COLUMNS, SURFACE_COLUMNS
+    from tests.conftest import ROOT
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    para = text[text.index("`trajectory.csv` has one row") : text.index("`summary.json` holds")]
+    named: list[str] = []
+    for span in re.findall(r"`([^`]+)`", para):
+        names = [n.strip() for n in span.split(",")]
+        if all(
+            re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*( \.\.\. [A-Za-z_][A-Za-z0-9_]*)?", n)
+            for n in names
+        ):
+            named.extend(names)
+    tables = {
+        "base": BASE_COLUMNS,
+        "commands": COMMANDED,
+        "LQ": UT_COLUMNS,
+        "PID": PID_COLUMNS,
+        "instruments": MEAS_COLUMNS,
+        "filter": HAT_COLUMNS,
+        "navigation": NAV_COLUMNS,
+        "faults": FAULT_COLUMNS,
+        "surface": SURFACE_COLUMNS,
+        "current": CURRENT_COLUMNS,
+    }
+    for what, columns in tables.items():
+        listed = []
+        for n in named:
+            if " ... " in n:
+                first, last = n.split(" ... ")
+                if first in columns and last in columns:
+                    listed.extend(columns[columns.index(first) : columns.index(last) + 1])
+            elif n in columns:
+                listed.append(n)
+        missing = [c for c in columns if c not in listed]
+        assert not missing, f"README.md's column list lacks the {what} columns {missing}"
+    assert named[: len(BASE_COLUMNS)] == list(BASE_COLUMNS)
