@@ -11,6 +11,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from sim.run.loop import Loop
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario
 from sim.run.setup import margins_of, prepare
@@ -30,7 +31,11 @@ def check_scenario(scenario: Scenario) -> ClearanceReport:
 def static_check(scenario: Scenario) -> ClearanceReport:
     """Check the initial pose, every commanded depth and every waypoint against the basin's
     margins without running: the hull is placed (level, for depths and waypoints) and MuJoCo's
-    distance queries give its clearances."""
+    distance queries give its clearances. Every input a run refuses before its first sample
+    is refused here too (an `InputError` naming the key: the controller's weights or gains,
+    the instruments, the faults against the vehicle), from the run's own loop, built and not
+    stepped; a scenario's own controller (`type = "python"`) is built, so its code runs."""
+    Loop([scenario])
     prep = prepare(scenario)
     physics, tank = prep.physics, prep.tank
     names = [

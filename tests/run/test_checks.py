@@ -90,3 +90,49 @@ def test_a_margin_met_exactly_passes():
     assert [(v.key, v.geom) for v in report.violations] == [
         ("guidance.waypoints[1].depth_m", "basin_floor")
     ]
+
+
+@pytest.mark.parametrize(
+    ("path", "tables", "key"),
+    [
+        (
+            "tank_tune.toml",
+            {"controller": {"R": {"uT": 100.0, "zz_0": False}}},
+            "controller.R.zz_0",
+        ),
+        ("tank_test_pid.toml", {"controller": {"heading": {"kp": -1.0}}}, "heading.kp"),
+        (
+            "tank_fault.toml",
+            {
+                "faults": [
+                    {
+                        "thruster": 2,
+                        "kind": "limited",
+                        "t_s": 15.0,
+                        "n_min_rps": -3.0,
+                        "n_max_rps": 3.0,
+                    }
+                ]
+            },
+            "faults[0].n_min_rps",
+        ),
+        ("tank_test_noisy.toml", {"sensors": {"dvl": {"noise_sd": 0.01}}}, "sensors.dvl.noise_sd"),
+    ],
+    ids=["lq-weights", "pid-gains", "fault-range", "sensors"],
+)
+def test_the_static_check_refuses_what_a_run_refuses_before_it_starts(path, tables, key):
+    """What a run refuses when it builds its loop (the controller's weights and gains, a
+    fault against the vehicle's propeller range, the instruments), the static check refuses
+    too, naming the key; the scenario as shipped passes it."""
+    from sim.errors import InputError
+
+    def merged(into: dict, tables: dict) -> dict:
+        for k, v in tables.items():
+            into[k] = merged(into.get(k, {}), v) if isinstance(v, dict) else copy.deepcopy(v)
+        return into
+
+    data = merged(copy.deepcopy(read_toml(SCENARIOS / path)), tables)
+    with pytest.raises(InputError) as info:
+        static_check(parse_scenario(data, SCENARIOS / path))
+    assert info.value.key.endswith(key)
+    assert static_check(load_scenario(SCENARIOS / path)).passed
