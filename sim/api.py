@@ -33,6 +33,7 @@ from sim.outputs.files import (
 )
 from sim.outputs.recording import read_recording, record_run
 from sim.run.checks import check_scenario, static_check
+from sim.run.loop import Loop
 from sim.run.result import RunResult
 from sim.run.runner import run_batch
 from sim.run.scenario import (
@@ -154,6 +155,7 @@ def export_mjcf(scenario: Scenario | str | Path, out: str | Path) -> Path:
     out = check_export_target(out)  # before any work
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    Loop([scenario])  # what a run refuses before it starts, refused here (not stepped)
     what = (
         f"Scenario {scenario.name!r} ({scenario.path}); its initial state is the\n  keyframe "
         "'initial'. The force law is the native plugin auvsim.hydrodynamics,\n  configured "

@@ -55,3 +55,15 @@ def test_a_bad_scenario_is_exit_2(tmp_path, capsys):
     assert main(["export-mjcf", str(tmp_path / "none.toml"), "--out", str(tmp_path / "s.xml")]) == 2
     assert "none.toml: scenario file not found" in capsys.readouterr().err
     assert not (tmp_path / "s.xml").exists()
+
+
+def test_what_a_run_refuses_the_export_refuses(tmp_path, capsys):
+    """An unknown LQ weight is refused only when the controller is loaded: the export refuses
+    it as a run does, one line naming the file and the key, nothing written."""
+    sc = tmp_path / "s.toml"
+    text = f'extends = "{TANK.as_posix()}"\nname = "s"\n[controller.R]\nuT = 1.0\nzz_0 = false\n'
+    sc.write_text(text, encoding="utf-8")
+    assert main(["export-mjcf", str(sc), "--out", str(tmp_path / "s.xml")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.endswith("s.toml: controller.R.zz_0: unknown key")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
