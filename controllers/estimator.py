@@ -161,8 +161,9 @@ def kalman_step(
     valid: np.ndarray,
     u_applied: np.ndarray,
     speed: np.ndarray,
+    model: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """kalman_step(filt, x_hat, P, y, valid, u_applied, speed) -> (x_hat, P)
+    """kalman_step(filt, x_hat, P, y, valid, u_applied, speed, model=None) -> (x_hat, P)
 
     One sample: predict from the last estimate with the input applied over the last sample
     period, then update with the fresh readings.
@@ -177,12 +178,15 @@ def kalman_step(
     u_applied : (N, 4) the u_Ti actually applied over the last sample (`applied_input`).
     speed : (N,) the speed the model is scheduled at (the commanded speed, as the LQ gains).
 
+    model : `model_at(filt, speed)` when the caller has it already (the speeds unchanged since
+        the last sample: the same arrays, so the same bits).
+
     Returns the estimate and covariance at this sample. The heading innovation is wrapped to
     (-pi, pi], the heading estimate too; P is updated in Joseph form and kept symmetric.
     """
     x_hat = np.asarray(x_hat, dtype=float)
     u_applied = np.asarray(u_applied, dtype=float)
-    Phi, Gamma, Qd = model_at(filt, speed)
+    Phi, Gamma, Qd = model_at(filt, speed) if model is None else model
     x_pred = np.einsum("...ij,...j->...i", Phi, x_hat) + np.einsum(
         "...ij,...j->...i", Gamma, u_applied
     )
@@ -266,6 +270,16 @@ class FilterGroup:
     u_applied: np.ndarray | None = None
     # (n,) bool: the rows that start again from their next readings (a restarted vehicle).
     pending: np.ndarray | None = None
+    # The scheduled model and the speeds it is at: interpolated again only when they change
+    # (the commanded speed is constant over most samples).
+    _model_speed: np.ndarray | None = None
+    _model: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def model(self, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._model is None or not np.array_equal(speed, self._model_speed):
+            self._model_speed = np.array(speed, dtype=float, copy=True)
+            self._model = model_at(self.filter, self._model_speed)
+        return self._model
 
 
 @dataclass
@@ -286,8 +300,9 @@ class FilterBank:
                 f.x_hat, f.P = kalman_init(f.filter, y[i])
                 f.pending = None  # a vehicle started again before its first sample: this is it
             else:
+                speed = speed_cmd[i]
                 f.x_hat, f.P = kalman_step(
-                    f.filter, f.x_hat, f.P, y[i], valid[i], f.u_applied, speed_cmd[i]
+                    f.filter, f.x_hat, f.P, y[i], valid[i], f.u_applied, speed, f.model(speed)
                 )
                 if f.pending is not None and f.pending.any():
                     x0, P0 = kalman_init(f.filter, y[i][f.pending])

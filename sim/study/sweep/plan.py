@@ -29,6 +29,7 @@ from sim.dynamics.params import VehicleParams
 from sim.dynamics.vehicle import physical_problem
 from sim.errors import InputError
 from sim.lazy import lazy_import
+from sim.run.loop import Loop
 from sim.run.perturbed import plant_scenario
 from sim.run.scenario import (
     PaperCheck,
@@ -231,6 +232,10 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     coefficient, a spread that can make a mass or an inertia non-positive, a run that is not
     a valid scenario) is an `InputError` naming the key."""
     base = load_scenario(spec.resolve(spec.base))
+    # What a run refuses before its first sample (the controller's weights or gains, the
+    # instruments, faults against the vehicle) is refused for the base before any run, not
+    # found in every run: the base's own loop, built and not stepped.
+    Loop([base])
     axes = resolve_axes(spec, base)
     unit = unit_samples(spec, axes)
     if unit.shape[0] == 0:

@@ -130,3 +130,21 @@ def test_the_table_has_a_row_per_run_with_its_inputs_and_outputs(sweep_reference
     assert table.column("status").to_pylist() == ["ok"] * 4
     assert "wall_time_s" not in names  # the table holds no wall times: it is reproducible
     assert pq.read_table(out / "results.parquet").equals(table)
+
+
+def test_a_base_a_run_would_refuse_is_refused_before_any_run(tmp_path):
+    """The base's unknown LQ weight is found only when a run loads its controller: the plan
+    refuses it at once, naming the base's file and the key, instead of N invalid runs."""
+    from sim.errors import InputError
+    from tests.conftest import SCENARIOS
+
+    _write(
+        tmp_path,
+        "base.toml",
+        f'extends = "{(SCENARIOS / "tank_test.toml").as_posix()}"\nname = "b"\n'
+        "[controller.R]\nuT = 1.0\nzz_0 = false\n",
+    )
+    text = 'schema = "auvsim.sweep/1"\nbase = "base.toml"\n[sampling]\nmethod = "random"\nn = 2\n'
+    with pytest.raises(InputError) as info:
+        _plan(tmp_path, text + '[initial.x_m]\ndist = "uniform"\nspread = 0.5\nmode = "absolute"\n')
+    assert (Path(info.value.file).name, info.value.key) == ("base.toml", "controller.R.zz_0")
