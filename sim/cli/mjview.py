@@ -11,6 +11,7 @@ from sim.api import load_scenario
 from sim.cli.base import EXIT_OK, Command
 from sim.errors import InputError
 from sim.outputs.viewer import display_problem
+from sim.run.loop import Loop
 from sim.run.setup import scene_for_export
 
 
@@ -20,6 +21,7 @@ def _args(p: argparse.ArgumentParser) -> None:
 
 def _mjview(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
+    Loop([scenario])  # what a run refuses before it starts is refused here (not stepped)
     problem = display_problem()
     if problem:
         raise InputError(

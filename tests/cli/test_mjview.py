@@ -49,3 +49,18 @@ def test_a_bad_scenario_is_exit_2_before_any_window(monkeypatch, tmp_path, capsy
     )
     assert main(["mjview", str(tmp_path / "none.toml")]) == 2
     assert "none.toml: scenario file not found" in capsys.readouterr().err
+
+
+def test_a_scenario_a_run_would_refuse_is_refused_first(tmp_path, monkeypatch, capsys):
+    """An unknown LQ weight, found when a run loads its controller, is bad input naming the
+    key here too, display or not."""
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(
+        mujoco.viewer, "launch", lambda *a: (_ for _ in ()).throw(AssertionError("launched"))
+    )
+    sc = tmp_path / "s.toml"
+    text = f'extends = "{TANK.as_posix()}"\nname = "s"\n[controller.R]\nuT = 1.0\nzz_0 = false\n'
+    sc.write_text(text, encoding="utf-8")
+    assert main(["mjview", str(sc)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.endswith("s.toml: controller.R.zz_0: unknown key")
