@@ -37,6 +37,7 @@ from controllers.lq import LQController, LQDesign
 from controllers.reconfigure import ReconfigurableLQ, build_reconfigurable
 from sim.dynamics.faults import Health
 from sim.dynamics.params import VehicleParams
+from sim.tomlfile import derived
 
 # The modules a design is computed by, and the libraries it calls.
 _DESIGN_SOURCES = ("linear.py", "lq.py", "config.py", "estimator.py", "reconfigure.py")
@@ -190,11 +191,14 @@ def cached(
     inputs: Any,
     compute: Callable[[], Arrays],
     check: Callable[[Arrays], bool],
+    *,
+    key: str | None = None,
 ) -> tuple[Arrays, Provenance]:
     """The arrays of a design of `kind` with `inputs`: from this process's memory, from the
     disk cache (if its entry is whole, its own and `check` accepts it), or `compute()`d
-    (and stored). Returns them with their provenance."""
-    key = inputs_key(kind, inputs)
+    (and stored). Returns them with their provenance. `key`: `inputs_key(kind, inputs)`
+    when the caller has it already."""
+    key = inputs_key(kind, inputs) if key is None else key
     if (kind, key) in _MEMORY:
         arrays, digest = _MEMORY[(kind, key)]
         return arrays, Provenance(kind, key, "cached", digest)
@@ -249,11 +253,15 @@ def cached_controller(config: LQConfig, params: VehicleParams) -> LQController:
 def controller_with_provenance(
     config: LQConfig, params: VehicleParams
 ) -> tuple[LQController, Provenance]:
+    # The key of the same (frozen) weights and coefficients objects worked out once: a
+    # batch's alike vehicles share them (sim.tomlfile.derived).
+    key = derived((config, params), "lq design key", lambda: design_key(config, params))
     arrays, prov = cached(
         "lq",
-        _lq_inputs(config, params),
+        None,
         lambda: controller_arrays(build_controller(config, params)[0]),
         _controller_ok,
+        key=key,
     )
     return _controller_of(arrays), prov
 

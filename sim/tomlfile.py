@@ -13,9 +13,11 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import stat
+import time
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Hashable, Mapping
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -24,6 +26,7 @@ from pydantic import AfterValidator, BaseModel, Field, StrictBool, StrictInt, Va
 from sim.errors import InputError
 
 M = TypeVar("M", bound=BaseModel)
+R = TypeVar("R")
 
 # The largest TOML file read (bytes): the shipped files are under 10 kB; a larger one is not a
 # hand-written scenario or coefficient file, and reading it whole would cost unbounded memory.
@@ -252,6 +255,49 @@ def load_entries_file(
     return result
 
 
+# What is derived from loaded models (a physical check, a derived coefficient, a design's
+# key), by the identity of those models: the memo above gives a batch's vehicles one model
+# object per file and request, so what is derived from it is worked out once, not once per
+# vehicle. The models are frozen; the entries hold them, so an id is not reused meanwhile.
+_DERIVED: dict[tuple, tuple[tuple[object, ...], Any]] = {}
+
+
+def derived(inputs: tuple[object, ...], extra: Hashable, compute: Callable[[], R]) -> R:
+    """`compute()`, remembered for these very objects `inputs` (by identity) and the hashable
+    `extra`: the same objects and `extra` give the first result again. A `compute` that
+    raises is not remembered."""
+    key = (tuple(id(x) for x in inputs), extra)
+    hit = _DERIVED.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], inputs, strict=True)):
+        return hit[1]
+    value = compute()
+    if len(_DERIVED) >= _MAX_LOADED:
+        _DERIVED.clear()
+    _DERIVED[key] = (inputs, value)
+    return value
+
+
+# Each file's content digest by its identity on disk and its times and size: a file
+# rewritten gets a new change time (and, through the digest, a new load) while a batch's
+# thousand reads of an unchanged file hash it once. A file changed less than _RACY_NS ago
+# is hashed at every read (git's "racy" rule): where the kernel's clock ticks coarsely, two
+# writes of the same size within one tick would share their times.
+_DIGESTS: dict[tuple, str] = {}
+_RACY_NS = 2_000_000_000
+
+
+def _digest(path: Path, st: os.stat_result) -> str:
+    signature = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    digest = _DIGESTS.get(signature)
+    if digest is None:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) >= _RACY_NS:
+            if len(_DIGESTS) >= _MAX_LOADED:
+                _DIGESTS.clear()
+            _DIGESTS[signature] = digest
+    return digest
+
+
 def _load_key(
     path: Path,
     model: type[BaseModel],
@@ -265,9 +311,10 @@ def _load_key(
     and the request; None when it cannot be formed (an unreadable or oversized file,
     overrides that are not plain TOML data), and then the load runs and says what is wrong."""
     try:
-        if not path.is_file() or path.stat().st_size > MAX_TOML_BYTES:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_TOML_BYTES:
             return None
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = _digest(path, st)
         request = json.dumps(overrides or {}, sort_keys=True, allow_nan=True)
     except (OSError, TypeError, ValueError, RuntimeError):
         return None

@@ -204,3 +204,63 @@ def test_loads_are_memoised_by_content_and_give_each_caller_its_own_provenance(t
         load(overrides={"wings": {"x": 1.0}}, overrides_source="s.toml")
     with pytest.raises(InputError, match=r"vehicle\.overrides\.rigid_body: expected a table"):
         load(overrides={"rigid_body": 3.0}, overrides_source="s.toml")
+
+
+def test_a_file_rewritten_at_once_with_the_same_size_is_read_again(tmp_path):
+    """The digest of an unchanged file is remembered by its times and size; a file rewritten
+    within the kernel clock's tick, its size the same, shares its times: one changed less
+    than two seconds ago is hashed at every read. An old file rewritten with its old
+    modification time put back still has a new change time."""
+    path = tmp_path / "v.toml"
+    text = VEHICLE_TOML.read_text()
+    same_size = text.replace("value = 652.8", "value = 600.8")
+    assert len(same_size) == len(text)
+
+    def mass() -> float:
+        return load_entries_file(
+            path,
+            VehicleParams,
+            what="vehicle coefficient file",
+            overrides_prefix="vehicle.overrides",
+            plain_keys=("schema", "name"),
+            named_tables=("initial_states",),
+        )[0].rigid_body.m
+
+    for _ in range(3):  # fast rewrites, in place
+        path.write_text(text)
+        assert mass() == 652.8
+        path.write_text(same_size)
+        assert mass() == 600.8
+    old = path.stat().st_mtime_ns - 10**10
+    path.write_text(text)
+    os.utime(path, ns=(old, old))
+    assert mass() == 652.8
+    path.write_text(same_size)
+    os.utime(path, ns=(old, old))  # mtime as it was: the change time is not
+    assert mass() == 600.8
+
+
+def test_derived_values_are_remembered_for_the_same_objects_only():
+    from sim.tomlfile import derived
+
+    a, b = [1.0, 2.0], [1.0, 2.0]  # equal, not the same object
+    calls = []
+
+    def compute(x):
+        calls.append(x)
+        return sum(x)
+
+    assert derived((a,), "sum", lambda: compute(a)) == 3.0
+    assert derived((a,), "sum", lambda: compute(a)) == 3.0
+    assert derived((b,), "sum", lambda: compute(b)) == 3.0
+    assert derived((a,), "other", lambda: compute(a)) == 3.0
+    assert calls == [a, b, a]
+
+    def fail():
+        calls.append("failed")
+        raise ValueError("no")
+
+    for _ in range(2):
+        with pytest.raises(ValueError):
+            derived((a,), "fails", fail)
+    assert calls[-2:] == ["failed", "failed"]  # an error is not remembered

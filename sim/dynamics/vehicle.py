@@ -21,7 +21,7 @@ import numpy as np
 from sim.dynamics.matrices import mass_matrix
 from sim.dynamics.params import VehicleParams
 from sim.errors import InputError
-from sim.tomlfile import load_entries_file
+from sim.tomlfile import derived, load_entries_file
 
 # The largest condition number of M we accept: beyond it M^-1 F loses most of its digits.
 _MAX_CONDITION = 1e12
@@ -68,7 +68,7 @@ def load_vehicle(
         )
 
     params, provenance = load(True)
-    problem = physical_problem(params)
+    problem = derived((params,), "physical_problem", lambda: physical_problem(params))
     if problem is not None:
         if overrides and physical_problem(load(False)[0]) is None:
             raise InputError(overrides_source or path, overrides_prefix, problem)

@@ -32,6 +32,7 @@ from sim.run.feasibility import check_commands
 from sim.run.parts.water import current_profile
 from sim.run.result import STATE_COLUMNS
 from sim.run.scenario import Scenario
+from sim.tomlfile import derived
 from sim.world import frames, plugin
 from sim.world.clearance import Margins, distances_at
 from sim.world.plant import per_simulation_inertia
@@ -58,7 +59,8 @@ def load_vehicle_for(scenario: Scenario) -> Vehicle:
             )
         y_G = roll_trim_y_G(vehicle.params, vs.roll_bias_deg)
         try:  # a y_G so far off the axis that the inertia is no rigid body's
-            params = vehicle.params.replace("rigid_body", y_G=y_G)
+            base = vehicle.params
+            params = derived((base,), ("y_G", y_G), lambda: base.replace("rigid_body", y_G=y_G))
         except ValueError as exc:
             key, why = "vehicle.roll_bias_deg", f"y_G = {y_G:.4g} m: {exc}"
             raise InputError(scenario.path, key, why) from None
