@@ -33,10 +33,13 @@ VEHICLE_TOML = MODELS / "dusauv.toml"
 VEHICLE_XML = MODELS / "dusauv.xml"
 
 
-def scenario_with(path: Path, **changes: Any) -> Scenario:
+def scenario_with(path: Path, *, current: dict | None = None, **changes: Any) -> Scenario:
     """The scenario file at `path` with some of its tables changed: a dict updates the table
-    of that name (made if missing), anything else replaces it."""
+    of that name (made if missing), anything else replaces it; `current`, when given,
+    replaces the file's `[current]` table whole."""
     data = copy.deepcopy(read_toml(path))
+    if current is not None:
+        data["current"] = copy.deepcopy(current)
     for section, values in changes.items():
         if isinstance(values, dict):
             data.setdefault(section, {}).update(values)
@@ -57,6 +60,31 @@ def short_tank_test(duration_s: float = 3.0, **changes: Any) -> Scenario:
     checks = {"surface_from_s": min(data["checks"]["surface_from_s"], duration_s)}
     checks.update(changes.pop("checks", {}))
     return scenario_with(path, run=run, checks=checks, **changes)
+
+
+# A current that varies in time and with depth (not round numbers: every component counts).
+VARYING_CURRENT = {
+    "speed_mps": 0.3,
+    "direction_deg": 120.0,
+    "down_mps": 0.01,
+    "variation": {
+        "speed_std_mps": 0.05,
+        "speed_tau_s": 20.0,
+        "direction_std_deg": 15.0,
+        "direction_tau_s": 30.0,
+        "seed": 3,
+    },
+}
+
+
+def open_water_tank_test(current: dict | None = None, **sections: Any) -> Scenario:
+    """The tank test (LQ servo, Table 1 start, heading step at 20 s) in open water, 60 s."""
+    run = {"duration_s": 60.0, **sections.pop("run", {})}
+    sections.setdefault("paper_checks", [])  # the basin's statements; some runs are shorter
+    tank = {"kind": "open_water"}
+    return scenario_with(
+        SCENARIOS / "tank_test.toml", current=current, tank=tank, run=run, **sections
+    )
 
 
 def tree_nodes(node: Any, prefix: tuple = ()) -> list[tuple[tuple, Any]]:

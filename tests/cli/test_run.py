@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import copy
 import io
 import json
 import sys
@@ -17,9 +16,7 @@ from sim.errors import InputError
 from sim.outputs.files import read_trajectory
 from sim.outputs.kinds import RRD_NAME
 from sim.outputs.recording import read_recording
-from sim.run.scenario import parse_scenario
-from sim.tomlfile import read_toml
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, scenario_with
 
 REQUIRED = "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,n1,n2,n3,n4".split(",")
 
@@ -245,18 +242,6 @@ TANK_TEST = SCENARIOS / "tank_test.toml"
 MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
 
 
-def scenario(path, *, current=None, **sections):
-    data = copy.deepcopy(read_toml(path))
-    if current is not None:
-        data["current"] = copy.deepcopy(current)
-    for section, values in sections.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    return parse_scenario(data, path)
-
-
 def test_bad_current_input_exits_2(tmp_path, capsys):
     text = (
         MANOEUVRE.read_text(encoding="utf-8")
@@ -268,7 +253,7 @@ def test_bad_current_input_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "current.speed_mps" in err and len(err.splitlines()) == 1
     with pytest.raises(InputError, match=r"controller\.speed_reference"):
-        scenario(TANK_TEST, controller={"speed_reference": "air"})
+        scenario_with(TANK_TEST, controller={"speed_reference": "air"})
 
 
 # --- auvsim run: --rrd, --no-rrd, progress -------------------------------------------------------

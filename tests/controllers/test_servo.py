@@ -25,28 +25,9 @@ from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
 from sim.run.scenario import parse_scenario
 from sim.tomlfile import read_toml
-from tests.conftest import MODELS, SCENARIOS
+from tests.conftest import MODELS, SCENARIOS, open_water_tank_test
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
-
-
-def scenario(path, *, current=None, **sections):
-    data = copy.deepcopy(read_toml(path))
-    if current is not None:
-        data["current"] = copy.deepcopy(current)
-    for section, values in sections.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    return parse_scenario(data, path)
-
-
-def open_water_tank_test(current=None, **sections):
-    """The tank test (LQ servo, Table 1 start, heading step at 20 s) in open water, 60 s."""
-    run = {"duration_s": 60.0, **sections.pop("run", {})}
-    sections.setdefault("paper_checks", [])  # the basin's statements; some runs are shorter
-    return scenario(TANK_TEST, current=current, tank={"kind": "open_water"}, run=run, **sections)
 
 
 @pytest.mark.parametrize("reference", ["water", "ground"])

@@ -7,8 +7,6 @@ prints what it measured:
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pytest
 
@@ -21,28 +19,18 @@ from sim.dynamics.vehicle import Vehicle
 from sim.run.parts.water import current_field
 from sim.run.result import STATE_COLUMNS
 from sim.run.runner import run_scenario
-from sim.run.scenario import parse_scenario
 from sim.run.setup import prepare
-from sim.tomlfile import read_toml
 from sim.world.python_physics import AUVPhysics
-from tests.conftest import SCENARIOS, VEHICLE_XML, run_open_loop, table1
+from tests.conftest import (
+    SCENARIOS,
+    VARYING_CURRENT,
+    VEHICLE_XML,
+    run_open_loop,
+    scenario_with,
+    table1,
+)
 
 MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
-
-
-# A current that varies in time and with depth (not round numbers: every component counts).
-VARYING = {
-    "speed_mps": 0.3,
-    "direction_deg": 120.0,
-    "down_mps": 0.01,
-    "variation": {
-        "speed_std_mps": 0.05,
-        "speed_tau_s": 20.0,
-        "direction_std_deg": 15.0,
-        "direction_tau_s": 30.0,
-        "seed": 3,
-    },
-}
 
 
 # The table's nodes lie inside the depths the manoeuvre below crosses (0.9 to 2.1 m).
@@ -50,18 +38,6 @@ TABLE = {"kind": "table", "depths_m": [0.0, 1.0, 2.0, 3.0], "factors": [1.2, 1.0
 
 
 LINEAR = {"kind": "linear", "shear_per_m": -0.3, "z_ref_m": 1.5}
-
-
-def scenario(path, *, current=None, **sections):
-    data = copy.deepcopy(read_toml(path))
-    if current is not None:
-        data["current"] = copy.deepcopy(current)
-    for section, values in sections.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    return parse_scenario(data, path)
 
 
 def states(result) -> np.ndarray:
@@ -82,8 +58,8 @@ def test_plugin_agrees_with_the_reference_in_a_varying_current(vehicle, profile,
     added-mass force of the water's acceleration jumps where the vehicle crosses one, and
     RK4 is first order over that step: measured 2.0e-5 m (the reference itself changes by
     2e-8 with tighter tolerances); a linear shear has no such jump."""
-    current = {**VARYING, "profile": {"linear": LINEAR, "table": TABLE}[profile]}
-    sc = scenario(MANOEUVRE, current=current, initial={"z_m": 1.5})
+    current = {**VARYING_CURRENT, "profile": {"linear": LINEAR, "table": TABLE}[profile]}
+    sc = scenario_with(MANOEUVRE, current=current, initial={"z_m": 1.5})
     result = run_scenario(sc)
     prep = prepare(sc)
     history = CurrentHistory.of(current_field(sc), sc.run.control_dt_s, sc.run.samples)
@@ -97,7 +73,7 @@ def test_plugin_agrees_with_the_reference_in_a_varying_current(vehicle, profile,
     depth = result.column("z")
     assert depth.min() < 1.0 and depth.max() > 2.0  # the table's nodes are crossed
     # The current mattered: the same run in still water ends metres away.
-    still = run_scenario(scenario(MANOEUVRE, initial={"z_m": 1.5}))
+    still = run_scenario(scenario_with(MANOEUVRE, initial={"z_m": 1.5}))
     assert np.hypot(*(states(still)[-1, :2] - states(result)[-1, :2])) > 5.0
 
 

@@ -13,7 +13,7 @@ import pytest
 from sim.errors import InputError, shown_path
 from sim.run.scenario import MAX_PHYSICS_STEPS, load_scenario, parse_scenario
 from sim.tomlfile import read_toml
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, scenario_with
 
 GOOD = (SCENARIOS / "open_loop_cruise.toml").read_text()
 
@@ -26,18 +26,6 @@ def test_the_step_limit_itself_is_accepted():
 
 
 MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
-
-
-def scenario(path, *, current=None, **sections):
-    data = copy.deepcopy(read_toml(path))
-    if current is not None:
-        data["current"] = copy.deepcopy(current)
-    for section, values in sections.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    return parse_scenario(data, path)
 
 
 # --- bad input ----------------------------------------------------------------------------------
@@ -110,7 +98,7 @@ def scenario(path, *, current=None, **sections):
 )
 def test_bad_current_input_names_the_key(current, key):
     with pytest.raises(InputError) as info:
-        scenario(MANOEUVRE, current=current)
+        scenario_with(MANOEUVRE, current=current)
     assert info.value.key == key, str(info.value)
 
 
@@ -439,16 +427,16 @@ _BEACON = {"x_m": -2.5, "y_m": -2.5, "z_m": 2.5}
 )
 def test_bad_navigation_names_the_key(navigation, key, needle):
     with pytest.raises(InputError) as err:
-        scenario(SCENARIOS / "tank_waypoints.toml", navigation=navigation)
+        scenario_with(SCENARIOS / "tank_waypoints.toml", navigation=navigation)
     assert err.value.key == key, str(err.value)
     assert needle in str(err.value)
 
 
 def test_navigation_needs_a_controller_and_keeps_its_tables():
     with pytest.raises(InputError) as err:
-        scenario(MANOEUVRE, navigation={})
+        scenario_with(MANOEUVRE, navigation={})
     assert err.value.key == "navigation"
     # A table of the other kind may stay, unused (a sweep switches `fixes` by one key).
-    sc = scenario(SCENARIOS / "tank_nav.toml", navigation={"fixes": "none"})
+    sc = scenario_with(SCENARIOS / "tank_nav.toml", navigation={"fixes": "none"})
     assert sc.navigation.fixes == "none" and sc.navigation.lbl is not None
     assert load_scenario(SCENARIOS / "tank_nav.toml").navigation.fixes == "lbl"

@@ -31,54 +31,26 @@ from sim.world.plant import (
     body_inertia_fields,
 )
 from sim.world.vehicle_model import apply_vehicle_params
-from tests.conftest import SCENARIOS, VEHICLE_XML, scenario_with
+from tests.conftest import (
+    SCENARIOS,
+    VARYING_CURRENT,
+    VEHICLE_XML,
+    open_water_tank_test,
+    scenario_with,
+)
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
-
-
-# A current that varies in time and with depth (not round numbers: every component counts).
-VARYING = {
-    "speed_mps": 0.3,
-    "direction_deg": 120.0,
-    "down_mps": 0.01,
-    "variation": {
-        "speed_std_mps": 0.05,
-        "speed_tau_s": 20.0,
-        "direction_std_deg": 15.0,
-        "direction_tau_s": 30.0,
-        "seed": 3,
-    },
-}
 
 
 # The table's nodes lie inside the depths the manoeuvre below crosses (0.9 to 2.1 m).
 TABLE = {"kind": "table", "depths_m": [0.0, 1.0, 2.0, 3.0], "factors": [1.2, 1.0, 0.6, 0.3]}
 
 
-def scenario(path, *, current=None, **sections):
-    data = copy.deepcopy(read_toml(path))
-    if current is not None:
-        data["current"] = copy.deepcopy(current)
-    for section, values in sections.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    return parse_scenario(data, path)
-
-
-def open_water_tank_test(current=None, **sections):
-    """The tank test (LQ servo, Table 1 start, heading step at 20 s) in open water, 60 s."""
-    run = {"duration_s": 60.0, **sections.pop("run", {})}
-    sections.setdefault("paper_checks", [])  # the basin's statements; some runs are shorter
-    return scenario(TANK_TEST, current=current, tank={"kind": "open_water"}, run=run, **sections)
-
-
 def test_plugin_equals_python_through_the_runner_in_a_varying_current():
     """The closed-loop tank test in open water in a current that varies in time (Gauss-Markov
     speed and direction) and with depth (a table crossed at its nodes): the plugin and the
     Python path agree to 1e-10 in every column of every sample over 60 s."""
-    current = {**VARYING, "profile": TABLE}
+    current = {**VARYING_CURRENT, "profile": TABLE}
     fast = run_scenario(open_water_tank_test(current=current, run={"physics": "plugin"}))
     slow = run_scenario(open_water_tank_test(current=current, run={"physics": "python"}))
     assert fast.columns == slow.columns and fast.columns[-3:] == CURRENT_COLUMNS

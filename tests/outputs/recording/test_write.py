@@ -51,36 +51,9 @@ from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
 from sim.tomlfile import read_toml
 from sim.world.tank import make_tank
-from tests.conftest import SCENARIOS, VEHICLE_XML, short_tank_test
+from tests.conftest import SCENARIOS, VARYING_CURRENT, VEHICLE_XML, scenario_with, short_tank_test
 
 MANOEUVRE = SCENARIOS / "open_loop_manoeuvre.toml"
-
-
-# A current that varies in time and with depth (not round numbers: every component counts).
-VARYING = {
-    "speed_mps": 0.3,
-    "direction_deg": 120.0,
-    "down_mps": 0.01,
-    "variation": {
-        "speed_std_mps": 0.05,
-        "speed_tau_s": 20.0,
-        "direction_std_deg": 15.0,
-        "direction_tau_s": 30.0,
-        "seed": 3,
-    },
-}
-
-
-def scenario(path, *, current=None, **sections):
-    data = copy.deepcopy(read_toml(path))
-    if current is not None:
-        data["current"] = copy.deepcopy(current)
-    for section, values in sections.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    return parse_scenario(data, path)
 
 
 def states(result) -> np.ndarray:
@@ -91,7 +64,7 @@ def test_the_recording_shows_the_current_as_an_arrow(tmp_path):
     """/world/current follows the vehicle (above it); its arrow is static for a current the
     same everywhere and always, one per sample for a varying one, one hull length per m/s."""
     steady = run_scenario(
-        scenario(
+        scenario_with(
             MANOEUVRE, current={"speed_mps": 0.3, "direction_deg": 90.0}, run={"duration_s": 5.0}
         )
     )
@@ -106,7 +79,9 @@ def test_the_recording_shows_the_current_as_an_arrow(tmp_path):
     assert np.all(pos[:, 2] < states(steady)[:, 2])  # above the vehicle (NED: up is -z)
     assert "/series/speed/u_r" in rec.entities
 
-    varying = run_scenario(scenario(MANOEUVRE, current=VARYING, run={"duration_s": 5.0}))
+    varying = run_scenario(
+        scenario_with(MANOEUVRE, current=VARYING_CURRENT, run={"duration_s": 5.0})
+    )
     record_run(varying, tmp_path / "varying.rrd")
     entity = read_recording(tmp_path / "varying.rrd")["/world/current"]
     assert "Arrows3D:vectors" not in entity.static

@@ -8,7 +8,6 @@ what it measured:
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
@@ -22,48 +21,13 @@ from sim.run.result import COLUMN_UNITS, CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import parse_scenario
 from sim.run.setup import setup
-from sim.tomlfile import read_toml
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, VARYING_CURRENT, open_water_tank_test, scenario_with
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
 MANOEUVRE_PATH = SCENARIOS / "open_loop_manoeuvre.toml"
 
 
-# A current that varies in time and with depth (not round numbers: every component counts).
-VARYING = {
-    "speed_mps": 0.3,
-    "direction_deg": 120.0,
-    "down_mps": 0.01,
-    "variation": {
-        "speed_std_mps": 0.05,
-        "speed_tau_s": 20.0,
-        "direction_std_deg": 15.0,
-        "direction_tau_s": 30.0,
-        "seed": 3,
-    },
-}
-
-
 LINEAR = {"kind": "linear", "shear_per_m": -0.3, "z_ref_m": 1.5}
-
-
-def scenario(path, *, current=None, **sections):
-    data = copy.deepcopy(read_toml(path))
-    if current is not None:
-        data["current"] = copy.deepcopy(current)
-    for section, values in sections.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    return parse_scenario(data, path)
-
-
-def open_water_tank_test(current=None, **sections):
-    """The tank test (LQ servo, Table 1 start, heading step at 20 s) in open water, 60 s."""
-    run = {"duration_s": 60.0, **sections.pop("run", {})}
-    sections.setdefault("paper_checks", [])  # the basin's statements; some runs are shorter
-    return scenario(TANK_TEST, current=current, tank={"kind": "open_water"}, run=run, **sections)
 
 
 def states(result) -> np.ndarray:
@@ -134,7 +98,10 @@ def test_a_batch_in_currents_equals_its_single_runs_bit_for_bit():
     """Three vehicles (two varying currents with their own seeds, one in still water) as one
     batch equal their runs alone: each vehicle's variation depends on its own seed only."""
     short = {"run": {"duration_s": 20.0}}
-    seeds = [{**VARYING, "variation": {**VARYING["variation"], "seed": s}} for s in (1, 2)]
+    seeds = [
+        {**VARYING_CURRENT, "variation": {**VARYING_CURRENT["variation"], "seed": s}}
+        for s in (1, 2)
+    ]
     scenarios = [
         open_water_tank_test(current={**seeds[0], "profile": LINEAR}, **short),
         open_water_tank_test(**short),
@@ -174,23 +141,25 @@ def test_relative_velocity_columns(tmp_path):
 # --- the field of a [current] section, and its inputs -----------------------------------------
 def test_the_field_of_a_section_in_either_form():
     polar = current_field(
-        scenario(
+        scenario_with(
             MANOEUVRE_PATH, current={"speed_mps": 0.3, "direction_deg": 90.0, "down_mps": 0.01}
         )
     )
     np.testing.assert_allclose(polar.velocity_ned, (0.0, 0.3, 0.01), atol=1e-15)
     assert polar.profile == Profile() and polar.variation is None
     parts = current_field(
-        scenario(MANOEUVRE_PATH, current={"north_mps": 0.1, "east_mps": -0.2, "profile": LINEAR})
+        scenario_with(
+            MANOEUVRE_PATH, current={"north_mps": 0.1, "east_mps": -0.2, "profile": LINEAR}
+        )
     )
     assert parts.velocity_ned == (0.1, -0.2, 0.0)
     assert parts.profile == Profile("linear", shear_per_m=-0.3, z_ref_m=1.5)
-    varying = current_field(scenario(MANOEUVRE_PATH, current=VARYING))
+    varying = current_field(scenario_with(MANOEUVRE_PATH, current=VARYING_CURRENT))
     v = varying.variation
     assert (v.speed_std_mps, v.speed_tau_s, v.direction_tau_s, v.seed) == (0.05, 20.0, 30.0, 3)
     assert v.direction_std_rad == pytest.approx(math.radians(15.0))
-    assert current_field(scenario(MANOEUVRE_PATH)) is None
-    assert current_profile(scenario(MANOEUVRE_PATH)) is None
+    assert current_field(scenario_with(MANOEUVRE_PATH)) is None
+    assert current_profile(scenario_with(MANOEUVRE_PATH)) is None
 
 
 class _Plant:
@@ -205,8 +174,8 @@ def test_the_part_gives_the_plant_each_samples_inputs():
     """A steady 0.3 m/s current north and still water side by side: the input block of sample
     k is b = (0.3, 0, 0), no rate, t_k = k h for the first; for the second six zeros
     (still water, as the plugin reads them) and t_k."""
-    with_current = scenario(MANOEUVRE_PATH, current={"north_mps": 0.3})
-    still = scenario(MANOEUVRE_PATH)
+    with_current = scenario_with(MANOEUVRE_PATH, current={"north_mps": 0.3})
+    still = scenario_with(MANOEUVRE_PATH)
     assert WaterPart.build([still, still], 0.1, _Plant()) is None
     plant = _Plant()
     part = WaterPart.build([with_current, still], 0.1, plant)
