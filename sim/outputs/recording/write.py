@@ -13,6 +13,7 @@ import json
 import math
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -358,17 +359,7 @@ def _log_run(
     rec.send_columns(
         VEHICLE, indexes=times, columns=rr.Transform3D.columns(translation=pos, quaternion=quat)
     )
-    if len(t) > 1:
-        segments = np.stack([pos[:-1], pos[1:]], axis=1)
-        rec.send_columns(
-            TRAIL,
-            indexes=[rr.TimeColumn(TIMELINE, duration=t[1:])],
-            columns=rr.LineStrips3D.columns(
-                strips=segments,
-                colors=[TRAIL_RGBA] * len(segments),
-                radii=[TRAIL_RADIUS_FRACTION * geometry.hull.radius] * len(segments),
-            ),
-        )
+    _log_trail(rec, TRAIL, t, pos, TRAIL_RGBA, TRAIL_RADIUS_FRACTION * geometry.hull.radius)
     _log_thrusters(rec, result, geometry, times)
     _log_current(rec, result, geometry, times)
     _log_series(rec, result, times)
@@ -702,6 +693,29 @@ def navigation_series(result: RunResult) -> tuple[np.ndarray, np.ndarray]:
     return error, bound[:, 0]
 
 
+def _log_trail(
+    rec: rr.RecordingStream,
+    entity: str,
+    t: np.ndarray,
+    points: np.ndarray,
+    rgba: Sequence[int],
+    radius: float,
+) -> None:
+    """A trail through `points` (K, 3): the segment to each sample from the one before,
+    logged at that sample's time, so the viewer draws the path up to the time shown."""
+    import rerun as rr
+
+    if len(t) > 1:
+        segments = np.stack([points[:-1], points[1:]], axis=1)
+        rec.send_columns(
+            entity,
+            indexes=[rr.TimeColumn(TIMELINE, duration=t[1:])],
+            columns=rr.LineStrips3D.columns(
+                strips=segments, colors=[rgba] * len(segments), radii=[radius] * len(segments)
+            ),
+        )
+
+
 def _log_navigation(
     rec: rr.RecordingStream,
     result: RunResult,
@@ -718,18 +732,8 @@ def _log_navigation(
         return
     t = result.column("t")
     est = np.stack([result.column("x_hat"), result.column("y_hat"), result.column("z")], axis=1)
-    radius = TRAIL_RADIUS_FRACTION * geometry.hull.radius
-    if len(t) > 1:
-        segments = np.stack([est[:-1], est[1:]], axis=1)
-        rec.send_columns(
-            ESTIMATE_TRAIL,
-            indexes=[rr.TimeColumn(TIMELINE, duration=t[1:])],
-            columns=rr.LineStrips3D.columns(
-                strips=segments,
-                colors=[ESTIMATE_TRAIL_RGBA] * len(segments),
-                radii=[radius] * len(segments),
-            ),
-        )
+    radius = TRAIL_RADIUS_FRACTION * geometry.hull.radius  # the true trail's
+    _log_trail(rec, ESTIMATE_TRAIL, t, est, ESTIMATE_TRAIL_RGBA, radius)
     rows = ellipse_rows(result)
     half, angle = uncertainty_ellipses(result, rows)
     thickness = ELLIPSE_THICKNESS_FRACTION * geometry.hull.radius
