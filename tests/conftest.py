@@ -87,6 +87,30 @@ def open_water_tank_test(current: dict | None = None, **sections: Any) -> Scenar
     )
 
 
+# The tank test's first statements, 27 s of it from R x 100: what `auvsim tune` starts from.
+TUNE_CHECKS = [
+    ("depth_hold", "max_error", "depth", "window_s = [15.0, 19.9]\nlimit = 0.05"),
+    ("heading_hold", "max_error", "heading", "window_s = [15.0, 19.9]\nlimit = 2.0"),
+    ("speed_at_20s", "error_at", "speed", "t_s = 20.0\nlimit = 0.05"),
+    ("all_four_saturated", "all_saturated", None, "window_s = [20.0, 27.0]\nmin_duration_s = 1.0"),
+    ("speed_dip", "min_in_window", "speed", "window_s = [20.0, 27.0]\nrange = [0.35, 0.65]"),
+]
+
+
+def tune_scenario(folder: Path, *, checks: bool = True) -> Path:
+    """A scenario file in `folder` for `auvsim tune`: the TUNE_CHECKS, or none."""
+    text = f'extends = "{SCENARIOS / "tank_test.toml"}"\nname = "tank_tune_27s"\n'
+    if not checks:
+        text += "paper_checks = []\n"
+    text += "[controller.R]\nuT = 100.0\n[run]\nduration_s = 27.0\n"
+    for cid, kind, signal, rest in TUNE_CHECKS if checks else []:
+        text += f'\n[[paper_checks]]\nid = "{cid}"\nstatement = "{cid}"\nkind = "{kind}"\n'
+        text += (f'signal = "{signal}"\n' if signal else "") + rest + "\n"
+    path = folder / ("tune.toml" if checks else "no_checks.toml")
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 def tree_nodes(node: Any, prefix: tuple = ()) -> list[tuple[tuple, Any]]:
     """Every (path, value) of a TOML document's tree, itself first; list items by index."""
     out = [(prefix, node)]

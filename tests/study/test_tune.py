@@ -24,33 +24,12 @@ from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, with_overrides
 from sim.study.executors import InProcess
 from sim.study.tune import FAILED_MARGIN, PID_NAMES, smallest_margin, tune
-from tests.conftest import SCENARIOS, scenario_with, short_tank_test
-
-CHECKS = [
-    ("depth_hold", "max_error", "depth", "window_s = [15.0, 19.9]\nlimit = 0.05"),
-    ("heading_hold", "max_error", "heading", "window_s = [15.0, 19.9]\nlimit = 2.0"),
-    ("speed_at_20s", "error_at", "speed", "t_s = 20.0\nlimit = 0.05"),
-    ("all_four_saturated", "all_saturated", None, "window_s = [20.0, 27.0]\nmin_duration_s = 1.0"),
-    ("speed_dip", "min_in_window", "speed", "window_s = [20.0, 27.0]\nrange = [0.35, 0.65]"),
-]
-
-
-def _scenario(folder: Path, *, checks: bool = True) -> Path:
-    text = f'extends = "{SCENARIOS / "tank_test.toml"}"\nname = "tank_tune_27s"\n'
-    if not checks:
-        text += "paper_checks = []\n"
-    text += "[controller.R]\nuT = 100.0\n[run]\nduration_s = 27.0\n"
-    for cid, kind, signal, rest in CHECKS if checks else []:
-        text += f'\n[[paper_checks]]\nid = "{cid}"\nstatement = "{cid}"\nkind = "{kind}"\n'
-        text += (f'signal = "{signal}"\n' if signal else "") + rest + "\n"
-    path = folder / ("tune.toml" if checks else "no_checks.toml")
-    path.write_text(text, encoding="utf-8")
-    return path
+from tests.conftest import SCENARIOS, TUNE_CHECKS, scenario_with, short_tank_test, tune_scenario
 
 
 def test_tune_finds_passing_weights_from_failing_ones(tmp_path, capsys):
     out = tmp_path / "tuned"
-    args = ["tune", str(_scenario(tmp_path)), "--budget", "12", "--population", "6"]
+    args = ["tune", str(tune_scenario(tmp_path)), "--budget", "12", "--population", "6"]
     args += ["--weights", "R.uT,Q.Z", "--decades", "3", "--workers", "1", "--out", str(out)]
     assert main(args) == 0, capsys.readouterr()
     report = json.loads((out / "tune.json").read_text())
@@ -59,7 +38,7 @@ def test_tune_finds_passing_weights_from_failing_ones(tmp_path, capsys):
     assert report["evaluations"] <= 12
     assert report["passed"] and report["best_margin"] >= 0
     # The checks were measured on a run that read the written file; all pass.
-    assert {c["id"] for c in report["checks"]} == {c[0] for c in CHECKS}
+    assert {c["id"] for c in report["checks"]} == {c[0] for c in TUNE_CHECKS}
     assert all(c["pass"] for c in report["checks"])
     assert min(c["margin"] for c in report["checks"]) == pytest.approx(report["best_margin"])
     # The file is a weights file ready to use, holding the weights found.
@@ -151,7 +130,7 @@ def test_a_short_search_reports_each_generation_and_verifies_its_best():
 
 
 # --- the PID's gains ---------------------------------------------------------------------------
-PID_CHECKS = CHECKS[:3]  # depth and heading hold over 15-20 s, the speed at 20 s
+PID_CHECKS = TUNE_CHECKS[:3]  # depth and heading hold over 15-20 s, the speed at 20 s
 
 
 def _pid_scenario(folder: Path) -> Path:
