@@ -111,6 +111,18 @@ def tune_scenario(folder: Path, *, checks: bool = True) -> Path:
     return path
 
 
+def run_refused(tmp_path: Path, text: str, capsys: Any, *options: str) -> tuple[int, str]:
+    """`auvsim run` (with `options`) of a scenario `text` written in `tmp_path` that must be
+    refused: its exit code and its one line on stderr; no run directory is left."""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    code = main(["run", str(path), "--out", str(tmp_path / "out"), *options])
+    err = capsys.readouterr().err.strip()
+    assert not (tmp_path / "out").exists()
+    assert len(err.splitlines()) == 1
+    return code, err
+
+
 def tree_nodes(node: Any, prefix: tuple = ()) -> list[tuple[tuple, Any]]:
     """Every (path, value) of a TOML document's tree, itself first; list items by index."""
     out = [(prefix, node)]

@@ -20,24 +20,13 @@ from controllers.config import (
     speed_problem,
 )
 from controllers.linear import jacobian_model, paper_model
-from sim.cli import main
 from sim.errors import InputError, shown_path
-from tests.conftest import MODELS, SCENARIOS
+from tests.conftest import MODELS, SCENARIOS, run_refused
 
 TANK = (SCENARIOS / "tank_test.toml").read_text()
 
 
 WEIGHTS = (MODELS / "dusauv_lq.toml").read_text()
-
-
-def _run(tmp_path, text: str, capsys) -> tuple[int, str]:
-    path = tmp_path / "s.toml"
-    path.write_text(text)
-    code = main(["run", str(path), "--out", str(tmp_path / "out")])
-    err = capsys.readouterr().err.strip()
-    assert not (tmp_path / "out").exists()
-    assert len(err.splitlines()) == 1
-    return code, err
 
 
 def test_weights_file_that_is_not_positive_semidefinite(tmp_path, capsys):
@@ -46,7 +35,7 @@ def test_weights_file_that_is_not_positive_semidefinite(tmp_path, capsys):
     text = TANK.replace(
         '[controller]\ntype = "lq"\n', f'[controller]\ntype = "lq"\nweights = "{bad}"\n'
     )
-    code, err = _run(tmp_path, text, capsys)
+    code, err = run_refused(tmp_path, text, capsys)
     assert code == 2 and "w.toml: Q.theta" in err and "greater than or equal to 0" in err
 
 

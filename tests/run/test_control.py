@@ -18,7 +18,6 @@ from controllers.open_loop import OpenLoop
 from controllers.pid import PID_COLUMNS, PIDAutopilot, load_pid_gains
 from controllers.protocol import MEASURED, Command, Measurement
 from controllers.servo import FAULT_COLUMNS, HAT_COLUMNS, UT_COLUMNS, LQServo
-from sim.cli import main
 from sim.errors import InputError
 from sim.run.control import (
     build_control,
@@ -32,19 +31,9 @@ from sim.run.parts.faults import fault_schedule_for
 from sim.run.scenario import load_scenario
 from sim.run.setup import load_vehicle_for
 from sim.run.user_controller import UserController
-from tests.conftest import MODELS, SCENARIOS, scenario_with, short_tank_test
+from tests.conftest import MODELS, SCENARIOS, run_refused, scenario_with, short_tank_test
 
 TANK = (SCENARIOS / "tank_test.toml").read_text()
-
-
-def _run(tmp_path, text: str, capsys) -> tuple[int, str]:
-    path = tmp_path / "s.toml"
-    path.write_text(text)
-    code = main(["run", str(path), "--out", str(tmp_path / "out")])
-    err = capsys.readouterr().err.strip()
-    assert not (tmp_path / "out").exists()
-    assert len(err.splitlines()) == 1
-    return code, err
 
 
 @pytest.mark.parametrize(
@@ -94,20 +83,20 @@ def _run(tmp_path, text: str, capsys) -> tuple[int, str]:
     ],
 )
 def test_bad_controller_input(tmp_path, capsys, edit, needle):
-    code, err = _run(tmp_path, edit(TANK), capsys)
+    code, err = run_refused(tmp_path, edit(TANK), capsys)
     assert code == 2
     assert needle in err
     assert "s.toml" in err
 
 
 def test_depth_below_the_floor_names_the_floor(tmp_path, capsys):
-    code, err = _run(tmp_path, TANK.replace("depth_m = 0.5", "depth_m = 3.2"), capsys)
+    code, err = run_refused(tmp_path, TANK.replace("depth_m = 0.5", "depth_m = 3.2"), capsys)
     assert code == 2 and re.search(r"basin floor \(Z = 2\.8 m\)", err)
 
 
 def test_a_control_period_other_than_the_design_sample_is_refused(tmp_path, capsys):
     text = TANK.replace("control_dt_s = 0.1", "control_dt_s = 0.05")
-    code, err = _run(tmp_path, text, capsys)
+    code, err = run_refused(tmp_path, text, capsys)
     assert code == 2 and "s.toml: run.control_dt_s: 0.05 s is not the LQ design's sample" in err
 
 
@@ -117,7 +106,7 @@ def test_a_failing_design_blames_the_scenario_weights(tmp_path, capsys):
     text = TANK.replace(
         '[controller]\ntype = "lq"\n', f'[controller]\ntype = "lq"\nQ = {{ {zero} }}\n'
     )
-    code, err = _run(tmp_path, text, capsys)
+    code, err = run_refused(tmp_path, text, capsys)
     assert code == 2 and "s.toml: controller.Q: the LQ closed loop at 0.25 m/s is not stable" in err
 
 

@@ -5,27 +5,16 @@ from __future__ import annotations
 
 import pytest
 
-from sim.cli import main
 from sim.dynamics.vehicle import Vehicle
 from sim.errors import InputError
 from sim.run.feasibility import check_commands
-from tests.conftest import SCENARIOS, scenario_with
+from tests.conftest import SCENARIOS, run_refused, scenario_with
 
 TANK = (SCENARIOS / "tank_test.toml").read_text()
 
 
-def _run(tmp_path, text: str, capsys) -> tuple[int, str]:
-    path = tmp_path / "s.toml"
-    path.write_text(text)
-    code = main(["run", str(path), "--out", str(tmp_path / "out")])
-    err = capsys.readouterr().err.strip()
-    assert not (tmp_path / "out").exists()
-    assert len(err.splitlines()) == 1
-    return code, err
-
-
 def test_speed_command_above_the_top_speed(tmp_path, capsys):
-    code, err = _run(tmp_path, TANK.replace("speed_mps = 1.0", "speed_mps = 3.0"), capsys)
+    code, err = run_refused(tmp_path, TANK.replace("speed_mps = 1.0", "speed_mps = 3.0"), capsys)
     assert code == 2
     assert "s.toml: commands[0].speed_mps: 3 m/s is above the vehicle's top speed 2 m/s" in err
 
@@ -36,12 +25,12 @@ def test_top_speed_follows_the_vehicle_overrides(tmp_path, capsys):
         "roll_bias_deg = 8.4", "roll_bias_deg = 8.4\n[vehicle.overrides.thrust]\nn_max = 3.9"
     )
     text = slow.replace("speed_mps = 1.0", "speed_mps = 1.6")
-    code, err = _run(tmp_path, text, capsys)
+    code, err = run_refused(tmp_path, text, capsys)
     assert (
         code == 2 and "commands[0].speed_mps: 1.6 m/s is above the vehicle's top speed 1.5" in err
     )
     # ...and so is the shipped gain schedule, which reaches 2 m/s: its first speed above 1.5.
-    code, err = _run(tmp_path, slow, capsys)
+    code, err = run_refused(tmp_path, slow, capsys)
     assert code == 2
     assert "dusauv_lq.toml: design.schedule_speeds_mps[6]: 2 m/s is not a steady speed" in err
 
@@ -116,7 +105,7 @@ def test_initial_propeller_speeds_outside_the_limits_are_bad_input(
     """`[initial] n_rps` beyond [n_min, n_max] would be clipped silently: `auvsim run` exits
     2 with one line naming the file and the key, and writes nothing."""
     text = TANK.replace('preset = "table1"', f'preset = "table1"\nn_rps = {n_rps}')
-    code, err = _run(tmp_path, text, capsys)
+    code, err = run_refused(tmp_path, text, capsys)
     assert code == 2
     assert f"s.toml: {key}: {said} is outside the propeller speed limits" in err
     assert "[n_min, n_max] = [-2.6, 5.2] rev/s" in err

@@ -9,27 +9,16 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sim.cli import main
 from sim.dynamics.faults import apply_faults, fault_events
 from sim.dynamics.vehicle import Vehicle
 from sim.errors import InputError, shown_path
 from sim.run.parts.faults import FaultPart, fault_schedule_for
-from tests.conftest import SCENARIOS, short_tank_test
+from tests.conftest import SCENARIOS, run_refused, short_tank_test
 
 TANK = (SCENARIOS / "tank_test.toml").read_text()
 
 
 # --- bad input: exit 2, one line naming the file and the key ---------------------------------
-def _run(tmp_path, text: str, capsys) -> tuple[int, str]:
-    path = tmp_path / "s.toml"
-    path.write_text(text)
-    code = main(["run", str(path), "--out", str(tmp_path / "out"), "--no-rrd"])
-    err = capsys.readouterr().err.strip()
-    assert not (tmp_path / "out").exists()
-    assert len(err.splitlines()) == 1
-    return code, err
-
-
 def _with_fault(body: str, controller: str = "") -> str:
     text = TANK.replace('[controller]\ntype = "lq"\n', f'[controller]\ntype = "lq"\n{controller}')
     return text + "\n[[faults]]\n" + body
@@ -71,23 +60,24 @@ def _with_fault(body: str, controller: str = "") -> str:
     ],
 )
 def test_bad_fault_input(tmp_path, capsys, body, needle):
-    code, err = _run(tmp_path, _with_fault(body), capsys)
+    code, err = run_refused(tmp_path, _with_fault(body), capsys, "--no-rrd")
     assert code == 2
     assert needle in err and "s.toml" in err
 
 
 def test_reconfigure_must_be_a_bool_and_two_lost_thrusters_cannot_be_reconfigured(tmp_path, capsys):
-    code, err = _run(
+    code, err = run_refused(
         tmp_path,
         _with_fault('thruster = 1\nkind = "lost"\nt_s = 15.0\n', 'reconfigure = "yes"\n'),
         capsys,
+        "--no-rrd",
     )
     assert code == 2 and "controller.reconfigure" in err
     two = (
         'thruster = 1\nkind = "lost"\nt_s = 15.0\n[[faults]]\nthruster = 2\nkind = "lost"\n'
         "t_s = 16.0\n"
     )
-    code, err = _run(tmp_path, _with_fault(two, "reconfigure = true\n"), capsys)
+    code, err = run_refused(tmp_path, _with_fault(two, "reconfigure = true\n"), capsys, "--no-rrd")
     assert code == 2 and "s.toml: faults:" in err and "not stabilisable" in err
 
 
