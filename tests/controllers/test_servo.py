@@ -8,8 +8,6 @@ measured:
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pytest
 
@@ -23,9 +21,7 @@ from sim.errors import InputError
 from sim.run.parts.sensing import MEAS_COLUMNS
 from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
-from sim.run.scenario import parse_scenario
-from sim.tomlfile import read_toml
-from tests.conftest import MODELS, SCENARIOS, open_water_tank_test
+from tests.conftest import MODELS, SCENARIOS, open_water_tank_test, short_tank_test
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
 
@@ -56,15 +52,9 @@ LQ_COLUMNS = (*COMMANDED, *UT_COLUMNS)
 TANK = SCENARIOS / "tank_test.toml"
 
 
-def _tank(seed=0, duration=10.0, **sections):
-    data = copy.deepcopy(read_toml(TANK))
-    data["run"]["seed"] = seed
-    data["run"]["duration_s"] = duration
-    data["paper_checks"] = []
-    data["commands"] = data["commands"][:1]
-    for name, table in sections.items():
-        data.setdefault(name, {}).update(table)
-    return run_scenario(parse_scenario(data, TANK))
+def _tank(seed=0, **sections):
+    """The tank test's first 10 s (its first command, no statements), run with `seed`."""
+    return run_scenario(short_tank_test(10.0, run={"seed": seed}, **sections))
 
 
 def test_the_kalman_estimator_adds_estimates_and_their_deviation():

@@ -4,7 +4,6 @@ bad `[sensors]` input."""
 
 from __future__ import annotations
 
-import copy
 from types import SimpleNamespace
 
 import numpy as np
@@ -16,8 +15,6 @@ from sim.cli import main
 from sim.run.parts.sensing import MEAS_COLUMNS, SensingPart, groups
 from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
-from sim.run.scenario import parse_scenario
-from sim.tomlfile import read_toml
 from tests.conftest import SCENARIOS, short_tank_test
 
 LQ_COLUMNS = (*COMMANDED, *UT_COLUMNS)
@@ -26,15 +23,9 @@ LQ_COLUMNS = (*COMMANDED, *UT_COLUMNS)
 TANK = SCENARIOS / "tank_test.toml"
 
 
-def _tank(seed=0, duration=10.0, **sections):
-    data = copy.deepcopy(read_toml(TANK))
-    data["run"]["seed"] = seed
-    data["run"]["duration_s"] = duration
-    data["paper_checks"] = []
-    data["commands"] = data["commands"][:1]
-    for name, table in sections.items():
-        data.setdefault(name, {}).update(table)
-    return run_scenario(parse_scenario(data, TANK))
+def _tank(seed=0, **sections):
+    """The tank test's first 10 s (its first command, no statements), run with `seed`."""
+    return run_scenario(short_tank_test(10.0, run={"seed": seed}, **sections))
 
 
 def test_noisy_runs_are_deterministic_by_seed_and_the_noise_reaches_the_loop():
