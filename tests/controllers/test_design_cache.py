@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import controllers.design_cache as design_cache
-from controllers.config import build_controller, load_lq_config
+from controllers.config import build_controller
 from controllers.design_cache import (
     CACHE_ENV,
     arrays_digest,
@@ -28,28 +28,9 @@ from controllers.design_cache import (
 )
 from controllers.estimator import design_kalman
 from controllers.reconfigure import build_reconfigurable, healthy, with_lost
-from tests.conftest import MODELS
+from tests.controllers.conftest import forget
 
 FIELDS = ("speeds", "Kx", "Ki", "dt", "u0", "n0", "u_low", "n_min", "n_max")
-
-
-@pytest.fixture
-def config():
-    return load_lq_config(MODELS / "dusauv_lq.toml").config
-
-
-@pytest.fixture
-def fresh(monkeypatch, tmp_path):
-    """An empty memory in this process and an empty disk cache in `tmp_path/cache`."""
-    monkeypatch.setattr(design_cache, "_MEMORY", {})
-    monkeypatch.setattr(design_cache, "_DESIGN_LISTS", {})
-    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
-    return tmp_path / "cache"
-
-
-def _forget(monkeypatch) -> None:
-    """Another process: nothing in memory."""
-    monkeypatch.setattr(design_cache, "_MEMORY", {})
 
 
 def _same(a, b, fields=FIELDS) -> None:
@@ -89,7 +70,7 @@ def test_the_disk_cache_round_trip_is_bit_identical(fresh, config, vehicle, monk
     assert [p.name for p in entry.parent.iterdir()] == [entry.name]  # no temporary left
     assert stat.S_IMODE(entry.stat().st_mode) == 0o600
     assert stat.S_IMODE(entry.parent.stat().st_mode) == 0o700
-    _forget(monkeypatch)
+    forget(monkeypatch)
     monkeypatch.setattr(design_cache, "build_controller", lambda *a: pytest.fail("designed"))
     second, prov = controller_with_provenance(config, vehicle.params)
     assert prov.source == "cached"
@@ -117,11 +98,11 @@ def test_a_damaged_entry_is_a_miss_designed_again_and_replaced(
         stored["Kx"] = stored["Kx"] * 1.01
         with entry.open("wb") as out:
             np.savez(out, **stored)
-    _forget(monkeypatch)
+    forget(monkeypatch)
     again, prov = controller_with_provenance(config, params)
     assert prov.source == "computed"
     _same(again, good)
-    _forget(monkeypatch)
+    forget(monkeypatch)
     monkeypatch.setattr(design_cache, "build_controller", lambda *a: pytest.fail("designed"))
     assert controller_with_provenance(config, params)[1].source == "cached"  # rewritten
 
@@ -132,7 +113,7 @@ def test_a_folder_that_others_may_write_is_not_used(fresh, config, vehicle, monk
     fresh.chmod(0o777)
     _, prov = controller_with_provenance(config, vehicle.params)
     assert prov.source == "computed" and list(fresh.iterdir()) == []
-    _forget(monkeypatch)
+    forget(monkeypatch)
     assert controller_with_provenance(config, vehicle.params)[1].source == "computed"
 
 
@@ -186,7 +167,7 @@ def test_the_kalman_filter_is_cached_bit_for_bit(fresh, config, vehicle, monkeyp
         config, vehicle.params, process_std=process, measurement_std=2 * measurement
     )[1]
     assert other.key != prov.key and other.digest != prov.digest
-    _forget(monkeypatch)
+    forget(monkeypatch)
     monkeypatch.setattr(design_cache, "design_kalman", lambda *a, **k: pytest.fail("designed"))
     g, again = cached_kalman(
         config, vehicle.params, process_std=process, measurement_std=measurement
@@ -204,7 +185,7 @@ def test_the_reconfigurable_table_is_cached_bit_for_bit(fresh, config, vehicle, 
     fields = ("Kx", "Ki", "pinned", "pinned_rps", "n_lo", "n_hi", "offset_decay")
     _same(table, direct, fields)
     _same(table.base, direct.base)
-    _forget(monkeypatch)
+    forget(monkeypatch)
     monkeypatch.setattr(design_cache, "build_reconfigurable", lambda *a: pytest.fail("designed"))
     again, prov2 = cached_reconfigurable(config, vehicle.params, healths)
     assert prov2.source == "cached"

@@ -9,31 +9,12 @@ import stat
 
 import pytest
 
-import controllers.design_cache as design_cache
-from controllers.config import load_lq_config
-from controllers.design_cache import CACHE_ENV, controller_with_provenance, design_key
-from tests.conftest import MODELS
+from controllers.design_cache import controller_with_provenance, design_key
+from tests.controllers.conftest import forget
 
 POSIX = pytest.mark.skipif(not hasattr(os, "getuid"), reason="POSIX owners and modes")
 # An owner that is not the user running the tests (chown needs root).
 OTHER_UID = 54321
-
-
-@pytest.fixture
-def config():
-    return load_lq_config(MODELS / "dusauv_lq.toml").config
-
-
-@pytest.fixture
-def fresh(monkeypatch, tmp_path):
-    monkeypatch.setattr(design_cache, "_MEMORY", {})
-    monkeypatch.setattr(design_cache, "_DESIGN_LISTS", {})
-    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
-    return tmp_path / "cache"
-
-
-def _forget(monkeypatch) -> None:
-    monkeypatch.setattr(design_cache, "_MEMORY", {})
 
 
 @POSIX
@@ -61,17 +42,17 @@ def test_what_another_user_owns_is_not_trusted(fresh, config, vehicle, monkeypat
     target = {"entry": entry, "kind folder": fresh / "lq", "cache folder": fresh}[what]
     os.chown(target, OTHER_UID, -1)
     before = entry.read_bytes()
-    _forget(monkeypatch)
+    forget(monkeypatch)
     _, prov = controller_with_provenance(config, vehicle.params)
     assert prov.source == "computed"  # not read
     if what == "entry":
         # In the user's own folder the foreign entry is replaced by the user's own design.
         assert entry.stat().st_uid == os.getuid() and entry.read_bytes() == before
-        _forget(monkeypatch)
+        forget(monkeypatch)
         assert controller_with_provenance(config, vehicle.params)[1].source == "cached"
     else:
         # A folder of another user's is neither read nor written into: the entry as it was.
         assert [p.name for p in (fresh / "lq").iterdir()] == [entry.name]
         assert entry.read_bytes() == before
-        _forget(monkeypatch)
+        forget(monkeypatch)
         assert controller_with_provenance(config, vehicle.params)[1].source == "computed"

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.config import build_controller, design_at, load_lq_config
+from controllers.config import build_controller, design_at
 from controllers.linear import paper_model
 from controllers.lq import design_lq, gains_at, lq_step
 from sim.dynamics.hydro import ForceLaw, thruster_loads
@@ -14,11 +14,6 @@ from sim.world.python_physics import AUVPhysics
 from tests.conftest import MODELS, VEHICLE_XML
 
 WEIGHTS = MODELS / "dusauv_lq.toml"
-
-
-@pytest.fixture(scope="module")
-def config():
-    return load_lq_config(WEIGHTS).config
 
 
 def with_design(config, **changes):

@@ -10,7 +10,7 @@ import control
 import numpy as np
 import pytest
 
-from controllers.config import build_controller, design_at, load_lq_config, model_at
+from controllers.config import build_controller, design_at, model_at
 from controllers.lq import design_lq, lq_step
 from controllers.reconfigure import (
     build_reconfigurable,
@@ -35,11 +35,6 @@ WEIGHTS = MODELS / "dusauv_lq.toml"
 
 
 N_MIN, N_MAX = -2.6, 5.2
-
-
-@pytest.fixture(scope="module")
-def config():
-    return load_lq_config(WEIGHTS).config
 
 
 def lost(*thrusters: int) -> Health:
