@@ -17,31 +17,14 @@ from sim.run.perturbed import design_vehicle, plant_scenario
 from sim.run.setup import initial_state, load_vehicle_for
 from sim.study.sweep.axes import PMM_SECTIONS, AxisPlan
 from sim.study.sweep.spec import Axis
-
-
-def _write(folder: Path, name: str, text: str) -> Path:
-    path = folder / name
-    path.write_text(text, encoding="utf-8")
-    return path
+from tests.study.sweep.conftest import plan_of, sampling, write
 
 
 # --- sampling and where the inputs land ---------------------------------------------------
-def _plan(folder: Path, text: str):
-    return sweep_plan(_write(folder, "plan.toml", text))
-
-
-def _sampling(method: str, n: int | None, axes: str, extra: str = "") -> str:
-    size = "" if n is None else f"n = {n}\n"
-    return (
-        f'schema = "auvsim.sweep/1"\nbase = "short.toml"\n'
-        f'[sampling]\nmethod = "{method}"\n{size}seed = 7\n{extra}\n{axes}'
-    )
-
-
 def test_every_pmm_coefficient_is_an_axis_and_thrust_is_not(sweep_dir):
-    plan = _plan(
+    plan = plan_of(
         sweep_dir,
-        _sampling("random", 2, '[pmm]\ndist = "uniform"\nspread = 0.1\nmode = "relative"'),
+        sampling("random", 2, '[pmm]\ndist = "uniform"\nspread = 0.1\nmode = "relative"'),
     )
     vehicle = load_vehicle_for(load_scenario(sweep_dir / "short.toml")).params
     expected = {
@@ -62,7 +45,7 @@ values = [70.0]
 [controller.R.uT]
 values = [2.5]
 """
-    sc = _plan(sweep_dir, _sampling("grid", None, axes)).scenario(0)
+    sc = plan_of(sweep_dir, sampling("grid", None, axes)).scenario(0)
     plant_vehicle = load_vehicle_for(plant_scenario(sc))
     plant = plant_vehicle.params
     assert plant.damping.Z_w == -0.2 and plant.rigid_body.y_G == 0.004
@@ -73,10 +56,10 @@ values = [2.5]
     assert load_controller_config(sc).config.R.uT == 2.5
     assert math.degrees(initial_state(sc, plant_vehicle)[0][5]) == pytest.approx(70.0)
     # controller_model = "perturbed": the controller is designed for the perturbed vehicle.
-    text = _sampling("grid", None, axes).replace(
+    text = sampling("grid", None, axes).replace(
         "[sampling]", 'controller_model = "perturbed"\n[sampling]'
     )
-    assert design_vehicle(_plan(sweep_dir, text).scenario(0)) is None
+    assert design_vehicle(plan_of(sweep_dir, text).scenario(0)) is None
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -127,7 +110,7 @@ _BAD = [
 
 @pytest.mark.parametrize(("axes", "key", "needle"), _BAD, ids=[b[1] for b in _BAD])
 def test_bad_axes_exit_2_naming_the_key(sweep_dir, capsys, axes, key, needle):
-    path = _write(sweep_dir, "bad.toml", _sampling("random", 4, axes))
+    path = write(sweep_dir, "bad.toml", sampling("random", 4, axes))
     out = sweep_dir / "bad_out"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 2
     err = capsys.readouterr().err.strip()
@@ -141,7 +124,7 @@ _NAV_BASE = Path(__file__).resolve().parents[3] / "scenarios" / "tank_nav_wall.t
 
 
 def _nav_sweep(folder: Path, axes: str, base: Path = _NAV_BASE) -> Path:
-    return _write(
+    return write(
         folder,
         "nav.toml",
         f'schema = "auvsim.sweep/1"\nbase = "{base}"\n'
@@ -213,9 +196,9 @@ def test_the_digest_of_a_sweep_without_the_new_tables_is_as_it_was(sweep_dir):
     import hashlib
     import json
 
-    plan = _plan(
+    plan = plan_of(
         sweep_dir,
-        _sampling("random", 2, '[pmm]\ndist = "uniform"\nspread = 0.1\nmode = "relative"'),
+        sampling("random", 2, '[pmm]\ndist = "uniform"\nspread = 0.1\nmode = "relative"'),
     )
     old = plan.spec.model_dump(mode="json", exclude={"path", "sensors", "navigation"})
     digest = hashlib.sha256(json.dumps([old, plan.content], sort_keys=True).encode()).hexdigest()

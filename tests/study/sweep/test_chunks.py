@@ -13,26 +13,13 @@ from sim.api import sweep, sweep_plan
 from sim.run.paper_checks import saturation_mask
 from sim.run.runner import run_scenario
 from sim.study.sweep.chunks import Chunk, run_chunk, run_outputs, run_scenario_of
-
-
-def _write(folder: Path, name: str, text: str) -> Path:
-    path = folder / name
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
-def _sampling(method: str, n: int | None, axes: str, extra: str = "") -> str:
-    size = "" if n is None else f"n = {n}\n"
-    return (
-        f'schema = "auvsim.sweep/1"\nbase = "short.toml"\n'
-        f'[sampling]\nmethod = "{method}"\n{size}seed = 7\n{extra}\n{axes}'
-    )
+from tests.study.sweep.conftest import sampling, write
 
 
 def test_a_diverging_run_is_a_row_and_the_sweep_goes_on(sweep_dir):
     # M_q > 0 is pitch anti-damping: the second run's pitch rate blows up within 2 s.
-    text = _sampling("grid", None, "[coefficients.damping.M_q]\nvalues = [-0.0159773, 1.0]")
-    cols = sweep(_write(sweep_dir, "diverge.toml", text), workers=1, as_numpy=True)
+    text = sampling("grid", None, "[coefficients.damping.M_q]\nvalues = [-0.0159773, 1.0]")
+    cols = sweep(write(sweep_dir, "diverge.toml", text), workers=1, as_numpy=True)
     assert list(cols["status"]) == ["ok", "diverged"]
     assert "diverged" in cols["message"][1]
     assert cols["t_end_s"][1] < 2.0 and cols["t_end_s"][0] == 4.0

@@ -12,13 +12,8 @@ from sim.errors import InputError
 from sim.outputs.sweep_files import CHUNKS_DIR, WORK_DIR
 from sim.study.sweep.drive import IDENTITY_KEY, SweepInterrupted, identity_of, run_sweep
 from tests.conftest import SWEEP_MC
+from tests.study.sweep.conftest import write
 from tests.study.test_executors import Canned
-
-
-def _write(folder: Path, name: str, text: str) -> Path:
-    path = folder / name
-    path.write_text(text, encoding="utf-8")
-    return path
 
 
 def test_interrupt_then_resume_gives_the_same_table(sweep_dir, sweep_reference):
@@ -50,7 +45,7 @@ def test_interrupt_then_resume_gives_the_same_table(sweep_dir, sweep_reference):
 
 
 def test_resume_refuses_another_sweep(sweep_dir, sweep_reference):
-    other = _write(sweep_dir, "other.toml", SWEEP_MC.replace("seed = 3", "seed = 4"))
+    other = write(sweep_dir, "other.toml", SWEEP_MC.replace("seed = 3", "seed = 4"))
     with pytest.raises(InputError, match="holds another sweep"):
         sweep(other, out=sweep_dir / "ref", workers=1, resume=True)
 

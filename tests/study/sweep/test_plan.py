@@ -9,28 +9,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from sim.api import sweep_plan
-
-
-def _write(folder: Path, name: str, text: str) -> Path:
-    path = folder / name
-    path.write_text(text, encoding="utf-8")
-    return path
-
+from tests.study.sweep.conftest import plan_of, sampling, write
 
 # --- sampling and where the inputs land ---------------------------------------------------
-def _plan(folder: Path, text: str):
-    return sweep_plan(_write(folder, "plan.toml", text))
-
-
-def _sampling(method: str, n: int | None, axes: str, extra: str = "") -> str:
-    size = "" if n is None else f"n = {n}\n"
-    return (
-        f'schema = "auvsim.sweep/1"\nbase = "short.toml"\n'
-        f'[sampling]\nmethod = "{method}"\n{size}seed = 7\n{extra}\n{axes}'
-    )
-
-
 _THREE = """
 [initial.x_m]
 dist = "uniform"
@@ -50,7 +31,7 @@ mode = "scale"
 
 
 def test_latin_hypercube_puts_one_run_in_each_stratum_of_each_axis(sweep_dir):
-    plan = _plan(sweep_dir, _sampling("lhs", 16, _THREE))
+    plan = plan_of(sweep_dir, sampling("lhs", 16, _THREE))
     assert plan.unit.shape == (16, 3)
     for j in range(3):
         strata = np.floor(plan.unit[:, j] * 16).astype(int)
@@ -64,7 +45,7 @@ def test_latin_hypercube_puts_one_run_in_each_stratum_of_each_axis(sweep_dir):
 
 
 def test_sobol_points_fill_every_elementary_square(sweep_dir):
-    plan = _plan(sweep_dir, _sampling("sobol", 16, _THREE))
+    plan = plan_of(sweep_dir, sampling("sobol", 16, _THREE))
     u = plan.unit[:, :2]
     assert np.all((u >= 0) & (u < 1))
     # A base-2 (0, m, 2)-net: each of the 4 x 4 squares and 16 strips holds exactly one point.
@@ -87,7 +68,7 @@ sd = 0.1
 mode = "relative"
 levels = 2
 """
-    plan = _plan(sweep_dir, _sampling("grid", None, axes, "levels = 3"))
+    plan = plan_of(sweep_dir, sampling("grid", None, axes, "levels = 3"))
     assert plan.n == 3 * 2 * 2
     assert sorted(set(plan.inputs["input.initial.x_m"])) == [-0.5, 0.0, 0.5]
     assert sorted(set(plan.inputs["input.surface.emergence"])) == [False, True]
@@ -101,8 +82,8 @@ levels = 2
 
 def test_random_sampling_is_seeded_and_normal_draws_are_truncated(sweep_dir):
     axes = '[initial.psi_deg]\ndist = "normal"\nsd = 2.0\nmode = "absolute"\n'
-    a = _plan(sweep_dir, _sampling("random", 200, axes))
-    b = _plan(sweep_dir, _sampling("random", 200, axes))
+    a = plan_of(sweep_dir, sampling("random", 200, axes))
+    b = plan_of(sweep_dir, sampling("random", 200, axes))
     psi = np.array(a.inputs["input.initial.psi_deg"])
     assert np.array_equal(psi, b.inputs["input.initial.psi_deg"])
     assert np.all(np.abs(psi - 75.4) <= 6.0 + 1e-9)  # Table 1's 75.4 deg +- 3 sd
@@ -138,7 +119,7 @@ def test_a_base_a_run_would_refuse_is_refused_before_any_run(tmp_path):
     from sim.errors import InputError
     from tests.conftest import SCENARIOS
 
-    _write(
+    write(
         tmp_path,
         "base.toml",
         f'extends = "{(SCENARIOS / "tank_test.toml").as_posix()}"\nname = "b"\n'
@@ -146,5 +127,7 @@ def test_a_base_a_run_would_refuse_is_refused_before_any_run(tmp_path):
     )
     text = 'schema = "auvsim.sweep/1"\nbase = "base.toml"\n[sampling]\nmethod = "random"\nn = 2\n'
     with pytest.raises(InputError) as info:
-        _plan(tmp_path, text + '[initial.x_m]\ndist = "uniform"\nspread = 0.5\nmode = "absolute"\n')
+        plan_of(
+            tmp_path, text + '[initial.x_m]\ndist = "uniform"\nspread = 0.5\nmode = "absolute"\n'
+        )
     assert (Path(info.value.file).name, info.value.key) == ("base.toml", "controller.R.zz_0")

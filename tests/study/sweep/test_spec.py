@@ -11,20 +11,7 @@ from sim.cli import main
 from sim.errors import InputError
 from sim.study.sweep.spec import load_sweep, parse_sweep
 from tests.conftest import SWEEP_MC
-
-
-def _write(folder: Path, name: str, text: str) -> Path:
-    path = folder / name
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
-def _sampling(method: str, n: int | None, axes: str, extra: str = "") -> str:
-    size = "" if n is None else f"n = {n}\n"
-    return (
-        f'schema = "auvsim.sweep/1"\nbase = "short.toml"\n'
-        f'[sampling]\nmethod = "{method}"\n{size}seed = 7\n{extra}\n{axes}'
-    )
+from tests.study.sweep.conftest import sampling, write
 
 
 @pytest.mark.parametrize(
@@ -37,7 +24,7 @@ def _sampling(method: str, n: int | None, axes: str, extra: str = "") -> str:
     ],
 )
 def test_bad_sampling_exits_2_naming_the_key(sweep_dir, capsys, method, n, key, needle):
-    path = _write(sweep_dir, "bad.toml", _sampling(method, n, "[initial.psi_deg]\nvalues = [1.0]"))
+    path = write(sweep_dir, "bad.toml", sampling(method, n, "[initial.psi_deg]\nvalues = [1.0]"))
     assert main(["sweep", str(path), "--out", str(sweep_dir / "bad_out")]) == 2
     err = capsys.readouterr().err
     assert f"bad.toml: {key}" in err and needle in err, err
