@@ -31,8 +31,8 @@ import numpy as np
 from pydantic import ValidationError
 
 from sim.errors import InputError
-from sim.run.instruments import LBLParams, SensorsFile, USBLParams
-from sim.tomlfile import input_error_from, load_entries_file
+from sim.run.instruments import LBLParams, USBLParams, sensors_file_with_grade
+from sim.tomlfile import input_error_from
 
 Kind = Literal["lbl", "usbl"]
 # Times on the control grid are compared with this slack (s).
@@ -67,13 +67,9 @@ def load_acoustics(
     scenario's `navigation.<kind>` values (each the value used). Errors are `InputError`s
     naming the file and the key (a grade or a table the file lacks)."""
     path = Path(path)
-    file, provenance = load_entries_file(
-        path, SensorsFile, what="sensors file", overrides_prefix="sensors", named_tables=("grades",)
+    file, provenance, source = sensors_file_with_grade(
+        path, grade, overrides_source, "sensors.grade"
     )
-    source = Path(overrides_source) if overrides_source else path
-    if grade not in file.grades:
-        known = ", ".join(sorted(file.grades))
-        raise InputError(source, "sensors.grade", f"unknown grade {grade!r} (known: {known})")
     table = getattr(file, kind)
     if table is None:
         raise InputError(path, kind, f"missing: [navigation] fixes = {kind!r} needs it")

@@ -309,6 +309,27 @@ def grade_params(file: SensorsFile, grade: str) -> SensorParams:
     return SensorParams.model_validate({**values, "update_rates": scales.update_rates})
 
 
+def load_sensors_file(path: str | Path) -> tuple[SensorsFile, dict[str, str]]:
+    """The sensors file (`models/sensors.toml` or a scenario's own), validated, with its
+    provenance."""
+    return load_entries_file(
+        path, SensorsFile, what="sensors file", overrides_prefix="sensors", named_tables=("grades",)
+    )
+
+
+def sensors_file_with_grade(
+    path: Path, grade: str, overrides_source: str | Path | None, grade_key: str
+) -> tuple[SensorsFile, dict[str, str], Path]:
+    """`load_sensors_file(path)` and where a scenario's errors go (its file, else the sensors
+    file's); a `grade` the file lacks is an `InputError` naming `grade_key` there."""
+    file, provenance = load_sensors_file(path)
+    source = Path(overrides_source) if overrides_source else path
+    if grade not in file.grades:
+        known = ", ".join(sorted(file.grades))
+        raise InputError(source, grade_key, f"unknown grade {grade!r} (known: {known})")
+    return file, provenance, source
+
+
 def load_sensors(
     path: str | Path,
     grade: str,
@@ -322,13 +343,7 @@ def load_sensors(
     Errors are `InputError`s naming the file and the key: the sensors file's own keys, or the
     scenario's `sensors.<instrument>.<key>` and `grade_key`."""
     path = Path(path)
-    file, provenance = load_entries_file(
-        path, SensorsFile, what="sensors file", overrides_prefix="sensors", named_tables=("grades",)
-    )
-    source = Path(overrides_source) if overrides_source else path
-    if grade not in file.grades:
-        known = ", ".join(sorted(file.grades))
-        raise InputError(source, grade_key, f"unknown grade {grade!r} (known: {known})")
+    file, provenance, source = sensors_file_with_grade(path, grade, overrides_source, grade_key)
     params = grade_params(file, grade)
     prov = {
         f"{name}.{key}": f"{provenance.get(f'{name}.{key}', 'default 0: not in the file')} "

@@ -27,19 +27,18 @@ from sim.run.instruments import (
     InstrumentModel,
     InstrumentState,
     LoadedSensors,
-    SensorsFile,
     instrument_model,
     instruments_init,
     instruments_restart,
     instruments_step,
     load_sensors,
+    load_sensors_file,
     navigation_only_keys,
 )
 from sim.run.parts.base import Part
 from sim.run.records import KalmanRecord, SensingRecord
 from sim.run.result import RunResult
 from sim.run.scenario import Scenario
-from sim.tomlfile import load_entries_file
 
 # The LQ's states as trajectory columns: the raw readings (instruments that are not exact).
 MEAS_COLUMNS = tuple(f"{c}_meas" for c in ("u", "q", "r", "z", "theta", "psi"))
@@ -162,13 +161,7 @@ class SensingPart(Part):
         if not (self._navigating[i] or g.model.calibrated or g.loaded.params.dvl.bias_sigma):
             # What only navigation reads is left out of the record of a run that reads none
             # of it: the sensors file as it was before it.
-            file, _ = load_entries_file(
-                g.loaded.path,
-                SensorsFile,
-                what="sensors file",
-                overrides_prefix="sensors",
-                named_tables=("grades",),
-            )
+            file, _ = load_sensors_file(g.loaded.path)
             hidden = navigation_only_keys(file)
         result.sensors = SensingRecord(
             grade=g.loaded.grade,
