@@ -24,9 +24,6 @@ Not a test: nothing is asserted; the README quotes what it prints.
 from __future__ import annotations
 
 import argparse
-import compileall
-import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -45,6 +42,7 @@ SCENARIOS = ROOT / "scenarios"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from batch import _open_loop, _scenario  # noqa: E402  (sibling scripts, not a package)
 from env import rows_for as env_rows  # noqa: E402
+from step_cost import median_times, write_bytecode  # noqa: E402
 
 GOALS = {
     "tank test in-process / its raw steps": ("<=", 2.0),
@@ -52,18 +50,6 @@ GOALS = {
     "tank_fault / tank_test, as processes": ("<=", 1.3),
     "auvsim run --no-rrd / import mujoco, numpy": ("<=", 3.0),
 }
-
-
-def _median_times(jobs: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
-    """Each job's median wall time over `repeats` rounds, the jobs interleaved in each round
-    so that a machine's drift touches them alike."""
-    times: dict[str, list[float]] = {name: [] for name in jobs}
-    for _ in range(repeats):
-        for name, job in jobs.items():
-            t0 = time.perf_counter()
-            job()
-            times[name].append(time.perf_counter() - t0)
-    return {name: statistics.median(t) for name, t in times.items()}
 
 
 def _raw_steps(scenario_path: Path) -> tuple[Callable[[], None], int]:
@@ -92,19 +78,8 @@ def _cli(scenario: str, out: Path) -> list[str]:
             "--out", str(out)]  # fmt: skip
 
 
-def _bytecode() -> None:
-    """The package's bytecode written, as any Python writes it on a first import: where
-    PYTHONDONTWRITEBYTECODE is set (this project's sandbox sets it) every process would
-    otherwise compile the package's sources again, 0.2 s of each start-up that a user's
-    second run does not pay."""
-    for folder in ("sim", "controllers"):
-        compileall.compile_dir(ROOT / folder, quiet=1)
-    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
-        print("PYTHONDONTWRITEBYTECODE is set: the package's bytecode written once beforehand")
-
-
 def single_run_figures(repeats: int) -> dict[str, float]:
-    _bytecode()
+    write_bytecode()
     plain = load_scenario(SCENARIOS / "tank_test.toml")
     lqg = load_scenario(SCENARIOS / "tank_test_noisy.toml")
     run_scenario(plain), run_scenario(lqg)  # designs cached, library loaded: a session's state
@@ -113,7 +88,7 @@ def single_run_figures(repeats: int) -> dict[str, float]:
         work = Path(tmp)
         for name in ("tank_test.toml", "tank_fault.toml"):  # warm the design cache
             subprocess.run(_cli(name, work / "warm"), check=True, capture_output=True)
-        med = _median_times(
+        med = median_times(
             {
                 "raw": raw,
                 "plain": lambda: run_scenario(plain),

@@ -15,6 +15,8 @@ over interleaved repeats. Not a test: nothing is asserted.
 from __future__ import annotations
 
 import argparse
+import compileall
+import os
 import resource
 import statistics
 import subprocess
@@ -109,8 +111,32 @@ def main() -> None:
     _whole_runs(raw, args.repeats)
 
 
+def median_times(jobs: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Each job's median wall time over `repeats` rounds, the jobs interleaved in each round
+    so that a machine's drift touches them alike."""
+    times: dict[str, list[float]] = {name: [] for name in jobs}
+    for _ in range(repeats):
+        for name, job in jobs.items():
+            t0 = time.perf_counter()
+            job()
+            times[name].append(time.perf_counter() - t0)
+    return {name: statistics.median(t) for name, t in times.items()}
+
+
+def write_bytecode() -> None:
+    """The package's bytecode written, as any Python writes it on a first import: where
+    PYTHONDONTWRITEBYTECODE is set (this project's sandbox sets it) every process would
+    otherwise compile the package's sources again, 0.2 s of each start-up that a user's
+    second run does not pay."""
+    for folder in ("sim", "controllers"):
+        compileall.compile_dir(ROOT / folder, quiet=1)
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        print("PYTHONDONTWRITEBYTECODE is set: the package's bytecode written once beforehand")
+
+
 def _whole_runs(raw_us: float, repeats: int) -> None:
     """The in-process tank test and the CLI process, medians of interleaved repeats."""
+    write_bytecode()
     scenario = load_scenario(ROOT / "scenarios" / "tank_test.toml")
     run_scenario(scenario)  # designs cached, library loaded: the steady state of a session
     steps = scenario.run.samples * scenario.run.substeps
@@ -126,13 +152,7 @@ def _whole_runs(raw_us: float, repeats: int) -> None:
                 [sys.executable, "-c", "import mujoco"], check=True
             ),
         }
-        times: dict[str, list[float]] = {name: [] for name in jobs}
-        for _ in range(repeats):
-            for name, job in jobs.items():
-                t0 = time.perf_counter()
-                job()
-                times[name].append(time.perf_counter() - t0)
-    med = {name: statistics.median(t) for name, t in times.items()}
+        med = median_times(jobs, repeats)
     raw_s = raw_us * 1e-6 * steps
     tank = med["tank test in-process"]
     duration = scenario.run.duration_s
