@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import math
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -270,3 +271,52 @@ def sweep_reference(sweep_dir):
     out = sweep_dir / "ref"
     table = sweep(sweep_dir / "mc.toml", out=out, workers=1, chunk_size=4)
     return out, table
+
+
+# The suite writes nothing into the working tree, only into temporary folders: what `git
+# status` shows at the end of a session that it did not show at its start (an untracked or
+# ignored file such as MUJOCO_LOG.TXT, a changed tracked file) fails the session. The test
+# tools' own caches are the suite's files, not the tree's: Python's bytecode, pytest's and
+# hypothesis's caches (all in .gitignore).
+TOOL_CACHES = ("__pycache__", ".pytest_cache", ".hypothesis")
+_TREE_AT_START = pytest.StashKey[set[str] | None]()
+_TREE_WRITTEN = pytest.StashKey[list[str]]()
+
+
+def tree_status(root: Path = ROOT) -> set[str] | None:
+    """`git status` of the working tree at `root`, ignored files included, one entry a
+    line, the tools' caches left out; None outside a git checkout."""
+    try:
+        done = subprocess.run(
+            ["git", "status", "--porcelain", "--ignored"],
+            cwd=root, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if done.returncode != 0:
+        return None
+    lines = done.stdout.splitlines()
+    return {line for line in lines if not any(c in Path(line[3:]).parts for c in TOOL_CACHES)}
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    session.config.stash[_TREE_AT_START] = tree_status()
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    before = session.config.stash.get(_TREE_AT_START, None)
+    after = tree_status() if before is not None else None
+    written = sorted(after - before) if after is not None and before is not None else []
+    session.config.stash[_TREE_WRITTEN] = written
+    if written and session.exitstatus == pytest.ExitCode.OK:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus: int, config: pytest.Config) -> None:
+    written = config.stash.get(_TREE_WRITTEN, [])
+    if written:
+        terminalreporter.write_line(
+            "FAILED: the suite wrote into the working tree (git status): " + "; ".join(written),
+            red=True,
+        )

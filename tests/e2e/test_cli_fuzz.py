@@ -165,11 +165,11 @@ def _numeric(value: Any) -> bool:
 def mutated(draw, seeds: dict[str, dict]) -> tuple[dict, str | None, bool]:
     """(a mutated seed, the dotted key of an unknown key it holds or None, whether that key
     was the only mutation)."""
-    data = copy.deepcopy(seeds[draw(st.sampled_from(sorted(seeds)), label="seed")])
+    data = copy.deepcopy(seeds[draw(st.sampled_from(sorted(seeds)))])
     added = None
-    count = draw(st.integers(1, 4), label="mutations")
+    count = draw(st.integers(1, 4))
     for _ in range(count):
-        path, node = draw(st.sampled_from(tree_nodes(data)[1:]), label="at")
+        path, node = draw(st.sampled_from(tree_nodes(data)[1:]))
         parent = data
         for part in path[:-1]:
             parent = parent[part]

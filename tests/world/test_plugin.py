@@ -33,6 +33,7 @@ from sim.run.scenario import parse_scenario
 from sim.run.setup import prepare
 from sim.tomlfile import read_toml
 from sim.world import frames, plugin
+from sim.world.plant import mujoco_messages
 from sim.world.python_physics import AUVPhysics
 from sim.world.tank import add_world
 from sim.world.vehicle_model import FreeSurface, hull_capsule
@@ -627,8 +628,11 @@ def test_unknown_wrongly_sized_and_bad_values_are_load_errors(vehicle):
     model.numeric("auvsim.constants.g").data[0] = math.inf
     with pytest.raises(ValueError, match=re.escape("'auvsim.constants.g' is not finite")):
         plugin.make_data(model)
-    with pytest.raises(mujoco.FatalError, match="plugin->init failed"):
+    # MuJoCo's own handler would print the plugin's warning and append it to MUJOCO_LOG.TXT
+    # in the working directory: collected here instead, and it carries the reason.
+    with mujoco_messages() as said, pytest.raises(mujoco.FatalError, match="plugin->init failed"):
         mujoco.MjData(model)
+    assert any("'auvsim.constants.g' is not finite" in m for m in said), said
 
 
 def test_python_validates_before_compiling(vehicle):
