@@ -18,6 +18,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from sim import opengl
+
+# Before anything imports MuJoCo: a MUJOCO_GL it would not import with must not stop what
+# draws nothing (sim/opengl.py).
+opengl.set_aside_invalid()
+
 __all__ = [
     "Command",
     "ControllerSpec",

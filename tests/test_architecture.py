@@ -19,6 +19,7 @@ LAYERS = {
     "sim.tomlfile": 0,
     "sim.paths": 0,
     "sim.lazy": 0,
+    "sim.opengl": 0,
     "sim.events": 0,
     "sim.dynamics": 1,
     "controllers": 2,

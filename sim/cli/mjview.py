@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from sim import opengl
 from sim.api import load_scenario
 from sim.cli.base import EXIT_OK, Command
 from sim.errors import InputError
@@ -22,6 +23,9 @@ def _args(p: argparse.ArgumentParser) -> None:
 def _mjview(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     Loop([scenario])  # what a run refuses before it starts is refused here (not stepped)
+    gl = opengl.problem()
+    if gl is not None:
+        raise InputError(None, opengl.ENV, f"MuJoCo's viewer cannot draw: {gl}")
     problem = display_problem()
     if problem:
         raise InputError(

@@ -3,7 +3,10 @@
 The renderer needs an OpenGL context. MuJoCo picks its backend from the environment variable
 `MUJOCO_GL` when it is first imported: `egl` (a GPU's or Mesa's EGL, headless), `osmesa`
 (software, headless) or `glfw` (a window system, the default). Where none can be made, making
-a `VehicleCamera` is an `InputError` naming `render_mode` that says so, in one line.
+a `VehicleCamera` is an `InputError` naming `render_mode` that says so, in one line; every
+later one in the process is refused with the same line without asking MuJoCo again (a second
+failed glfw context aborts the interpreter). A MUJOCO_GL that MuJoCo does not know is set
+aside when `sim` is imported (sim/opengl.py), and drawing is then refused naming MUJOCO_GL.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import os
 import mujoco
 import numpy as np
 
+from sim import opengl
 from sim.errors import InputError, one_line
 from sim.world.plant import Plant, PluginPlant, PythonPlant
 from sim.world.vehicle_model import BODY
@@ -39,18 +43,24 @@ class VehicleCamera:
         model = self.model
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        invalid = opengl.problem()
+        if invalid is not None:
+            raise InputError(None, opengl.ENV, f"'rgb_array' cannot draw: {invalid}")
+        failed = opengl.failure()
+        if failed is not None:  # asking MuJoCo again could abort the interpreter
+            raise InputError(None, "render_mode", failed)
         try:
             self.renderer = mujoco.Renderer(model, height, width)
         except Exception as exc:  # every backend fails in its own way
-            backend = os.environ.get("MUJOCO_GL") or "unset"
-            raise InputError(
-                None,
-                "render_mode",
+            backend = os.environ.get(opengl.ENV) or "unset"
+            message = (
                 f"'rgb_array' needs an OpenGL context and none could be made (MUJOCO_GL = "
                 f"{backend}: {one_line(exc)}); set MUJOCO_GL=egl or MUJOCO_GL=osmesa before "
                 "Python starts, or leave render_mode unset and write the episode as a Rerun "
-                "recording (record_episode)",
-            ) from None
+                "recording (record_episode)"
+            )
+            opengl.remember_failure(message)
+            raise InputError(None, "render_mode", message) from None
         self.data = mujoco.MjData(model)
         body = model.body(BODY)
         joint = int(body.jntadr[0])

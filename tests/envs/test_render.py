@@ -72,3 +72,58 @@ def test_with_egl_it_draws_the_vehicle_or_says_why_not():
     assert out["shape"] == [480, 640, 3] and out["dtype"] == "uint8"
     assert out["std"] > 5.0  # a picture, not a blank
     assert out["changed"] > 0.001  # the vehicle moved (and rolled under full thrust)
+
+
+TWICE = """
+import json, sys
+import gymnasium
+import sim.envs
+from sim.errors import InputError
+from sim.run.scenario import load_scenario, with_overrides
+
+sc = with_overrides(load_scenario("scenarios/tank_test.toml"), {"run": {"duration_s": 1.0}})
+said = []
+for _ in range(3):
+    try:
+        gymnasium.make("auvsim/Scenario-v0", scenario=sc, render_mode="rgb_array")
+        said.append({"made": True})
+    except InputError as exc:
+        said.append({"key": exc.key, "error": str(exc)})
+env = gymnasium.make("auvsim/Scenario-v0", scenario=sc)
+obs, _ = env.reset(seed=0)
+said.append({"stepped": bool(env.step(env.action_space.sample())[0].shape == obs.shape)})
+print(json.dumps(said))
+"""
+
+
+def _python(script: str, **env: str | None) -> subprocess.CompletedProcess:
+    environment = {k: v for k, v in os.environ.items() if k not in env}
+    environment.update({k: v for k, v in env.items() if v is not None})
+    return subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, env=environment, capture_output=True,
+        text=True, timeout=300,
+    )  # fmt: skip
+
+
+def test_a_failed_opengl_context_is_refused_again_without_aborting():
+    """glfw without a display fails once, and MuJoCo aborts the interpreter (SIGABRT) when
+    asked a second time: every later rgb_array env is refused with the first one's line,
+    and the process goes on (an env without rendering still runs)."""
+    done = _python(TWICE, MUJOCO_GL="glfw", DISPLAY=None, WAYLAND_DISPLAY=None)
+    assert done.returncode == 0, done.stderr[-2000:]
+    said = json.loads(done.stdout.strip().splitlines()[-1])
+    refusals = said[:3]
+    assert [r.get("key") for r in refusals] == ["render_mode"] * 3
+    assert len({r["error"] for r in refusals}) == 1 and "MUJOCO_GL = glfw" in refusals[0]["error"]
+    assert said[3] == {"stepped": True}
+
+
+def test_an_invalid_mujoco_gl_is_refused_only_where_something_draws():
+    """MuJoCo does not even import with a MUJOCO_GL it does not know: `sim` sets it aside,
+    so the env without rendering runs, and rgb_array is one line naming MUJOCO_GL."""
+    done = _python(TWICE, MUJOCO_GL="bogus-gl")
+    assert done.returncode == 0, done.stderr[-2000:]
+    said = json.loads(done.stdout.strip().splitlines()[-1])
+    assert [r.get("key") for r in said[:3]] == ["MUJOCO_GL"] * 3
+    assert "'bogus-gl'" in said[0]["error"] and "\n" not in said[0]["error"]
+    assert said[3] == {"stepped": True}
