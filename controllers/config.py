@@ -164,9 +164,12 @@ def load_lq_config(
     overrides: Mapping[str, Mapping[str, Any]] | None = None,
     overrides_source: str | Path | None = None,
     overrides_prefix: str = "controller",
+    named_by: tuple[str | Path, str] | None = None,
 ) -> LoadedLQConfig:
     """Read and validate the weights file; `overrides` is `{section: {key: value}}` from a
-    scenario's [controller] table (errors then name the scenario file)."""
+    scenario's [controller] table (errors then name the scenario file); `named_by` the
+    scenario and key that named the file (a missing file, or one that is not a regular
+    file, names them and the file)."""
     path = Path(path)
     config, provenance = load_entries_file(
         path,
@@ -175,6 +178,7 @@ def load_lq_config(
         overrides=overrides,
         overrides_source=overrides_source,
         overrides_prefix=overrides_prefix,
+        named_by=named_by,
     )
     loaded = LoadedLQConfig(
         config=config, provenance=provenance, path=path, overrides_prefix=overrides_prefix

@@ -33,7 +33,10 @@ command schedule and waypoint guidance (NaN where nothing is commanded, as in an
 scenario).
 
 The arrays are the runner's own buffers, overwritten at the next sample: a controller that
-keeps a value between samples keeps a copy (`np.copy(measurement.z)`).
+keeps a value between samples keeps a copy (`np.copy(measurement.z)`). A user's controller
+(`type = "python"`, or one given in Python) sees read-only views of them: writing into one
+raises numpy's ValueError, a failure of the controller, so that it cannot change what the run
+logs of its instruments and commands.
 """
 
 from __future__ import annotations
@@ -267,7 +270,11 @@ class Controller(Protocol):
 class LoggingController(Protocol):
     """A controller that logs values of its own each sample: `columns` names them (new
     trajectory columns, after the commands), `logged()` gives their values (N, len(columns))
-    after each call."""
+    after each call. The runner checks a user's names once, before the run: each a str of
+    ASCII letters, digits and '_' not starting with a digit, no two alike, none a column the
+    run logs itself (t, the states, n1..n4, the commands, the instruments' and the
+    navigation's columns, u_r..w_r, the surface factors); and its values every sample, as it
+    does the commands: real numbers (bools too), finite."""
 
     columns: tuple[str, ...]
 
@@ -279,9 +286,14 @@ class LoggingController(Protocol):
 @runtime_checkable
 class RestartingController(Protocol):
     """A controller that keeps state between samples and can start vehicles again:
-    `restart(which)` puts what it keeps of the vehicles `which` (an int array of indices)
-    back to its start, as at their first sample (an environment's `reset`)."""
+    `restart(which, seeds)` puts what it keeps of the vehicles `which` (an int array of
+    indices) back to its start, as at their first sample (an environment's `reset`). `seeds`
+    (int64, one per vehicle of `which`) are their new run seeds, what `ControllerSpec.seeds`
+    holds for a fresh run: a controller that draws random numbers seeds them again from these,
+    so that an episode after `reset(seed=s)` is the run with `[run] seed = s`. A
+    `restart(which)` of one argument is the protocol too, given no seeds (the runner reads the
+    signature once, when it builds the controller)."""
 
     def __call__(self, measurement: Measurement, command: Command) -> np.ndarray: ...
 
-    def restart(self, which: np.ndarray) -> None: ...
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None: ...

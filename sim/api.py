@@ -139,7 +139,8 @@ def run_file(
     """Load, run and (if `out_dir` is given) write a scenario: what `auvsim run` does. The
     output directory is checked before the run (`check_run_targets`)."""
     scenario = load_scenario(path)
-    if out_dir is not None:
+    if out_dir is not None:  # fixed before user code runs: it may change the directory
+        out_dir = Path(out_dir).absolute()
         check_run_targets(out_dir)
     result = run_scenario(scenario)
     if out_dir is not None:
@@ -184,10 +185,13 @@ def plot_runs(
     return _plot_runs(run_dirs, out_dir, labels=labels, fmt=fmt, dpi=dpi)
 
 
-def sweep_plan(sweep_file: str | Path) -> SweepPlan:
+def sweep_plan(
+    sweep_file: str | Path, *, checking: Callable[[int, int], None] | None = None
+) -> SweepPlan:
     """A sweep file resolved against its base: its axes, each run's inputs, overrides and
-    scenario (`plan.scenario(i)`), without running anything."""
-    return _plan.plan_sweep(_spec.load_sweep(sweep_file))
+    scenario (`plan.scenario(i)`), without running anything. `checking(done, total)` as
+    every run is checked to be a valid scenario."""
+    return _plan.plan_sweep(_spec.load_sweep(sweep_file), checking=checking)
 
 
 def sweep(
@@ -202,6 +206,7 @@ def sweep(
     resume: bool = False,
     as_numpy: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    checking: Callable[[int, int], None] | None = None,
 ) -> pa.Table | dict[str, np.ndarray]:
     """Run a sweep (docs/sweeps.md) and return its table, one row per run sorted by run
     index: a `pyarrow.Table`, or with `as_numpy` a dict of numpy arrays.
@@ -211,13 +216,13 @@ def sweep(
     `workers` local processes (default: every core; 1 runs in this process), or `dask` the
     address of a `distributed` scheduler (`dask_tls`: the certificates for a `tls://` one; the
     cluster must be trusted: rows come back through Dask's serialization). `progress(done,
-    total)` after each chunk."""
+    total)` after each chunk; `checking(done, total)` before, as the runs are checked."""
     if resume and out is None:
         raise InputError(None, "--resume", "needs the output directory (--out) to resume")
     store = None if out is None else _sweep_files.SweepDir(out)
     if store is not None:
         store.check()  # before any work: a bad --out costs nothing
-    plan = sweep_plan(sweep_file)
+    plan = sweep_plan(sweep_file, checking=checking)
     _executors.check_chunk_size(chunk_size)
     executor = _executors.make_executor(
         workers=workers, dask=dask, dask_timeout_s=dask_timeout_s, dask_tls=dask_tls

@@ -2,13 +2,20 @@
 
 `InputError` is bad input (exit code 2): its message is one line that names the file and the
 key. `SimulationError` is a run that went wrong after it started (a diverging state, a MuJoCo
-warning); the runner keeps the partial log and marks it as partial.
+warning); the runner keeps the partial log and marks it as partial. `Interrupted` is a real
+Ctrl-C (or SIGTERM) while `marked_interrupts` is in force, which tells it from a
+`KeyboardInterrupt` that user code raised itself.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import threading
+from collections.abc import Iterator
 from pathlib import Path
+from types import FrameType
 
 
 def shown_path(file: str | Path) -> str:
@@ -62,3 +69,41 @@ class SimulationError(RuntimeError):
 def one_line(exc: BaseException) -> str:
     """An exception's message on one line (library messages often span several)."""
     return " ".join(str(exc).split())
+
+
+class Interrupted(KeyboardInterrupt):
+    """A real interrupt: SIGINT (Ctrl-C) under `marked_interrupts`, or SIGTERM in the CLI
+    (`sim.cli.base.Terminated`). A `KeyboardInterrupt` that is not one of these, under
+    `marked_interrupts`, was raised by code, not by a signal."""
+
+
+def raise_interrupted(signum: int, frame: FrameType | None) -> None:
+    """The SIGINT handler of `marked_interrupts`: Python's own, with the marked exception."""
+    raise Interrupted
+
+
+def interrupts_marked() -> bool:
+    """Whether a `KeyboardInterrupt` here can only be a real Ctrl-C if it is `Interrupted`:
+    off the main thread (signals are handled on the main thread only), under
+    `marked_interrupts`, or where SIGINT is ignored or left to the system (a sweep's
+    worker). Elsewhere (Python's own handler, a caller's) the two cannot be told apart."""
+    if threading.current_thread() is not threading.main_thread():
+        return True
+    handler = signal.getsignal(signal.SIGINT)
+    return handler is raise_interrupted or handler in (signal.SIG_IGN, signal.SIG_DFL)
+
+
+@contextlib.contextmanager
+def marked_interrupts() -> Iterator[None]:
+    """Inside, Ctrl-C raises `Interrupted`: installed on the main thread in place of Python's
+    own handler only (a caller's own handler, or one already marked, is left alone), and put
+    back after."""
+    on_main = threading.current_thread() is threading.main_thread()
+    if not on_main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    signal.signal(signal.SIGINT, raise_interrupted)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)

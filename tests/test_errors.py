@@ -3,11 +3,23 @@ the file and the key, `SimulationError`'s time, and messages kept on one line.""
 
 from __future__ import annotations
 
+import signal
+import threading
 from pathlib import Path
 
 import pytest
 
-from sim.errors import InputError, SimulationError, one_line, printable, shown_path
+from sim.errors import (
+    InputError,
+    Interrupted,
+    SimulationError,
+    interrupts_marked,
+    marked_interrupts,
+    one_line,
+    printable,
+    raise_interrupted,
+    shown_path,
+)
 
 
 def test_an_input_error_names_the_file_and_the_key_in_that_order():
@@ -75,3 +87,47 @@ def test_a_path_is_shown_the_same_however_it_came(tmp_path, monkeypatch):
     assert shown_path(tmp_path / "workshop" / "c.toml") == str(tmp_path / "workshop" / "c.toml")
     err = InputError(inside, "run.duration_s", "must be positive")
     assert str(err) == "sub/a.toml: run.duration_s: must be positive"
+
+
+def test_under_marked_interrupts_ctrl_c_raises_the_marked_interrupt():
+    """Python's own SIGINT handler is replaced inside, and put back after: Ctrl-C raises
+    `Interrupted` (a KeyboardInterrupt), which a KeyboardInterrupt raised by code is not."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert not interrupts_marked()  # Python's own: a signal's and code's look the same
+        with marked_interrupts():
+            assert signal.getsignal(signal.SIGINT) is raise_interrupted and interrupts_marked()
+            with marked_interrupts():  # nested: left as it is, not undone by the inner one
+                pass
+            assert signal.getsignal(signal.SIGINT) is raise_interrupted
+            with pytest.raises(Interrupted) as real:
+                signal.raise_signal(signal.SIGINT)
+            assert isinstance(real.value, KeyboardInterrupt)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_a_callers_own_sigint_handler_is_left_alone():
+    def mine(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, mine)
+    try:
+        with marked_interrupts():
+            assert signal.getsignal(signal.SIGINT) is mine
+            assert not interrupts_marked()  # its KeyboardInterrupt may be a real Ctrl-C
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a sweep's worker
+        assert interrupts_marked()  # ignored: no KeyboardInterrupt comes from a signal
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_off_the_main_thread_no_keyboard_interrupt_is_a_signals():
+    """Python handles signals on the main thread only."""
+    seen = []
+    thread = threading.Thread(target=lambda: seen.append(interrupts_marked()))
+    with marked_interrupts():  # does nothing there either
+        thread.start()
+        thread.join()
+    assert seen == [True]

@@ -25,7 +25,7 @@ from sim.cli.base import (
     Command,
     Terminated,
 )
-from sim.errors import InputError
+from sim.errors import InputError, marked_interrupts
 
 COMMANDS: tuple[Command, ...] = (
     run.COMMAND,
@@ -68,16 +68,20 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    try:
-        previous = signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread: leave the signal alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+def _signals_as_interrupts() -> Iterator[None]:
+    """SIGTERM raises `Terminated`, Ctrl-C `Interrupted`: both are real signals, which a
+    `KeyboardInterrupt` or `SystemExit` from a user's controller is not (that is a failure of
+    the controller, sim/run/user_controller.py)."""
+    with marked_interrupts():
+        try:
+            previous = signal.signal(signal.SIGTERM, _terminate)
+        except ValueError:  # not the main thread: leave the signal alone
+            yield
+            return
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGTERM, previous)
 
 
 # Rerun's native side writes its own log lines to the process's stderr (a full disk gives
@@ -92,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     command = next(c for c in COMMANDS if c.name == args.command)
     try:
-        with _sigterm_as_interrupt():
+        with _signals_as_interrupts():
             return command.run(args)
     except InputError as exc:
         print(f"auvsim: error: {exc}", file=sys.stderr)

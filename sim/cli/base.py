@@ -8,16 +8,17 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.errors import InputError
+from sim.errors import InputError, Interrupted
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 # 128 + the signal's number, as a shell reports a process its signal stopped.
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
 
 
-class Terminated(KeyboardInterrupt):
+class Terminated(Interrupted):
     """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that the same cleanup runs (the
-    atomic writer removes its temporary files, the viewer stops its server)."""
+    atomic writer removes its temporary files, the viewer stops its server); a real signal,
+    which user code's own KeyboardInterrupt is not (sim/run/user_controller.py)."""
 
 
 @dataclass(frozen=True)

@@ -41,14 +41,17 @@ def _args(p: argparse.ArgumentParser) -> None:
 def _check(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     target = {"option": "--json", "replaceable": is_check_report, "what": "check report"}
-    if args.json is not None:  # before the run: bad input writes nothing and costs nothing
-        check_target(args.json, **target)
+    # Fixed before any user code runs (a controller's factory may change the current
+    # directory).
+    report_file = None if args.json is None else args.json.absolute()
+    if report_file is not None:  # before the run: bad input writes nothing and costs nothing
+        check_target(report_file, **target)
     report = static_check(scenario) if args.static else check_scenario(scenario)
     for line in report.lines():
         print(line)
-    if args.json is not None:
+    if report_file is not None:
         text = json.dumps(with_units(report.as_dict()), indent=2, allow_nan=False) + "\n"
-        with writing(args.json, "--json"), atomic_target(args.json, **target) as tmp:
+        with writing(report_file, "--json"), atomic_target(report_file, **target) as tmp:
             tmp.write_text(text, encoding="utf-8")
     if report.status != "ok":
         return EXIT_DIVERGED

@@ -62,11 +62,15 @@ def _run_args(p: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out if args.out is not None else default_run_dir(scenario)
+    # Where the outputs go is fixed before any user code runs (a controller's factory may
+    # change the current directory): absolute paths, shown as given.
+    out_dir = out.absolute()
+    rrd = None if args.rrd is None else args.rrd.absolute()
     # The targets are checked before the run: bad input costs nothing and writes nothing.
-    check_run_targets(out, None if args.no_rrd else args.rrd)
+    check_run_targets(out_dir, None if args.no_rrd else rrd)
     result = run_scenario(scenario, progress=_progress_printer())
-    with writing(out, "--out"):
-        write_outputs(result, out, recording=not args.no_rrd, rrd=args.rrd)
+    with writing(out_dir, "--out"):
+        write_outputs(result, out_dir, recording=not args.no_rrd, rrd=rrd)
     final = result.as_dict()
     print(
         f"{scenario.name}: {result.status}, {result.table.shape[0]} rows, {result.steps} steps, "

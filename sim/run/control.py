@@ -45,12 +45,7 @@ from controllers.pid import (
     pid_controller,
     stack_pid,
 )
-from controllers.protocol import (
-    Controller,
-    ControllerSpec,
-    LoggingController,
-    RestartingController,
-)
+from controllers.protocol import COMMANDED, Controller, ControllerSpec
 from controllers.reconfigure import plan_designs
 from controllers.servo import LQ_STATES, LQServo, Reconfiguration
 from sim.dynamics.faults import FaultSchedule
@@ -58,10 +53,19 @@ from sim.dynamics.vehicle import Vehicle
 from sim.errors import InputError, one_line
 from sim.events import Event
 from sim.run.instruments import LoadedSensors, instrument_model, load_sensors, lq_measurement_std
-from sim.run.parts.sensing import groups, instrument_models
+from sim.run.parts.navigation import NAV_COLUMNS
+from sim.run.parts.sensing import MEAS_COLUMNS, groups, instrument_models
 from sim.run.records import KalmanRecord
+from sim.run.result import BASE_COLUMNS, CURRENT_COLUMNS, SURFACE_COLUMNS
 from sim.run.scenario import Scenario
 from sim.run.user_controller import UserController, load_entry
+
+# Every column a run may log besides its controller's (the states and propellers, the
+# commands, the instruments, the navigation, the water track, the surface factors): a user's
+# controller may name none of them, whatever the scenario turns on.
+RUN_COLUMNS = frozenset(
+    BASE_COLUMNS + COMMANDED + MEAS_COLUMNS + NAV_COLUMNS + CURRENT_COLUMNS + SURFACE_COLUMNS
+)
 
 
 @dataclass
@@ -79,9 +83,10 @@ class Control:
     designs: list[str] | None = None
     # Per vehicle, where each of its controller's designs came from.
     provenance: list[list[Provenance]] = field(default_factory=list)
-    # Start the vehicles `which` (indices) again: what the controller keeps of them goes
-    # back to its start (None: it keeps nothing, or it is not ours to restart).
-    restart: Callable[[np.ndarray], None] | None = None
+    # Start the vehicles `which` (indices) again with their new run seeds `seeds` (one
+    # each): what the controller keeps of them goes back to its start (None: it keeps
+    # nothing, or it is not ours to restart).
+    restart: Callable[[np.ndarray, np.ndarray], None] | None = None
 
 
 def load_controller_config(scenario: Scenario) -> LoadedLQConfig:
@@ -104,6 +109,7 @@ def load_controller_config(scenario: Scenario) -> LoadedLQConfig:
         overrides=overrides,
         overrides_source=scenario.path,
         overrides_prefix="controller",
+        named_by=(scenario.path, "controller.weights"),
     )
 
 
@@ -118,6 +124,7 @@ def load_pid_config(scenario: Scenario) -> LoadedPIDConfig:
         overrides=overrides,
         overrides_source=scenario.path,
         overrides_prefix="controller",
+        named_by=(scenario.path, "controller.gains"),
     )
 
 
@@ -288,7 +295,7 @@ def _lq(
         kalman=records,
         designs=None if reconfiguration is None else reconfiguration.designs(),
         provenance=provenance,
-        restart=servo.restart,
+        restart=lambda which, seeds: servo.restart(which),  # nothing of it is random
     )
 
 
@@ -321,7 +328,7 @@ def _pid(scenarios: list[Scenario], vehicles: list[Vehicle]) -> Control:
         controller=autopilot,
         columns=autopilot.columns,
         logged=autopilot.logged,
-        restart=autopilot.restart,
+        restart=lambda which, seeds: autopilot.restart(which),  # nothing of it is random
     )
 
 
@@ -341,14 +348,31 @@ def controller_spec(scenarios: list[Scenario], vehicles: list[Vehicle]) -> Contr
     )
 
 
-def _user(controller: Controller, name: str, spec: ControllerSpec) -> Control:
-    user = UserController(controller, name=name, n_vehicles=spec.n_vehicles)
-    # runtime_checkable sees only that the attribute exists: it must also be callable.
-    keeps = isinstance(controller, RestartingController) and callable(controller.restart)
-    restart = user.restart if keeps else None
-    if isinstance(controller, LoggingController):
-        return Control(user, columns=tuple(controller.columns), logged=user.logged, restart=restart)
-    return Control(user, restart=restart)
+def _user(
+    controller: Controller,
+    name: str,
+    spec: ControllerSpec,
+    *,
+    source: Path | str | None = None,
+    key: str = "controller",
+) -> Control:
+    """A user's controller behind its guard (sim/run/user_controller.py): its columns, its
+    log and its restart read and checked once, here, before the run (bad input naming `key`
+    in `source`)."""
+    user = UserController(
+        controller,
+        name=name,
+        n_vehicles=spec.n_vehicles,
+        source=source,
+        key=key,
+        reserved=RUN_COLUMNS,
+    )
+    return Control(
+        user,
+        columns=user.columns,
+        logged=user.logged if user.logging else None,
+        restart=user.restart if user.restarts else None,
+    )
 
 
 def build_control(
@@ -387,4 +411,5 @@ def build_control(
     first = scenarios[0]
     spec = controller_spec(scenarios, vehicles)
     built = load_entry(first, spec)
-    return _user(built, f"the controller {first.controller.entry!r}", spec)
+    name = f"the controller {first.controller.entry!r}"
+    return _user(built, name, spec, source=first.path, key="controller.entry")

@@ -344,8 +344,10 @@ class Loop:
         """Start the vehicles `which` (indices) again from their scenario's beginning at this
         sample: placed at their initial state, their commands, faults and margins' windows
         from their time 0, their instruments (and the scenario's own controller) started
-        again, seeded by `seeds` (one run seed each; default: their scenarios' seeds). The
-        water goes on. Only a loop that does not log rows (`log=False`) restarts."""
+        again, seeded by `seeds` (one run seed each; default: their scenarios' seeds), which a
+        user's `restart(which, seeds)` is given too, and their water (a varying current's
+        process from its own seed). Only a loop that does not log rows (`log=False`)
+        restarts."""
         if self.log:
             raise ValueError("a loop that logs its rows runs each vehicle once: log=False")
         which = np.asarray(which, dtype=int)
@@ -369,10 +371,21 @@ class Loop:
         for i in which:
             self.status[i], self.message[i] = "ok", ""
         self.clearance.restart_at(which, self.t)
+        seeds = np.asarray(seeds)
         for p in self.parts:
-            p.restart(which, np.asarray(seeds))
+            p.restart(which, seeds)
         if self.control.restart is not None:
-            self.control.restart(which)
+            self.control.restart(which, seeds)
+
+    def rewind(self) -> None:
+        """Set the loop's clock, and the plant's, back to the first sample, before every
+        vehicle is started again (`restart`): what reads the time (a varying current within a
+        sample, b0 + rate (t - t0)) then rounds as in a fresh run, so that the run that follows
+        is that fresh run to the bit."""
+        if self.log:
+            raise ValueError("a loop that logs its rows runs each vehicle once: log=False")
+        self.k = 0
+        self.plant.rewind()
 
     def state(self) -> np.ndarray:
         """(N, 12) every vehicle's true state now, [x, y, z, phi, theta, psi, u, v, w, p, q,

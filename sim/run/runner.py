@@ -5,7 +5,8 @@ The runner drives the loop of sim/run/loop.py with the scenarios' controller (or
 caller's): every sample it hands the controller the measurement and the command and holds
 what it returns. A controller that fails stops the run: before the first sample's physics
 that is bad input (nothing has run yet); later the run stops there with its partial log
-(status "failed").
+(status "failed"). A user's code that raises `SystemExit` or any other `BaseException` has
+failed too; only a real Ctrl-C or SIGTERM interrupts the run (sim/run/user_controller.py).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from collections.abc import Callable, Sequence
 
 from controllers.protocol import Controller
 from sim.dynamics.vehicle import Vehicle
-from sim.errors import InputError
+from sim.errors import InputError, marked_interrupts
 from sim.run.loop import Loop
 from sim.run.result import RunResult
 from sim.run.scenario import Scenario
@@ -49,24 +50,27 @@ def run_batch(
     (default: as `[controller] design_vehicle` says: without the scenario's
     `[vehicle.perturbations]`, or with them). `controller` (one object for the N vehicles)
     replaces the scenarios' own. A vehicle that diverges stops there; the others go on."""
-    loop = Loop(scenarios, controller_vehicles=controller_vehicles, controller=controller)
-    drive = loop.control.controller
-    duration = loop.grid.samples * loop.grid.control_dt_s
-    while not loop.done:
-        meas, cmd = loop.observe()
-        try:
-            n_cmd = drive(meas, cmd)
-        except ControllerError as exc:
-            if loop.k == 0:
-                raise InputError(
-                    _entry_file(loop.given, controller), _entry_key(controller), str(exc)
-                ) from None
-            loop.stop("failed", str(exc))
-            break
-        loop.act(n_cmd)
-        if progress is not None and not loop.done:
-            progress(loop.t, duration)
-    return loop.finish()
+    # Ctrl-C raises a marked KeyboardInterrupt inside: one that a user's controller raises
+    # itself is its failure (sim/run/user_controller.py).
+    with marked_interrupts():
+        loop = Loop(scenarios, controller_vehicles=controller_vehicles, controller=controller)
+        drive = loop.control.controller
+        duration = loop.grid.samples * loop.grid.control_dt_s
+        while not loop.done:
+            meas, cmd = loop.observe()
+            # The call and the log of its own columns (in `act`) are the controller's.
+            try:
+                loop.act(drive(meas, cmd))
+            except ControllerError as exc:
+                if loop.k == 0:
+                    raise InputError(
+                        _entry_file(loop.given, controller), _entry_key(controller), str(exc)
+                    ) from None
+                loop.stop("failed", str(exc))
+                break
+            if progress is not None and not loop.done:
+                progress(loop.t, duration)
+        return loop.finish()
 
 
 def _entry_file(scenarios: list[Scenario], controller: Controller | None) -> str | None:

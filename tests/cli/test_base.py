@@ -24,7 +24,7 @@ from sim.cli.base import (
     Terminated,
     writing,
 )
-from sim.errors import InputError
+from sim.errors import InputError, Interrupted
 
 
 def test_console_script_is_installed(tmp_path):
@@ -39,6 +39,8 @@ def test_the_exit_codes():
     assert (EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED) == (0, 1, 2, 3)
     assert (EXIT_INTERRUPTED, EXIT_TERMINATED) == (128 + signal.SIGINT, 128 + signal.SIGTERM)
     assert issubclass(Terminated, KeyboardInterrupt)
+    # A real signal, which a user's controller's own KeyboardInterrupt is not.
+    assert issubclass(Terminated, Interrupted)
 
 
 def test_writing_turns_a_system_error_into_bad_input_naming_the_option(tmp_path):

@@ -104,3 +104,25 @@ def test_check_json_target_is_checked_before_the_run(tmp_path, capsys, monkeypat
     assert main(["check", str(CRUISE), "--json", str(report)]) == 2
     assert "--json: exists and is not a previous check report" in capsys.readouterr().err
     assert report.read_text() == '{"mine": true}'
+
+
+def test_a_relative_json_is_where_it_was_checked_whatever_the_controller_does(
+    tmp_path, monkeypatch, capsys
+):
+    """`--json` is fixed before any user code runs: a factory's os.chdir does not move the
+    report."""
+    (tmp_path / "wander.py").write_text(
+        "import os\nimport numpy as np\n\ndef make(spec):\n"
+        "    os.makedirs('elsewhere', exist_ok=True)\n    os.chdir('elsewhere')\n"
+        "    return lambda m, c: np.full((spec.n_vehicles, 4), 3.0)\n",
+        encoding="utf-8",
+    )
+    (tmp_path / "s.toml").write_text(
+        f'extends = "{SCENARIOS / "tank_test.toml"}"\nname = "wander"\npaper_checks = []\n'
+        '[controller]\ntype = "python"\nentry = "wander.py:make"\n[run]\nduration_s = 1.0\n',
+        encoding="utf-8",
+    )
+    monkeypatch.chdir(tmp_path)
+    assert main(["check", "s.toml", "--json", "report.json"]) == 0, capsys.readouterr()
+    assert json.loads((tmp_path / "report.json").read_text())["scenario"] == "wander"
+    assert not (tmp_path / "elsewhere" / "report.json").exists()

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import signal
+import subprocess
 import sys
 import time
 
@@ -336,3 +339,87 @@ def test_progress_bar_is_silent_off_a_terminal(monkeypatch):
     lines = tty.getvalue().split("\r")[1:]
     assert lines[0] == "[" + "#" * 15 + " " * 15 + "]   22.5 / 45.0 s"
     assert lines[1] == "[" + "#" * 30 + "]   45.0 / 45.0 s\n"
+
+
+# A controller whose factory changes the current directory (user code may do anything).
+WANDERS = """
+import os
+import numpy as np
+
+def make(spec):
+    os.makedirs("elsewhere", exist_ok=True)
+    os.chdir("elsewhere")
+    return lambda m, c: np.full((spec.n_vehicles, 4), 3.0)
+"""
+
+
+def test_a_relative_out_is_where_it_was_checked_whatever_the_controller_does(
+    tmp_path, monkeypatch, capsys
+):
+    """`--out` and `--rrd` are fixed before any user code runs: a factory's os.chdir does not
+    move the outputs away from the folder that was checked."""
+    (tmp_path / "wander.py").write_text(WANDERS, encoding="utf-8")
+    (tmp_path / "s.toml").write_text(
+        f'extends = "{SCENARIOS / "tank_test.toml"}"\nname = "wander"\npaper_checks = []\n'
+        '[controller]\ntype = "python"\nentry = "wander.py:make"\n[run]\nduration_s = 1.0\n',
+        encoding="utf-8",
+    )
+    monkeypatch.chdir(tmp_path)
+    assert run_cli("run", "s.toml", "--out", "runs/w", "--rrd", "w.rrd") == 0
+    assert (tmp_path / "runs" / "w" / "trajectory.csv").is_file()
+    assert (tmp_path / "w.rrd").is_file()
+    assert not (tmp_path / "elsewhere" / "runs").exists()
+    assert not (tmp_path / "elsewhere" / "w.rrd").exists()
+    assert "-> runs/w" in capsys.readouterr().out  # shown as given
+    monkeypatch.chdir(tmp_path)  # the factory moved us again
+    assert run_cli("run", "s.toml", "--no-rrd") == 0  # the default out/<name> too
+    assert (tmp_path / "out" / "wander" / "summary.json").is_file()
+
+
+# A controller that says it is running, then waits inside its call for the signal.
+WAITS = """
+import time
+import numpy as np
+
+def make(spec):
+    def controller(m, c):
+        if m.t[0] >= 0.5:
+            print("in the controller", flush=True)
+            time.sleep(120)
+        return np.full((spec.n_vehicles, 4), 3.0)
+    return controller
+"""
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_real_signal_inside_a_controller_interrupts_the_run(tmp_path, signum, code):
+    """The guard that turns what a controller raises into its failure lets a real Ctrl-C or
+    SIGTERM through: exit 130 or 143, "interrupted", nothing written; not a failed run."""
+    (tmp_path / "waits.py").write_text(WAITS, encoding="utf-8")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(
+        f'extends = "{SCENARIOS / "tank_test.toml"}"\nname = "waits"\npaper_checks = []\n'
+        '[controller]\ntype = "python"\nentry = "waits.py:make"\n[run]\nduration_s = 1.0\n',
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sim.cli", "run", str(scenario), "--out", str(out), "--no-rrd"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # Whatever the parent ignores, the child gets the default disposition of SIGINT.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        start_new_session=True,
+    )
+    try:
+        assert proc.stdout.readline().strip() == "in the controller"
+        proc.send_signal(signum)
+        assert proc.wait(timeout=60) == code
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    err = proc.stderr.read()
+    assert ("terminated" if signum == signal.SIGTERM else "interrupted") in err, err
+    assert "failed" not in err and not out.exists()

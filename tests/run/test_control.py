@@ -18,7 +18,7 @@ from controllers.open_loop import OpenLoop
 from controllers.pid import PID_COLUMNS, PIDAutopilot, load_pid_gains
 from controllers.protocol import MEASURED, Command, Measurement
 from controllers.servo import FAULT_COLUMNS, HAT_COLUMNS, UT_COLUMNS, LQServo
-from sim.errors import InputError
+from sim.errors import InputError, shown_path
 from sim.run.control import (
     build_control,
     controller_for,
@@ -87,6 +87,26 @@ def test_bad_controller_input(tmp_path, capsys, edit, needle):
     assert code == 2
     assert needle in err
     assert "s.toml" in err
+
+
+@pytest.mark.parametrize(
+    ("weights", "reason"),
+    [
+        ("missing.toml", "LQ weights file not found"),
+        ("/dev/null", "is not a regular file"),
+        (".", "is a directory"),
+    ],
+)
+def test_a_weights_file_that_cannot_be_read_names_the_key_that_named_it(
+    tmp_path, capsys, weights, reason
+):
+    """The fix is in the scenario: its `controller.weights`, then the file it names."""
+    text = TANK.replace(
+        '[controller]\ntype = "lq"\n', f'[controller]\ntype = "lq"\nweights = "{weights}"\n'
+    )
+    code, err = run_refused(tmp_path, text, capsys)
+    line = err.strip().splitlines()[-1]
+    assert code == 2 and "s.toml: controller.weights: " in line and reason in line, line
 
 
 def test_depth_below_the_floor_names_the_floor(tmp_path, capsys):
@@ -296,7 +316,7 @@ def test_the_pid_is_each_vehicles_gains_with_its_overrides():
     assert load_pid_config(b).provenance["heading.kp"] == f"override: {b.path}"
     n = ap(*_sample(2))
     assert n.shape == (2, 4) and control.logged().shape == (2, len(PID_COLUMNS))
-    control.restart(np.array([0, 1]))
+    control.restart(np.array([0, 1]), np.array([3, 4]))  # the PID ignores the seeds
     np.testing.assert_array_equal(ap.integral, np.zeros((2, 3)))
 
 
@@ -306,16 +326,21 @@ def test_the_pid_is_each_vehicles_gains_with_its_overrides():
         ({"heading": {"kp": "fast"}}, "scenario", "controller.heading.kp"),
         ({"depth": {"pitch_limit": 3.0}}, "scenario", "controller.depth.pitch_limit"),
         ({"pitch": {"kq": 1.0}}, "scenario", "controller.pitch.kq"),
-        ({"gains": "missing.toml"}, "gains", None),
+        # A gains file that cannot be read: the scenario's key that named it, then the file.
+        ({"gains": "missing.toml"}, "scenario", "controller.gains"),
+        ({"gains": "/dev/null"}, "scenario", "controller.gains"),
+        ({"gains": "."}, "scenario", "controller.gains"),
     ],
-    ids=["string", "pitch-limit", "unknown", "missing-file"],
+    ids=["string", "pitch-limit", "unknown", "missing-file", "device", "directory"],
 )
 def test_bad_pid_gains_are_errors_naming_the_file_and_key(tmp_path, controller, file, key):
     sc = _pid(**controller).model_copy(update={"path": str(tmp_path / "s.toml")})
     with pytest.raises(InputError) as err:
         _control([sc])
-    expected = sc.path if file == "scenario" else tmp_path / "missing.toml"
-    assert Path(err.value.file).resolve() == Path(expected).resolve() and err.value.key == key
+    assert Path(err.value.file).resolve() == Path(sc.path).resolve() and err.value.key == key
+    if "gains" in controller:
+        named = sc.resolve(controller["gains"])
+        assert err.value.detail.startswith(f"{shown_path(named)}: ")
 
 
 def test_thrust_signs_the_pid_cannot_mix_name_their_key():

@@ -6,7 +6,9 @@ happens when it fails."""
 from __future__ import annotations
 
 import json
+import signal
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +17,14 @@ import pytest
 from controllers.protocol import MEASURED, Command, ControllerSpec, Measurement
 from sim.api import run_batch, run_scenario, sweep_plan
 from sim.cli import main
-from sim.errors import InputError
+from sim.errors import InputError, Interrupted
+from sim.outputs.files import read_trajectory
+from sim.run.control import RUN_COLUMNS
+from sim.run.loop import Loop
 from sim.run.scenario import load_scenario, parse_scenario
+from sim.run.user_controller import DETAIL_CHARS, ControllerError
 from sim.tomlfile import read_toml
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, VARYING_CURRENT, scenario_with, short_tank_test
 
 OPEN_LOOP = SCENARIOS / "open_loop_manoeuvre.toml"
 TANK = SCENARIOS / "tank_test.toml"
@@ -396,3 +402,479 @@ def test_a_failing_restart_or_log_names_the_controller_and_the_time():
         loop.last_logged()
     with pytest.raises(ControllerError, match="restart raised RuntimeError: no"):
         loop.restart(np.array([0]))
+
+
+# --- every call into the user's code goes through one guard ---------------------------------
+HOLD = "np.full((spec.n_vehicles, 4), 3.0)"
+
+
+def _user_scenario(
+    folder: Path, body: str, *, entry: str = "ctrl.py:make", seconds: float = 2.0
+) -> Path:
+    """The tank test's first `seconds` under the controller `entry` (`body` in ctrl.py)."""
+    (folder / "ctrl.py").write_text(textwrap.dedent(body), encoding="utf-8")
+    path = folder / "user.toml"
+    path.write_text(
+        f'extends = "{TANK}"\nname = "user"\npaper_checks = []\n'
+        f'[controller]\ntype = "python"\nentry = "{entry}"\n'
+        f"[run]\nduration_s = {seconds}\n",
+        encoding="utf-8",
+    )
+    return path
+
+
+def _call(code: str, *, at_s: float = 0.0) -> str:
+    """A controller file whose call runs `code` from `at_s` on and holds 3 rev/s before."""
+    return f"""
+        import sys
+        import numpy as np
+
+        class Boom(BaseException):
+            pass
+
+        def make(spec):
+            def controller(m, cmd):
+                if m.t[0] >= {at_s} - 1e-9:
+                    {code}
+                return {HOLD}
+            return controller
+        """
+
+
+def _logging(columns: str = "('mine',)", logged: str = "np.zeros((1, 1))", at_s=0.0) -> str:
+    """A logging controller: `columns` and, from `at_s` on, `logged()` = `logged`."""
+    return f"""
+        import sys
+        import numpy as np
+
+        class Logs:
+            columns = {columns}
+
+            def __init__(self):
+                self.t = 0.0
+
+            def __call__(self, m, cmd):
+                self.t = float(m.t[0])
+                return np.full((1, 4), 3.0)
+
+            def logged(self):
+                if self.t >= {at_s} - 1e-9:
+                    return {logged}
+                return np.zeros((1, 1))
+
+        def make(spec):
+            return Logs()
+        """
+
+
+COLUMNS_RAISE = """
+    import numpy as np
+
+    class Logs:
+        @property
+        def columns(self):
+            raise SystemExit(5)
+
+        def __call__(self, m, cmd):
+            return np.full((1, 4), 3.0)
+
+        def logged(self):
+            return np.zeros((1, 1))
+
+    def make(spec):
+        return Logs()
+    """
+
+
+@pytest.mark.parametrize(
+    ("body", "entry", "needle"),
+    [
+        ("import sys\nsys.exit(4)\n", "ctrl.py:make", "ctrl.py failed to import: SystemExit: 4"),
+        (
+            "def make(spec):\n    raise SystemExit('no gains')\n",
+            "ctrl.py:make",
+            "ctrl.py:make: make(spec) raised SystemExit: no gains",
+        ),
+        # The CLI prints sys.exit's argument and exits 1 when it escapes: here the spec.
+        ("", "sys:exit", "sys:exit: exit(spec) raised SystemExit: ControllerSpec("),
+        (_call("sys.exit(0)"), "ctrl.py:make", "raised SystemExit: 0"),
+        (_call("raise GeneratorExit"), "ctrl.py:make", "raised GeneratorExit"),
+        (_call("raise Boom('mine')"), "ctrl.py:make", "raised Boom: mine"),
+        # Raised by the code, not by Ctrl-C: the CLI's SIGINT raises a marked one.
+        (_call("raise KeyboardInterrupt"), "ctrl.py:make", "raised KeyboardInterrupt"),
+        (COLUMNS_RAISE, "ctrl.py:make", "reading its columns raised SystemExit: 5"),
+        (_logging(logged="sys.exit(6)"), "ctrl.py:make", "logged() raised SystemExit: 6"),
+        (_logging(logged="'0.5'"), "ctrl.py:make", "logged() returned strings, not numbers"),
+        (_logging(logged="np.zeros((1, 2))"), "ctrl.py:make", "logged shape (1, 2), expected"),
+    ],
+    ids=[
+        "import",
+        "factory",
+        "sys-exit-entry",
+        "call",
+        "generator-exit",
+        "base-exception",
+        "own-keyboard-interrupt",
+        "columns",
+        "logged",
+        "logged-string",
+        "logged-shape",
+    ],
+)
+def test_user_code_that_exits_at_the_start_is_exit_2_naming_the_entry(
+    tmp_path, capsys, body, entry, needle
+):
+    """Whatever user code raises before the first sample's physics, SystemExit and the other
+    BaseExceptions included, is bad input: one line naming the file and controller.entry."""
+    path = _user_scenario(tmp_path, body, entry=entry)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-rrd"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("auvsim: error: ") and "user.toml: controller.entry: " in err, err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()
+    assert main(["check", str(path)]) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_a_long_exit_message_is_clipped():
+    """sys.exit's argument is shown, not dumped: at most DETAIL_CHARS of it."""
+
+    class Long:
+        def __call__(self, m: Measurement, c: Command) -> np.ndarray:
+            raise SystemExit("x" * 10_000)
+
+    with pytest.raises(InputError) as err:
+        run_scenario(short_tank_test(1.0), controller=Long())
+    assert err.value.key == "controller"
+    assert f"raised SystemExit: {'x' * DETAIL_CHARS}..." in str(err.value)
+    assert len(str(err.value)) < DETAIL_CHARS + 100
+
+
+@pytest.mark.parametrize(
+    ("body", "needle"),
+    [
+        (_call("sys.exit(3)", at_s=1.0), "raised SystemExit: 3"),
+        (_call("raise Boom", at_s=1.0), "raised Boom"),
+        (_logging(logged="sys.exit(0)", at_s=1.0), "logged() raised SystemExit: 0"),
+        (
+            _logging(logged="np.array([[np.nan]])", at_s=1.0),
+            "logged nan in its column 'mine' for vehicle 0",
+        ),
+    ],
+    ids=["call", "base-exception", "logged", "logged-nan"],
+)
+def test_user_code_that_exits_later_stops_the_run_with_its_partial_log(
+    tmp_path, capsys, body, needle
+):
+    """At t = 1 s: exit 3, the rows before it written, status "failed", one line naming the
+    entry and the sample (a SystemExit(3) is not a divergence, a NaN not a JSON traceback)."""
+    path = _user_scenario(tmp_path, body)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-rrd"]) == 3
+    err = capsys.readouterr().err
+    assert f"t = 1.000 s: the controller 'ctrl.py:make' {needle}" in err, err
+    assert len(err.strip().splitlines()) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["rows"] == 10  # 0 .. 0.9 s
+    assert read_trajectory(out / "trajectory.csv")["t"][-1] == pytest.approx(0.9)
+    assert main(["check", str(path)]) == 3
+    assert needle in capsys.readouterr().out
+
+
+class ExitsAt:
+    """Holds 3 rev/s, then raises `exc` from `at_s` on."""
+
+    def __init__(self, exc: BaseException, at_s: float) -> None:
+        self.exc, self.at_s = exc, at_s
+
+    def __call__(self, m: Measurement, c: Command) -> np.ndarray:
+        if m.t[0] >= self.at_s - 1e-9:
+            raise self.exc
+        return np.full((m.n_vehicles, 4), 3.0)
+
+
+def test_a_batch_whose_controller_exits_later_returns_failed_results():
+    """What a sweep's chunk runs (run_batch): a SystemExit at t = 1 s fails the batch's
+    vehicles, with their logs up to it, instead of ending the worker."""
+    sc = short_tank_test(2.0)
+    results = run_batch([sc, sc], controller=ExitsAt(SystemExit(0), 1.0))
+    assert [r.status for r in results] == ["failed", "failed"]
+    assert [r.table.shape[0] for r in results] == [10, 10]
+    assert "raised SystemExit: 0" in results[0].message
+    with pytest.raises(InputError, match=r"^controller: t = 0\.000 s: .* raised SystemExit"):
+        run_batch([sc], controller=ExitsAt(SystemExit(0), 0.0))
+
+
+def test_a_keyboard_interrupt_the_code_raises_fails_and_a_real_one_interrupts():
+    """Under run_batch Ctrl-C raises a marked KeyboardInterrupt (sim.errors.Interrupted): the
+    code's own plain one is its failure; a real SIGINT during the call goes through, and
+    Python's own handler is back after."""
+    sc = short_tank_test(2.0)
+    mine = run_scenario(sc, controller=ExitsAt(KeyboardInterrupt(), 1.0))
+    assert mine.status == "failed" and "raised KeyboardInterrupt" in mine.message
+
+    class CtrlC:
+        def __call__(self, m: Measurement, c: Command) -> np.ndarray:
+            if m.t[0] >= 1.0:
+                signal.raise_signal(signal.SIGINT)
+            return np.full((1, 4), 3.0)
+
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt) as real:
+        run_scenario(sc, controller=CtrlC())
+    assert isinstance(real.value, Interrupted) or before is not signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+@pytest.mark.parametrize(
+    ("columns", "needle"),
+    [
+        (("z",), "column 'z' is one the run logs itself"),
+        (("z_meas",), "column 'z_meas' is one the run logs itself"),
+        (("u_r",), "column 'u_r' is one the run logs itself"),
+        (("B_frac",), "column 'B_frac' is one the run logs itself"),
+        (("psi_cmd",), "column 'psi_cmd' is one the run logs itself"),
+        (("a", "a"), "column 'a' is named twice"),
+        (("",), "column '' is not a name"),
+        (("a,b",), "column 'a,b' is not a name"),
+        (("a\nb",), r"column 'a\nb' is not a name"),
+        (('"q"',), "is not a name"),
+        (("   ",), "column '   ' is not a name"),
+        (("2x",), "column '2x' is not a name"),
+        ((3,), "column 0 is int 3, not a name"),
+        ("mine", "columns is the string 'mine', not a tuple of names"),
+        (None, "columns is NoneType, not a tuple of names"),
+    ],
+)
+def test_a_logging_controllers_columns_are_checked_before_the_run(columns, needle):
+    """Names the CSV, the summary and the readers can take, once each, none of the run's
+    own (a column 'z' would become the printed final depth): bad input naming the controller,
+    before any call."""
+
+    class Logs:
+        def __init__(self) -> None:
+            self.columns = columns
+            self.calls = 0
+
+        def __call__(self, m: Measurement, c: Command) -> np.ndarray:
+            self.calls += 1
+            return np.full((1, 4), 3.0)
+
+        def logged(self) -> np.ndarray:
+            return np.zeros((1, 1))
+
+    ctrl = Logs()
+    with pytest.raises(InputError) as err:
+        run_scenario(short_tank_test(1.0), controller=ctrl)
+    assert err.value.key == "controller" and needle in str(err.value), str(err.value)
+    assert ctrl.calls == 0
+
+
+def test_the_names_a_controller_may_not_log_are_every_column_a_run_logs():
+    """A run with everything that adds columns on (noisy instruments, navigation, a current,
+    the surface laws): each of its columns but the controller's is in RUN_COLUMNS."""
+    sc = scenario_with(
+        SCENARIOS / "tank_nav.toml",
+        current=VARYING_CURRENT,
+        surface={"emergence": True, "buoyancy": True},
+        run={"duration_s": 0.5},
+        paper_checks=[],
+    )
+
+    class Logs:
+        columns = ("mine", "int_z2")
+
+        def __call__(self, m: Measurement, c: Command) -> np.ndarray:
+            return np.full((1, 4), 3.0)
+
+        def logged(self) -> np.ndarray:
+            return np.array([[1.0, 2.0]])
+
+    result = run_scenario(sc, controller=Logs())
+    own = set(result.columns) - set(Logs.columns)
+    assert {"x_hat", "z_meas", "u_r", "kT1", "psi_cmd"} <= own
+    assert own <= RUN_COLUMNS
+    np.testing.assert_array_equal(result.column("int_z2"), 2.0)
+
+
+@pytest.mark.parametrize(
+    ("output", "needle"),
+    [
+        (np.full((1, 4), "3.0"), "returned strings, not real propeller speeds"),
+        (np.ones((1, 4), dtype=bool), "returned booleans, not real propeller speeds"),
+        (np.full((1, 4), 3.0 + 0.0j), "returned complex numbers, not real propeller speeds"),
+        ([["3", 3, 3, 3]], "returned strings"),
+        ([[None, 3.0, 3.0, 3.0]], "returned Python objects"),
+    ],
+    ids=["strings", "bools", "complex", "a-string-in-a-list", "none"],
+)
+def test_only_real_numbers_are_propeller_speeds(output, needle):
+    """Not cast: a string, a bool or a complex number from a controller is refused (complex
+    numbers were cast with numpy's warning, their imaginary part dropped)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a ComplexWarning would fail the test, not pass it
+        with pytest.raises(InputError, match=r"t = 0\.000 s") as err:
+            run_scenario(short_tank_test(1.0), controller=lambda m, c: output)
+    assert needle in str(err.value)
+
+
+def test_integer_propeller_speeds_are_taken():
+    r = run_scenario(short_tank_test(1.0), controller=lambda m, c: np.full((1, 4), 3))
+    assert r.status == "ok" and np.all(r.column("n1") == 3.0)
+
+
+def test_one_nan_among_finite_speeds_names_the_vehicle_and_the_thruster():
+    """Two vehicles, one NaN at vehicle 1's thruster 3 from t = 0.5 s: both stop there,
+    the message says which value."""
+
+    def controller(m: Measurement, c: Command) -> np.ndarray:
+        n = np.full((2, 4), 3.0)
+        if m.t[0] >= 0.5 - 1e-9:
+            n[1, 2] = np.nan
+        return n
+
+    sc = short_tank_test(1.0)
+    results = run_batch([sc, sc], controller=controller)
+    assert [r.status for r in results] == ["failed", "failed"]
+    assert results[0].message.endswith("returned nan for vehicle 1 thruster 3")
+    assert results[0].message.startswith("t = 0.500 s: ")
+
+
+class BadArray:
+    """An output whose conversion to an array is user code that raises."""
+
+    def __init__(self, exc: BaseException) -> None:
+        self.exc = exc
+
+    def __array__(self, dtype=None, copy=None):
+        raise self.exc
+
+
+def test_an_output_whose_array_raises_is_the_controllers_failure():
+    sc = short_tank_test(2.0)
+    with pytest.raises(InputError) as err:
+        run_scenario(sc, controller=lambda m, c: BadArray(RuntimeError("no array")))
+    assert "returned BadArray that is not real propeller speeds" in str(err.value)
+    assert str(err.value).endswith("RuntimeError: no array")
+
+    def later(m: Measurement, c: Command) -> object:
+        return BadArray(SystemExit(2)) if m.t[0] >= 1.0 else np.full((1, 4), 3.0)
+
+    r = run_scenario(sc, controller=later)
+    assert r.status == "failed" and r.message.endswith("SystemExit: 2")
+
+
+@pytest.mark.parametrize(
+    "write",
+    [
+        lambda m, c: m.values.__setitem__(3, 0.0),
+        lambda m, c: m.z.__setitem__(slice(None), 0.0),
+        lambda m, c: m.valid.__setitem__(0, False),
+        lambda m, c: c.values.__setitem__(1, 9.0),
+        lambda m, c: c.u_cmd.__setitem__(0, 9.0),
+    ],
+    ids=["values", "z", "valid", "command", "u_cmd"],
+)
+def test_a_controller_cannot_write_into_the_runs_buffers(write):
+    """It sees read-only views: numpy's ValueError, the controller's failure naming it."""
+
+    def controller(m: Measurement, c: Command) -> np.ndarray:
+        write(m, c)
+        return np.full((1, 4), 3.0)
+
+    with pytest.raises(InputError, match="assignment destination is read-only"):
+        run_scenario(short_tank_test(1.0), controller=controller)
+
+
+def test_what_the_run_logs_of_its_instruments_and_commands_is_its_own():
+    """A controller that tries to write into the buffers (and swallows the error) logs the
+    same *_meas and *_cmd columns as one that leaves them alone, bit for bit."""
+    sc = short_tank_test(2.0, sensors={"grade": "paper"})
+
+    def tries(m: Measurement, c: Command) -> np.ndarray:
+        for buffer, row in ((m.values, 3), (c.values, 1)):
+            try:
+                buffer[row] = 99.0
+            except ValueError:
+                pass
+        return np.full((1, 4), 3.0)
+
+    writer = run_scenario(sc, controller=tries)
+    plain = run_scenario(sc, controller=lambda m, c: np.full((1, 4), 3.0))
+    assert "z_meas" in writer.columns
+    for name in ("z_meas", "z_cmd"):
+        np.testing.assert_array_equal(writer.column(name), plain.column(name), err_msg=name)
+    assert np.all(np.abs(writer.column("z_meas")) < 5.0)
+
+
+class Jitter:
+    """Propeller speeds with seeded noise: each vehicle's generator from its run seed
+    (`spec.seeds`), seeded again by `restart(which, seeds)`."""
+
+    def __init__(self, seeds: np.ndarray, *, takes_seeds: bool = True) -> None:
+        self.rng = [np.random.default_rng(int(s)) for s in seeds]
+        self.given: list[tuple[list[int], list[int]]] = []
+        if not takes_seeds:
+            self.restart = self._restart_which  # type: ignore[method-assign]
+
+    def __call__(self, m: Measurement, c: Command) -> np.ndarray:
+        return 3.0 + np.array([r.normal(0.0, 0.5, 4) for r in self.rng])
+
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        self.given.append((which.tolist(), seeds.tolist()))
+        for i, s in zip(which, seeds, strict=True):
+            self.rng[i] = np.random.default_rng(int(s))
+
+    def _restart_which(self, which: np.ndarray) -> None:
+        self.given.append((which.tolist(), []))
+
+
+def test_a_restarted_vehicle_gives_its_controller_its_new_seed():
+    """Vehicle 0 of two started again at sample 12 with seed 5: its controller's
+    restart(which, seeds) gets [0], [5], and vehicle 0 runs from there as a fresh run with
+    [run] seed = 5 does, its controller's noise and all; a restart(which) still works, given no
+    seeds (the same noise goes on, not a fresh run's)."""
+    sc = short_tank_test(2.0)
+    fresh_sc = short_tank_test(2.0, run={"seed": 5})
+    ctrl = Jitter(np.array([0, 0]))
+    loop = Loop([sc, sc], controller=ctrl, log=False)
+    rows = []
+    for k in range(12 + 20):
+        if k == 12:
+            loop.restart(np.array([0]), np.array([5]))
+        m, c = loop.observe()
+        loop.act(loop.control.controller(m, c))
+        rows.append(np.concatenate([loop.state(), loop.last_logged()], axis=1))
+    assert ctrl.given == [([0], [5])]
+    fresh = run_scenario(fresh_sc, controller=Jitter(np.array([5])))
+    got = np.stack(rows, axis=1)[0, 12:]
+    np.testing.assert_array_equal(got[:, 12:16], fresh.table[:20, 13:17])  # n1..n4
+    # The states after each sample's physics: the fresh run's next rows.
+    np.testing.assert_array_equal(got[:, :12], fresh.table[1:21, 1:13])
+    one = Jitter(np.array([0]), takes_seeds=False)
+    loop = Loop([sc], controller=one, log=False)
+    loop.restart(np.array([0]), np.array([5]))
+    assert one.given == [([0], [])]
+
+
+def test_a_restart_of_another_shape_is_refused_before_the_run():
+    class Odd:
+        def __call__(self, m: Measurement, c: Command) -> np.ndarray:
+            return np.full((1, 4), 3.0)
+
+        def restart(self, which: np.ndarray, seeds: np.ndarray, when: float) -> None:
+            pass
+
+    with pytest.raises(InputError, match=r"restart must take \(which\) or \(which, seeds\)"):
+        Loop([short_tank_test(1.0)], controller=Odd(), log=False)
+
+
+def test_a_restart_that_exits_is_the_controllers_failure():
+    class Exits(Jitter):
+        def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+            raise SystemExit(1)
+
+    loop = Loop([short_tank_test(1.0)], controller=Exits(np.array([0])), log=False)
+    with pytest.raises(ControllerError, match="restart raised SystemExit: 1"):
+        loop.restart(np.array([0]), np.array([1]))
