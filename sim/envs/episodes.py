@@ -7,8 +7,12 @@ where it matters (`ClearancePart.flush_if_near`), reads the next sample (`Loop.o
 exactly once a sample: the instruments draw their noise there) and the true state
 (`Loop.state`, `Loop.run_time`), and says what the step was worth and whether the episode is
 over. `restart(which, seeds)` starts vehicles again from their scenario's beginning
-(`Loop.restart`: bit for bit a fresh run of the scenario with that `[run] seed`; the water
-goes on).
+(`Loop.restart`: a fresh run of the scenario with that `[run] seed`, its water too: a varying
+current's process starts again from its own `[current.variation] seed`, which a run's
+`[run] seed` does not change). When every vehicle starts again the loop's clock does too
+(and the plant's), so that the episodes are those fresh runs to the bit; a vehicle started
+alone (the vector env's autoreset) runs on the loop's later clock: the same to rounding where
+a current varies in time, bit for bit elsewhere.
 
 The observation of a vehicle is one row of `obs`, named by `OBSERVATION_NAMES`: what its
 instruments report (controllers/protocol.py's `MEASURED`) and its commands (`COMMANDED`).
@@ -23,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 
 from controllers.protocol import COMMANDED, MEASURED
 from sim.dynamics.faults import fault_events
@@ -57,6 +62,9 @@ _MEAS = len(MEASURED)
 # The tracking errors' columns: of the state (u, z, psi) and of the commands.
 _ERROR_STATE = np.array([STATE_NAMES.index(n) for n in ("u", "z", "psi")])
 _ERROR_COMMAND = slice(len(MEASURED), len(OBSERVATION_NAMES))
+# The dtype kinds an action may have: signed and unsigned integers, floats. Not bools,
+# complex numbers (whose cast drops the imaginary part), strings or objects.
+_REAL_KINDS = "iuf"
 
 
 def scenario_of(value: Any, overrides: Mapping[str, Any] | None = None) -> Scenario:
@@ -98,6 +106,18 @@ def check_keywords(unknown: Mapping[str, Any], known: Sequence[str]) -> None:
     """A keyword the environment does not take is an `InputError` naming it."""
     for key in unknown:
         raise InputError(None, key, f"unknown keyword (known: {', '.join(known)})")
+
+
+def actions_of(action: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """`action` as a float64 array of `shape`: real numbers only (an array of bools, complex
+    numbers, strings or objects is a `TypeError`), of that shape (else a `ValueError`).
+    `what` says what it must be, e.g. "an action is 4 propeller commands"."""
+    a = np.asarray(action)
+    if a.dtype.kind not in _REAL_KINDS:
+        raise TypeError(f"{what} (real numbers, rev/s), got an array of dtype {a.dtype}")
+    if a.shape != shape:
+        raise ValueError(f"{what}, got shape {a.shape}")
+    return a.astype(np.float64, copy=False)
 
 
 def check_seed(seed: Any, key: str = "seed") -> int:
@@ -201,16 +221,24 @@ class Episodes:
         self._tracked = -1
         self._flags = (np.zeros(N, dtype=bool), np.zeros(N, dtype=bool))
         self.keep_rows = keep_rows
+        self.started = False  # a `restart` has read the first sample
         self.rows: list[np.ndarray] = []
         self.events: list[Event] = []  # vehicle 0's episode's, with keep_rows
 
     # --- the actions ---------------------------------------------------------------------
     def propeller_commands(self, action: np.ndarray) -> np.ndarray:
         """(N, 4) the propeller speeds (rev/s) of actions (N, 4): clipped to each vehicle's
-        range, or mapped from [-1, 1] onto it (`normalized`). Non-finite actions are a
-        `ValueError`."""
-        if not np.isfinite(action).all():
-            raise ValueError(f"actions must be finite numbers, got {np.asarray(action).tolist()}")
+        range, or mapped from [-1, 1] onto it (`normalized`). A non-finite action is a
+        `ValueError` naming the first one (vehicle and propeller) and its value."""
+        finite = np.isfinite(action)
+        if not finite.all():
+            bad = np.argwhere(~finite)
+            i, j = (int(x) for x in bad[0])
+            who = f"vehicle {i}'s " if self.n > 1 else ""
+            more = f" ({len(bad) - 1} more not finite)" if len(bad) > 1 else ""
+            raise ValueError(
+                f"actions must be finite numbers: {who}n{j + 1} is {float(action[i, j])}{more}"
+            )
         n = self.n_held
         if self.normalized:
             np.minimum(np.maximum(action, -1.0, out=n), 1.0, out=n)
@@ -227,11 +255,19 @@ class Episodes:
         (the loop reads them all at once), so `which` should be all of them."""
         self._restart(which, seeds)
         self.observe()
+        self.started = True
 
     def _restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
         which = np.asarray(which, dtype=np.int64)
         seeds = np.asarray(seeds, dtype=np.int64)
-        self.loop.restart(which, seeds)
+        loop = self.loop
+        if np.unique(which).size == self.n:
+            # Every vehicle starts again: so does the loop's clock, and the plant's with it,
+            # so that what reads the time (a varying current's interpolation within a
+            # sample, b0 + rate (t - t0)) rounds as in a fresh run: the episode is that run
+            # to the bit, whatever the episodes before it.
+            loop.rewind()
+        loop.restart(which, seeds)
         self.steps[which] = 0
         self.seeds[which] = seeds
         self._seen_contacts[which] = 0
@@ -262,7 +298,10 @@ class Episodes:
         """Hold the actions (N, 4) over one control sample, then read the next. The vehicles
         `restart` (N,) bool, if any, do not move: they start again from their beginning with
         the run seeds `seeds` (one each) at the next sample instead, and what the outcome says
-        of them is meaningless."""
+        of them is meaningless. Before the first `restart` there is no sample to act on:
+        gymnasium's `ResetNeeded`."""
+        if not self.started:
+            raise ResetNeeded("step() before reset(): call reset() first")
         loop = self.loop
         n = self.propeller_commands(action)
         again = None if restart is None or not restart.any() else np.flatnonzero(restart)

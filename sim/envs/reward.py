@@ -12,9 +12,9 @@ environment").
 The errors are of the true state after the step against the commands of that sample; n the
 propeller commands the step held (clipped to the vehicle's range). The weights come from the
 scenario's `[reward]` table (sim/run/scenario.py::RewardSection), each replaced by a keyword
-given to the environment; every weight is a finite number >= 0. `alive` pays for every step
-the vehicle stays in the water and clear: without it a reward of penalties only would make
-ending an episode early at a wall the better bargain.
+given to the environment; every weight is a number in [0, MAX_WEIGHT]. `alive` pays for every
+step the vehicle stays in the water and clear: without it a reward of penalties only would
+make ending an episode early at a wall the better bargain.
 """
 
 from __future__ import annotations
@@ -29,11 +29,13 @@ from pydantic import ValidationError
 
 from sim.dynamics.kinematics import wrap_angle
 from sim.errors import InputError
-from sim.run.scenario import RewardSection, Scenario
+from sim.run.scenario import MAX_REWARD_WEIGHT, RewardSection, Scenario
 from sim.tomlfile import input_error_from
 
 # The reward's terms, in the order of `RewardSection`.
 TERMS = tuple(RewardSection.model_fields)
+# The largest weight, with its reason: sim/run/scenario.py.
+MAX_WEIGHT = MAX_REWARD_WEIGHT
 
 
 @dataclass(frozen=True)
@@ -60,8 +62,9 @@ class RewardWeights:
 
 def reward_weights(scenarios: Sequence[Scenario], given: Mapping[str, Any] | None) -> RewardWeights:
     """Each scenario's `[reward]` with the weights `given` (a keyword of the environment)
-    in place of its own. A key that is not a term, or a weight that is negative, NaN,
-    infinite or not a number, is an `InputError` naming `reward.<key>`."""
+    in place of its own. A key that is not a term, or a weight that is negative, above
+    `MAX_WEIGHT`, NaN, infinite or not a number, is an `InputError` naming `reward.<key>`
+    (a scenario file's own weights are checked when it is read)."""
     if given is None:
         given = {}
     if not isinstance(given, Mapping):

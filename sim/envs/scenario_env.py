@@ -35,6 +35,7 @@ from sim.envs.episodes import (
     OBSERVATION_UNITS,
     STATE_NAMES,
     Episodes,
+    actions_of,
     check_keywords,
     check_seed,
     scenario_of,
@@ -158,9 +159,7 @@ class ScenarioEnv(gymnasium.Env):
         return int(self.np_random.integers(SEED_RANGE))
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (4,):
-            raise ValueError(f"an action is 4 propeller commands, got shape {a.shape}")
+        a = actions_of(action, (4,), "an action is 4 propeller commands")
         out = self.episodes.step(a[None, :])
         info = self._info(out.events)
         terminated = bool(out.terminated[0])

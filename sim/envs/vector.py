@@ -35,6 +35,7 @@ from sim.envs.episodes import (
     OBSERVATION_UNITS,
     STATE_NAMES,
     Episodes,
+    actions_of,
     check_keywords,
     check_seed,
     scenario_of,
@@ -174,12 +175,8 @@ class ScenarioVectorEnv(VectorEnv):
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        a = np.asarray(actions, dtype=np.float64)
         N = self.num_envs
-        if a.shape != (N, 4):
-            raise ValueError(
-                f"actions are (num_envs, 4) = ({N}, 4) propeller commands, got {a.shape}"
-            )
+        a = actions_of(actions, (N, 4), f"actions are (num_envs, 4) = ({N}, 4) propeller commands")
         again = self._autoreset
         if again.any():
             seeds = self._draw_seeds(int(again.sum()))

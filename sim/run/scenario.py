@@ -33,7 +33,7 @@ from pydantic import (
     model_validator,
 )
 
-from sim.errors import InputError
+from sim.errors import InputError, shown_path
 from sim.paths import MODELS_DIR
 from sim.tomlfile import check_depth, input_error_from, read_toml, within
 from sim.world.tank import MAX_EXTENT_M, Tank, make_tank
@@ -71,8 +71,14 @@ _PATH_KEYS = (
     ("surface", "parameters"),
     ("sensors", "parameters"),
 )
-# How many files an `extends` chain may hold (a cycle is an error before this is reached).
+# How many levels of `extends` a scenario may have: the file the user gives extends a base,
+# which may extend another, up to this many (a cycle is an error before this is reached).
 _MAX_EXTENDS_DEPTH = 8
+
+
+class _TooDeep(Exception):
+    """An `extends` past `_MAX_EXTENDS_DEPTH`, found in a base: the scenario the user gave
+    (the chain's first file) is the one to blame, so it travels up to there."""
 
 
 class _Table(BaseModel):
@@ -201,20 +207,28 @@ class ChecksSection(_Table):
     surface_from_s: NonNegative = 0.0
 
 
+# The largest reward weight. Only the weights' ratios shape what a policy learns, and 1e6
+# leaves six orders of magnitude between any two terms; a larger one could overflow: 1e308
+# times a squared error is -inf, where 1e6 times any error a run can reach stays finite (its
+# speeds are bounded by the divergence check, its duration by [run]'s 1e6 s).
+MAX_REWARD_WEIGHT = 1e6
+Weight = Annotated[float, Field(ge=0.0, le=MAX_REWARD_WEIGHT, allow_inf_nan=False, strict=True)]
+
+
 class RewardSection(_Table):
     """The weights of the reward of the step-by-step environment (sim/envs/reward.py,
     docs/controllers.md): per step, `alive` minus each weight times its term (the squared
     speed, depth and wrapped heading errors in SI units, the mean squared propeller speed as
-    a fraction of the largest, 1 for a contact and 1 for a broken `[checks]` margin). A run
-    (`auvsim run`, `check`, `sweep`) does not read it."""
+    a fraction of the largest, 1 for a contact and 1 for a broken `[checks]` margin), each in
+    [0, MAX_REWARD_WEIGHT]. A run (`auvsim run`, `check`, `sweep`) does not read it."""
 
-    alive: NonNegative = 1.0
-    speed: NonNegative = 1.0
-    depth: NonNegative = 1.0
-    heading: NonNegative = 1.0
-    effort: NonNegative = 0.1
-    contact: NonNegative = 100.0
-    margin: NonNegative = 10.0
+    alive: Weight = 1.0
+    speed: Weight = 1.0
+    depth: Weight = 1.0
+    heading: Weight = 1.0
+    effort: Weight = 0.1
+    contact: Weight = 100.0
+    margin: Weight = 10.0
 
 
 # The white-noise keys that `[sensors]` had before the instrument models replaced them.
@@ -964,11 +978,20 @@ def _with_base(
         raise InputError(path, "extends", f"cannot read {ext!r}") from None
     if resolved in chain:
         raise InputError(path, "extends", f"{ext!r} extends itself (a cycle)")
-    if len(chain) >= _MAX_EXTENDS_DEPTH:
-        raise InputError(path, "extends", f"more than {_MAX_EXTENDS_DEPTH} levels of extends")
+    # `chain` holds this file and those that extend it: this `extends` is level len(chain).
+    if len(chain) > _MAX_EXTENDS_DEPTH:
+        raise _TooDeep(
+            f"more than {_MAX_EXTENDS_DEPTH} levels of extends (level {len(chain)}: "
+            f"{shown_path(path)} extends {ext!r})"
+        )
     if not is_file:
         raise InputError(path, "extends", f"scenario file {ext!r} not found")
-    base = _parse(read_toml(base_path, what="scenario file"), base_path, (*chain, resolved))
+    try:
+        base = _parse(read_toml(base_path, what="scenario file"), base_path, (*chain, resolved))
+    except _TooDeep as exc:
+        if len(chain) > 1:
+            raise
+        raise InputError(path, "extends", str(exc)) from None
     base_raw = _absolute_paths(base.raw, base_path.parent)
     base_raw.pop("extends", None)
     over = {k: v for k, v in data.items() if k != "extends"}

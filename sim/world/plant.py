@@ -126,6 +126,11 @@ class Plant(Protocol):
         (the others stay where they are); sensors and derived quantities follow."""
         ...
 
+    def rewind(self) -> None:
+        """Set every vehicle's physics clock back to 0 s: the time its steps report and a
+        time-varying current reads (the loop starting every vehicle again, sim/envs)."""
+        ...
+
     def sensordata(self) -> np.ndarray:
         """(N, nsensordata): MuJoCo's sensor readings at the current state."""
         ...
@@ -200,6 +205,15 @@ class PythonPlant:
                 else:
                     qpos[i, :] = ph.data.qpos[ph.qpos_adr : ph.qpos_adr + 7]
                     qvel[i, :] = ph.data.qvel[ph.dof_adr : ph.dof_adr + 6]
+        # One clock, as the batch keeps: a vehicle not stepped takes the time of one that took
+        # every step, so that it starts again on it (an environment's reset).
+        clock = next(
+            (ph.data.time for ph, d in zip(self.physics, done, strict=True) if d == nstep), None
+        )
+        if clock is not None:
+            for ph, a in zip(self.physics, active, strict=True):
+                if not a:
+                    ph.data.time = clock
         t = t0 + self.dt * np.arange(1, nstep + 1)
         return Steps(t, qpos, qvel, done, failure, failure_t, said)
 
@@ -209,6 +223,10 @@ class PythonPlant:
             ph.data.qpos[ph.qpos_adr : ph.qpos_adr + 7] = qpos[j]
             ph.data.qvel[ph.dof_adr : ph.dof_adr + 6] = qvel[j]
             ph.forward()
+
+    def rewind(self) -> None:
+        for ph in self.physics:
+            ph.data.time = 0.0
 
     def sensordata(self) -> np.ndarray:
         out = []
@@ -373,6 +391,9 @@ class PluginPlant:
         self._qvel[which] = qvel
         self.batch.forward()
 
+    def rewind(self) -> None:
+        self._time[:] = 0.0
+
     def set_propellers(self, n: np.ndarray, which: np.ndarray) -> None:
         """Set the propeller speeds of the vehicles `which` (N,): commands and lag states."""
         n = np.minimum(np.maximum(n, self._lo), self._hi)
@@ -414,6 +435,10 @@ class PluginPlant:
                     rec = self.batch.rollout(nstep, record=_RECORD, ids=ids)
                     qpos[ids], qvel[ids] = rec["qpos"], rec["qvel"]
                     t_rec[ids] = rec[mujoco.mjtState.mjSTATE_TIME][..., 0]
+                    # The batch keeps one clock: a vehicle not stepped takes the time of the
+                    # furthest stepped (one MuJoCo did not reset), so that it starts again on
+                    # it (an environment's reset) and the steps' times stay every vehicle's.
+                    self._time[~active] = self._time[ids[np.argmax(t_rec[ids, -1])]]
         t = t0 + self._step_times(nstep)
         done = np.full(N, nstep)
         done[~active] = 0

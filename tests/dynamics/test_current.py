@@ -15,8 +15,11 @@ import pytest
 from sim.dynamics.current import (
     BaseProcess,
     CurrentField,
+    CurrentHistory,
     Profile,
     Variation,
+    polar_velocity,
+    water_at,
 )
 
 
@@ -60,6 +63,54 @@ def test_gauss_markov_variation_is_the_exact_discretisation():
     np.testing.assert_array_equal(again, knots[:50])
     other = CurrentField((1.0, 0.0, 0.0), variation=Variation(std, tau, 0.07, 5.0, seed=12))
     assert not np.array_equal(BaseProcess(other, h).knots(50), again)
+
+
+def test_each_gauss_markov_step_is_its_definition_with_the_same_draws():
+    """b_{k+1} one step ahead of b_k, from the definition: the deviations of b_k from the
+    given speed and direction, d[k+1] = a d[k] + sigma sqrt(1 - a^2) xi[k] with a =
+    exp(-h/tau) and xi the k-th pair of standard normals (speed, then direction) of
+    numpy's default_rng of the seed; the speed held at 0. Worked here, 300 steps, each from
+    the process's own b_k: a wrong decay, gain or order of the draws moves b by millimetres
+    a second."""
+    h, seed = 0.1, 7
+    speed0, chi0, down = 0.3, math.radians(-40.0), 0.02
+    sigma = (0.08, math.radians(20.0))
+    tau = (5.0, 8.0)
+    var = Variation(sigma[0], tau[0], sigma[1], tau[1], seed=seed)
+    process = BaseProcess(CurrentField(polar_velocity(speed0, chi0, down), variation=var), h)
+    xi = np.random.default_rng(seed).standard_normal((300, 2))
+    a = [math.exp(-h / t) for t in tau]
+    gain = [s * math.sqrt(1.0 - ak * ak) for s, ak in zip(sigma, a, strict=True)]
+    b = process.next()
+    np.testing.assert_allclose(b, polar_velocity(speed0, chi0, down), rtol=0, atol=1e-16)
+    d = [0.0, 0.0]
+    moved = 0.0
+    for k in range(300):
+        d = [a[j] * d[j] + gain[j] * xi[k, j] for j in range(2)]
+        want = polar_velocity(max(0.0, speed0 + d[0]), chi0 + d[1], down)
+        b_next = process.next()
+        np.testing.assert_allclose(b_next, want, rtol=0, atol=1e-15, err_msg=f"step {k}")
+        moved = max(moved, float(np.abs(b_next - b).max()))
+        b = b_next
+    assert moved > 0.005  # each step moves it: the comparison is not of constants
+
+
+def test_a_tabled_current_between_its_rows_is_the_hand_computation():
+    """Knots b_1 = (0.3, -0.1, 0.02), b_2 = (0.1, 0.3, 0.0) m/s at 0.1 s and 0.2 s and a depth
+    table (0, 1, 3) m -> (1.0, 0.8, 0.2): a quarter of the way from t_1 to t_2, at 2 m and
+    0.5 m/s down, b = b_1 + (b_2 - b_1) / 4 = (0.25, 0, 0.015), f = 0.5, f' = -0.3 /m,
+    c = f b = (0.125, 0, 0.0075) and c_dot = f (b_2 - b_1) / h + f' z_dot b = (-1.0375, 2.0,
+    -0.10225) m/s^2. After the last row b holds: c = f b_2 and c_dot only the depth
+    term f' z_dot b_2."""
+    table = Profile("table", depths_m=(0.0, 1.0, 3.0), factors=(1.0, 0.8, 0.2))
+    knots = np.array([[0.2, 0.0, 0.0], [0.3, -0.1, 0.02], [0.1, 0.3, 0.0]])
+    history = CurrentHistory(table, 0.1, knots)
+    c, c_dot = water_at(table, history.inputs(1), 0.125, 2.0, 0.5)
+    np.testing.assert_allclose(c, (0.125, 0.0, 0.0075), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(c_dot, (-1.0375, 2.0, -0.10225), rtol=0, atol=1e-13)
+    c, c_dot = water_at(table, history.inputs(7), 0.73, 2.0, 0.5)
+    np.testing.assert_allclose(c, (0.05, 0.15, 0.0), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(c_dot, (-0.015, -0.045, 0.0), rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize(

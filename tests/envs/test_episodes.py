@@ -21,7 +21,13 @@ from sim.envs.episodes import (
 from sim.errors import InputError
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, with_overrides
-from tests.conftest import SCENARIOS, short_tank_test
+from tests.conftest import (
+    SCENARIOS,
+    TEST_SCENARIOS,
+    VARYING_CURRENT,
+    scenario_with,
+    short_tank_test,
+)
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
 
@@ -98,6 +104,52 @@ def test_a_step_starts_some_vehicles_again_and_moves_the_others():
         ep.step(action)
         fresh.step(action[:1])
         np.testing.assert_array_equal(ep.state[0], fresh.state[0])
+
+
+def test_a_vehicle_started_alone_in_a_varying_current_gets_its_water_again():
+    """Two vehicles in Gauss-Markov currents of their own seeds; vehicle 0 started again at
+    step 6: its next 20 states are a fresh vehicle's, its current's process started again
+    (to rounding: its run is on the loop's later clock), while vehicle 1's water and states
+    go on exactly as if nothing had happened."""
+    other = {**VARYING_CURRENT, "variation": {**VARYING_CURRENT["variation"], "seed": 4}}
+    a = _short(TANK_TEST, 3.0, current=VARYING_CURRENT)
+    b = _short(TANK_TEST, 3.0, current=other)
+    ep, alone, fresh = Episodes([a, b]), Episodes([a, b]), Episodes([a])
+    ep.restart(np.arange(2), np.array([0, 0]))
+    alone.restart(np.arange(2), np.array([0, 0]))
+    fresh.restart(np.arange(1), np.array([0]))
+    action = np.full((2, 4), 3.0)
+    for _ in range(5):
+        ep.step(action)
+        alone.step(action)
+    ep.step(action, np.array([True, False]), np.array([0]))
+    alone.step(action)
+    worst = 0.0
+    for _ in range(20):
+        ep.step(action)
+        alone.step(action)
+        fresh.step(action[:1])
+        worst = max(worst, float(np.abs(ep.state[0] - fresh.state[0]).max()))
+        np.testing.assert_array_equal(ep.state[1], alone.state[1])
+    print(f"measured: a vehicle started alone in a varying current, {worst:.2g} off a fresh one")
+    assert worst < 1e-12
+
+
+def test_a_vehicle_started_again_leaves_the_others_clock_as_it_was():
+    """The wall strike twice side by side, vehicle 0 started again at step 6 (it sits that
+    sample out): vehicle 1's contact is still dated at its run's 15.75 s, not a sample
+    early (the batch's one clock, which the steps' times are read from, stays vehicle 1's)."""
+    sc = scenario_with(TEST_SCENARIOS / "wall_strike.toml", checks={"wall_m": 0.0, "floor_m": 0.0})
+    [contact] = [e for e in run_scenario(sc).events if e.kind == "contact"]
+    ep = Episodes([sc, sc])
+    ep.restart(np.arange(2), np.array([0, 0]))
+    control = ep.loop.control.controller
+    seen = []
+    for k in range(170):
+        n = control(ep.loop.meas, ep.loop.cmd)
+        out = ep.step(n, np.array([True, False]), np.array([0])) if k == 5 else ep.step(n)
+        seen += [] if out.events is None else [e for e in out.events[1] if e.kind == "contact"]
+    assert contact.t_s == pytest.approx(15.75) and [e.t_s for e in seen] == [contact.t_s]
 
 
 def _episode_events(path, duration_s):

@@ -11,9 +11,10 @@ import pytest
 
 import sim.envs  # noqa: F401  (registers the env)
 from sim.envs import ENV_ID, STATE_NAMES, scenario_policy
+from sim.run.parts.water import rotations_ned
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import load_scenario, with_overrides
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, VARYING_CURRENT
 
 
 def _states(env, seed=None, observations=None) -> np.ndarray:
@@ -44,8 +45,8 @@ def test_an_episode_under_the_scenario_policy_is_auvsim_runs_trajectory(name):
     first = _states(env, observations=seen)
     assert first.shape == expected.shape == (451, 13)
     np.testing.assert_allclose(first, expected, rtol=0, atol=1e-9)
-    # Started again on the loop's later clock, with the scenario's seed given: the same run,
-    # the same readings (the accelerometers too, which see the propellers and the faults).
+    # Started again after an episode, with the scenario's seed given: the same run, the same
+    # readings (the accelerometers too, which see the propellers and the faults).
     again = _states(env, seed=sc.run.seed, observations=seen)
     np.testing.assert_allclose(again, expected, rtol=0, atol=1e-9)
     assert seen[1][0].tobytes() == seen[0][0].tobytes()
@@ -60,6 +61,28 @@ def test_a_seed_is_the_runs_seed():
     env = gymnasium.make(ENV_ID, scenario=sc)
     np.testing.assert_allclose(_states(env, seed=42), seeded.table[:, :13], rtol=0, atol=1e-9)
     assert np.abs(seeded.table[:, 3] - run_scenario(sc).table[:, 3]).max() > 1e-4
+
+
+def test_in_a_varying_current_an_episode_is_the_fresh_run_of_its_seed_bit_for_bit():
+    """The noisy LQG in a Gauss-Markov current: after a first episode cut short, reset(seed=5)
+    is run_scenario with [run] seed = 5, state by state and bit for bit: the instruments'
+    noise from the run seed, the water's from its own [current.variation] seed (3), both
+    started again with the episode, on a clock started again."""
+    sc = with_overrides(
+        load_scenario(SCENARIOS / "tank_test_noisy.toml"),
+        {"run": {"duration_s": 6.0}, "current": VARYING_CURRENT},
+    )
+    seeded = run_scenario(with_overrides(sc, {"run": {"seed": 5}}))
+    env = gymnasium.make(ENV_ID, scenario=sc)
+    env.reset(seed=1)
+    for _ in range(17):
+        env.step(np.full(4, 3.0))
+    np.testing.assert_array_equal(_states(env, seed=5), seeded.table[:, :13])
+    # Not a steady current: the water the run saw (NED) changed by centimetres a second.
+    body = np.column_stack([seeded.column(a) - seeded.column(f"{a}_r") for a in "uvw"])
+    R = rotations_ned(*(seeded.column(a) for a in ("phi", "theta", "psi")))
+    water = np.einsum("nij,nj->ni", R, body)
+    assert np.abs(water - water[0]).max() > 0.01
 
 
 def test_the_normalised_policy_is_the_same_run():

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.envs.reward import TERMS, reward_weights, tank_reward
+from sim.envs.reward import MAX_WEIGHT, TERMS, reward_weights, tank_reward
 from sim.errors import InputError
 from sim.run.scenario import RewardSection
 from tests.conftest import short_tank_test
@@ -43,6 +43,8 @@ def test_each_vehicle_has_its_scenarios_weights_and_the_keywords_replace_them():
         ({"heading": float("nan")}, "reward.heading", "finite number"),
         ({"heading": float("inf")}, "reward.heading", "finite number"),
         ({"alive": "1"}, "reward.alive", "valid number"),
+        ({"depth": 1e308}, "reward.depth", "less than or equal to 1000000"),
+        ({"contact": 1.000001e6}, "reward.contact", "less than or equal to 1000000"),
         ({1: 1.0}, "reward", "strings"),
         ([("depth", 1.0)], "reward", "mapping"),
     ],
@@ -51,6 +53,29 @@ def test_a_bad_weight_is_an_input_error_naming_it(given, key, message):
     with pytest.raises(InputError) as info:
         reward_weights([short_tank_test(2.0)], given)
     assert info.value.key == key and message in str(info.value)
+
+
+def test_weights_up_to_the_bound_are_taken_and_keep_the_reward_finite():
+    """Every weight at MAX_WEIGHT (1e6), with errors far beyond what a run reaches (10^4 m/s,
+    10^8 m, a half turn), both flags: finite. A scenario's own table over the bound is an
+    error naming its file and key when it is read."""
+    assert MAX_WEIGHT == 1e6
+    top = dict.fromkeys(TERMS, MAX_WEIGHT)
+    w = reward_weights([short_tank_test(2.0)], top)
+    assert w.of(0) == top
+    r = tank_reward(
+        w,
+        errors=np.array([[1e4, 1e8, math.pi]]),
+        n=np.full((1, 4), 5.2),
+        n_scale=np.array([5.2]),
+        contact=np.array([True]),
+        margin=np.array([True]),
+    )
+    assert np.isfinite(r).all() and r[0] < -1e21
+    with pytest.raises(InputError) as info:
+        short_tank_test(2.0, reward={"heading": 2e6})
+    assert info.value.key == "reward.heading" and info.value.file.endswith("tank_test.toml")
+    assert short_tank_test(2.0, reward={"heading": MAX_WEIGHT}).reward.heading == MAX_WEIGHT
 
 
 def test_a_scenarios_bad_reward_table_is_its_input_error():

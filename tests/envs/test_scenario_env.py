@@ -12,6 +12,7 @@ import warnings
 import gymnasium
 import numpy as np
 import pytest
+from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
 
 import sim.envs
@@ -24,9 +25,16 @@ from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, with_overrides
 from sim.run.setup import load_vehicle_for
-from tests.conftest import SCENARIOS, TEST_SCENARIOS, scenario_with, short_tank_test
+from tests.conftest import (
+    SCENARIOS,
+    TEST_SCENARIOS,
+    VARYING_CURRENT,
+    scenario_with,
+    short_tank_test,
+)
 
 NOISY = SCENARIOS / "tank_test_noisy.toml"
+WAYPOINTS = SCENARIOS / "tank_waypoints.toml"
 WALL_STRIKE = TEST_SCENARIOS / "wall_strike.toml"
 
 
@@ -92,6 +100,22 @@ def test_gymnasiums_checker_passes():
         check_env(unit.unwrapped, skip_render_check=True)
 
 
+@pytest.mark.parametrize("physics", ["plugin", "python"])
+def test_gymnasiums_checker_passes_in_a_varying_current(physics):
+    """check_env's determinism check: two episodes from reset(seed=123), one step each, the
+    second after the first. With [current.variation] the water's process and the clock its
+    interpolation within a sample reads start again with the episode: the same bytes."""
+    sc = _short(
+        duration_s=3.0, current=VARYING_CURRENT, run={"duration_s": 3.0, "physics": physics}
+    )
+    env = gymnasium.make(ENV_ID, scenario=sc)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        warnings.filterwarnings("ignore", message=".*symmetric and normalized space.*")
+        warnings.filterwarnings("error", message=".*not equal although similar.*")
+        check_env(env.unwrapped, skip_render_check=True)
+
+
 def test_the_observation_is_the_instruments_and_the_commands_and_info_the_truth():
     env = ScenarioEnv(_short(duration_s=2.0))
     loop = env.loop
@@ -124,6 +148,64 @@ def test_the_same_seed_gives_the_same_bytes_and_another_seed_other_readings():
     assert other[0].tobytes() != a1[0].tobytes()
     # The true state does not depend on the noise until the readings are acted on: at reset.
     assert other[2][0]["state"] == a1[2][0]["state"]
+
+
+def test_a_waypoint_episode_after_a_reset_is_a_fresh_envs_first():
+    """tank_waypoints.toml's guidance, restarted by the env: an episode cut short after
+    waypoint 0, then one from reset with the actions of a fresh env's first episode (its
+    own controller's): the same commands at every step, the same waypoint events at the
+    same times in the run, and the same guidance report."""
+    sc = _short(WAYPOINTS, duration_s=40.0)
+    fresh = ScenarioEnv(sc)
+    obs, info = fresh.reset()
+    policy = scenario_policy(fresh)
+    actions, seen, events = [], [obs], []
+    while True:
+        actions.append(policy(obs, info))
+        obs, _, terminated, truncated, info = fresh.step(actions[-1])
+        seen.append(obs)
+        events += info["events"]
+        if terminated or truncated:
+            break
+    assert truncated and [e.index for e in events] == [0, 1]
+    commanded = slice(len(MEASURED), len(OBSERVATION_NAMES))
+    env = ScenarioEnv(sc)
+    _, _, infos, _, _ = _episode(env, actions[:150])
+    assert [e.index for i in infos for e in i["events"]] == [0]  # left on its way to 1
+    again, _, infos, _, _ = _episode(env, actions)
+    np.testing.assert_array_equal(again[:, commanded], np.array(seen)[:, commanded])
+    assert [e.as_json() for i in infos for e in i["events"]] == [e.as_json() for e in events]
+    assert env.episode_result().guidance == fresh.episode_result().guidance
+    assert np.ptp(again[:, OBSERVATION_NAMES.index("psi_cmd")]) > 0.5  # it steered
+
+
+def test_stepping_before_reset_says_reset():
+    env = ScenarioEnv(short_tank_test(2.0))
+    with pytest.raises(ResetNeeded, match=r"reset\(\)"):
+        env.step(np.zeros(4))
+    env.reset()
+    env.step(np.zeros(4))
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.array([True, False, True, True]),
+        np.full(4, 1.0 + 0.5j),
+        np.array(["1.0", "1.0", "1.0", "1.0"]),
+        [1.0, 1.0, None, 1.0],
+        "1111",
+    ],
+    ids=["bool", "complex", "str", "object", "a-string"],
+)
+def test_an_action_is_real_numbers(action):
+    env = ScenarioEnv(short_tank_test(2.0))
+    env.reset()
+    with pytest.raises(TypeError, match="real numbers") as info:
+        env.step(action)
+    assert "\n" not in str(info.value)
+    _, _, _, _, info = env.step(np.array([2, 2, 3, 3]))  # integers are numbers
+    assert info["state"]["t"] == pytest.approx(0.1)
 
 
 def test_the_episode_is_truncated_at_the_duration():
@@ -241,8 +323,9 @@ def test_a_missing_or_open_loop_scenario_is_an_input_error(tmp_path):
     assert info.value.key == "render_mode" and "'rgb_array'" in str(info.value)
     env = ScenarioEnv(short_tank_test(2.0))
     env.reset()
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match="finite") as bad:
         env.step(np.array([1.0, np.nan, 1.0, 1.0]))
+    assert str(bad.value) == "actions must be finite numbers: n2 is nan"
     with pytest.raises(ValueError, match="shape"):
         env.step(np.ones(3))
     with pytest.raises(InputError) as info:
@@ -269,7 +352,7 @@ def test_the_episode_is_its_run_and_its_recording(tmp_path):
     sc = _short(SCENARIOS / "tank_fault.toml", duration_s=18.0)
     reference = run_scenario(sc)
     env = ScenarioEnv(sc)
-    for _ in range(2):  # the second episode on the loop's later clock: the same run
+    for _ in range(2):  # the second episode after a reset: the same run
         _episode(env)
         result = env.episode_result()
         assert result.columns == reference.columns

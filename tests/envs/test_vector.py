@@ -9,6 +9,7 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 import pytest
+from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode
 
 import sim.envs  # noqa: F401  (registers the env)
@@ -23,7 +24,7 @@ from sim.envs import (
 from sim.errors import InputError
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, with_overrides
-from tests.conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
+from tests.conftest import SCENARIOS, TEST_SCENARIOS, VARYING_CURRENT, scenario_with
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
 NOISY = SCENARIOS / "tank_test_noisy.toml"
@@ -140,6 +141,30 @@ def test_the_same_seed_gives_the_same_bytes_and_each_vehicle_is_the_single_env()
     assert other.reset(seed=10)[0].tobytes() != a[0].tobytes()
 
 
+def test_in_varying_currents_a_seeded_reset_gives_the_same_bytes_again():
+    """Three vehicles in Gauss-Markov currents, the noisy LQG's instruments: reset(seed=3)
+    after 12 steps of another episode repeats the first reset(seed=3)'s 12 steps, the
+    observations and the true states to the bit."""
+    sc = with_overrides(
+        load_scenario(NOISY), {"run": {"duration_s": 2.0}, "current": VARYING_CURRENT}
+    )
+    envs = _make(3, scenario=sc)
+    actions = np.random.default_rng(2).uniform(-2.6, 5.2, size=(12, 3, 4))
+
+    def episode(seed):
+        obs, info = envs.reset(seed=seed)
+        seen = [(obs, _states(info))]
+        for a in actions:
+            obs, _, _, _, info = envs.step(a)
+            seen.append((obs, _states(info)))
+        return np.array([o for o, _ in seen]), np.array([x for _, x in seen])
+
+    first = episode(3)
+    episode(8)
+    again = episode(3)
+    assert first[0].tobytes() == again[0].tobytes() and first[1].tobytes() == again[1].tobytes()
+
+
 @pytest.mark.parametrize(
     ("kwargs", "key"),
     [
@@ -164,3 +189,23 @@ def test_bad_input_is_an_input_error_naming_the_key(kwargs, key):
     assert info.value.key == "seed"
     with pytest.raises(ValueError, match=r"\(2, 4\)"):
         envs.step(np.zeros(4))
+
+
+def test_one_bad_action_among_256_vehicles_is_named_with_its_value():
+    envs = ScenarioVectorEnv(256, _short(TANK_TEST, 1.0))
+    with pytest.raises(ResetNeeded, match=r"reset\(\)"):
+        envs.step(np.zeros((256, 4)))
+    envs.reset(seed=0)
+    actions = np.zeros((256, 4))
+    actions[137, 2] = np.nan
+    with pytest.raises(ValueError) as info:
+        envs.step(actions)
+    assert str(info.value) == "actions must be finite numbers: vehicle 137's n3 is nan"
+    actions[200, 0] = -np.inf
+    with pytest.raises(ValueError, match=r"vehicle 137's n3 is nan \(1 more not finite\)$"):
+        envs.step(actions)
+    for bad in (actions.astype(bool), actions.astype(complex), np.full((256, 4), "1")):
+        with pytest.raises(TypeError, match=f"real numbers.*dtype {bad.dtype}$"):
+            envs.step(bad)
+    _, reward, _, _, _ = envs.step(np.zeros((256, 4), dtype=np.int64))
+    assert reward.shape == (256,) and np.isfinite(reward).all()

@@ -265,6 +265,23 @@ def test_an_inactive_vehicle_does_not_move():
         np.testing.assert_array_equal(steps.qpos[1], np.repeat(before[1][None], 20, axis=0))
 
 
+def test_the_plants_keep_one_clock_and_rewind_it():
+    """A vehicle held still for a sample takes the clock of those that stepped (it starts
+    again on that clock: an environment's autoreset), and `rewind` sets every clock back to
+    0 s: the next steps are dated as a fresh plant's."""
+    n = np.full((2, 4), 5.2)
+    for plant in _plants():
+        _advance(plant, n)
+        held = _advance(plant, n, active=np.array([False, True]))  # vehicle 0's clock stops
+        np.testing.assert_allclose(held.t, 0.2 + 0.01 * np.arange(1, 21), atol=1e-12)
+        later = _advance(plant, n)  # both step again, on one clock
+        np.testing.assert_allclose(later.t, 0.4 + 0.01 * np.arange(1, 21), atol=1e-12)
+        assert later.done.tolist() == [20, 20]
+        plant.rewind()
+        again = _advance(plant, n, active=np.array([False, True]))
+        np.testing.assert_allclose(again.t, 0.01 * np.arange(1, 21), atol=1e-12)
+
+
 def test_a_vehicle_that_blows_up_is_stopped_at_its_step_with_the_reason():
     """A 1e7 N push in surge: the speed passes 100 m/s within the sample. The step that took
     it there ends the vehicle's record; the other vehicle goes on."""

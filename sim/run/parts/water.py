@@ -4,7 +4,10 @@ field itself is sim/dynamics/current.py), evaluated once per control sample for 
 Its stages: `begin` gives the plant the sample's input block (`set_inputs(current=...)`,
 evaluated by both physics paths at every RK4 stage); `sense` makes the truth of the DVL's
 water-track reading (the velocity relative to the water at the body origin); `finish` gives a
-vehicle with a current the trajectory columns u_r, v_r, w_r.
+vehicle with a current the trajectory columns u_r, v_r, w_r; `restart` starts a vehicle's
+water again with its run (a step-by-step environment's reset): a varying current's process
+from its own `[current.variation] seed`, as a fresh run of the scenario draws it whatever its
+`[run] seed`.
 """
 
 from __future__ import annotations
@@ -96,6 +99,10 @@ class WaterPart(Part):
         self._knots: dict[int, np.ndarray] = {}  # b_k, each (N, 3)
         self._next = 0  # the next sample whose knot the processes give
         self._k = 0
+        # Vehicles started again whose process starts afresh at the next `begin`: the part
+        # learns the loop's sample there (a restart may come before or after the sample's
+        # knots were drawn).
+        self._pending = np.zeros(len(fields), dtype=bool)
 
     @classmethod
     def build(
@@ -106,8 +113,7 @@ class WaterPart(Part):
         *,
         keep_history: bool = True,
     ) -> WaterPart | None:
-        """The batch's currents, or None when no vehicle has a `[current]`. The water does
-        not start again with a vehicle (`restart`): it goes on moving."""
+        """The batch's currents, or None when no vehicle has a `[current]`."""
         fields = [current_field(sc) for sc in scenarios]
         if all(f is None for f in fields):
             return None
@@ -135,7 +141,40 @@ class WaterPart(Part):
             [sample_inputs(a, b, t_k, self.sample_s) for a, b in zip(start, end, strict=True)]
         )
 
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        """The vehicles `which` start their runs again at the next sample: there each one's
+        base velocity is b_0 of a fresh `BaseProcess` of its field. Its seed is the field's
+        own (`[current.variation] seed`), not the run seeds `seeds`: a run's water does not
+        depend on `[run] seed`, so an episode is the run of the scenario with that seed."""
+        self._pending[np.asarray(which, dtype=int)] = True
+
+    def _start_again(self, k: int) -> None:
+        """The pending vehicles' processes afresh from sample k: the knots already drawn
+        from sample k on (the loop has read sample k - 1: at most k + 1) are redrawn for
+        them, in order, the others' kept. With every vehicle pending the knots from k on are
+        forgotten: the loop may start again from an earlier sample (its clock too)."""
+        pending = self._pending
+        if pending.all():
+            self._processes = [
+                None if f is None else BaseProcess(f, self.sample_s) for f in self.fields
+            ]
+            self._knots = {j: b for j, b in self._knots.items() if j < k}
+            self._next = k
+            pending[:] = False
+            return
+        for i in np.flatnonzero(pending):
+            f = self.fields[i]
+            if f is None or f.steady:
+                continue  # b is the same at every sample: nothing to start again
+            process = BaseProcess(f, self.sample_s)
+            self._processes[i] = process
+            for j in range(k, self._next):
+                self._knots[j][i] = process.next()
+        pending[:] = False
+
     def begin(self, k: int, t: float | np.ndarray) -> None:
+        if self._pending.any():
+            self._start_again(k)
         if not self.keep_history:
             for old in [j for j in self._knots if j < k]:
                 del self._knots[old]

@@ -87,3 +87,25 @@ def _cross(meas) -> float:
     alpha = math.atan2(14.0, 10.0)
     x, y = float(meas.x[0]) - 6.0, float(meas.y[0]) - 14.0
     return -x * math.sin(alpha) + y * math.cos(alpha)
+
+
+def test_a_restarted_vehicles_guidance_starts_again_and_the_others_goes_on():
+    """Two vehicles of tank_waypoints.toml both past waypoint 0; vehicle 0 started again:
+    from a fix 2 m east of the origin its heading is down the first leg from there again
+    (to (6, 14)) and it has no events, while vehicle 1 stays on the second leg with its
+    event."""
+    sc = load_scenario(WAYPOINTS)
+    part = CommandsPart([sc, sc])
+    meas, cmd = Measurement.empty(2), Command.empty(2)
+    meas.values[1:4] = [[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]
+    part.command(0, 0.0, meas, cmd)
+    meas.values[1:3] = [[5.5, 5.5], [13.5, 13.5]]
+    part.command(1, 0.1, meas, cmd)
+    first = part.guidance[0]
+    part.restart(np.array([0]), np.array([3]))
+    meas.values[1:3] = [[0.0, 5.5], [2.0, 13.5]]
+    part.command(2, np.array([0.0, 0.2]), meas, cmd)
+    assert part.guidance[0] is not first and part.guidance[0].events == []
+    assert cmd.psi_cmd[0] == pytest.approx(math.atan2(12.0, 6.0))
+    assert cmd.z_cmd[0] == sc.commands[0].depth_m
+    assert [e.index for e in part.guidance[1].events] == [0] and cmd.z_cmd[1] == 1.4

@@ -15,7 +15,7 @@ from sim.cli import main
 from sim.run.parts.sensing import MEAS_COLUMNS, SensingPart, groups
 from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
-from tests.conftest import SCENARIOS, short_tank_test
+from tests.conftest import SCENARIOS, VARYING_CURRENT, short_tank_test
 
 LQ_COLUMNS = (*COMMANDED, *UT_COLUMNS)
 
@@ -122,3 +122,34 @@ def test_what_only_navigation_reads_is_left_out_of_a_run_that_reads_none_of_it()
     nav = run_scenario(short_tank_test(2.0, sensors={"grade": "navigation"})).sensors.as_json()
     assert nav["values"]["dvl"]["scale_sigma"] == 0.004
     assert "WN300 datasheet" in nav["provenance"]["dvl.scale_sigma"]
+
+
+def test_the_instruments_read_the_water_of_their_sample_and_hold_it_between_pings():
+    """A varying current and the paper's instruments, the DVL's quantisation off so that its
+    two readings differ by the water alone: at every sample the bottom-track reading minus
+    the water-track one is the current at the DVL's last ping, R^T f(z) b of that sample (the
+    run's own truth, u - u_r), held with the reading between pings: not the still water the
+    sample's readings start from, nor the current of the sample at hand."""
+    current = {
+        **VARYING_CURRENT,
+        "profile": {"kind": "linear", "shear_per_m": -0.3, "z_ref_m": 1.5},
+    }
+    sensors = {"grade": "paper", "dvl": {"quantum": 0.0}}
+    seen, fresh = [], []
+
+    def controller(meas, cmd):
+        seen.append(meas.values[:, 0].copy())
+        fresh.append(meas.valid[:, 0].copy())
+        return np.full((1, 4), 3.0)
+
+    sc = short_tank_test(3.0, current=current, sensors=sensors)
+    result = run_scenario(sc, controller=controller)
+    assert result.status == "ok"
+    ground = np.array(seen)[:, [MEASURED.index(n) for n in ("u", "v", "w")]]
+    through = np.array(seen)[:, [MEASURED.index(n) for n in ("u_r", "v_r", "w_r")]]
+    pinged = np.array(fresh)[:, MEASURED.index("u")]
+    water = np.column_stack([result.column(a) - result.column(f"{a}_r") for a in "uvw"])
+    last_ping = np.maximum.accumulate(np.where(pinged, np.arange(len(pinged)), 0))
+    assert pinged[0] and 0 < pinged.sum() < len(pinged)  # held between pings
+    np.testing.assert_allclose(ground - through, water[last_ping], rtol=0, atol=1e-12)
+    assert np.abs(water[last_ping] - water).max() > 1e-4  # the sample at hand's would not do

@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from controllers.protocol import MEASURED
 from sim.dynamics.current import Profile
 from sim.dynamics.kinematics import rotation_ned
 from sim.outputs.files import read_trajectory, write_outputs
@@ -21,7 +22,13 @@ from sim.run.result import COLUMN_UNITS, CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import parse_scenario
 from sim.run.setup import setup
-from tests.conftest import SCENARIOS, VARYING_CURRENT, open_water_tank_test, scenario_with
+from tests.conftest import (
+    SCENARIOS,
+    VARYING_CURRENT,
+    open_water_tank_test,
+    scenario_with,
+    short_tank_test,
+)
 
 TANK_TEST = SCENARIOS / "tank_test.toml"
 MANOEUVRE_PATH = SCENARIOS / "open_loop_manoeuvre.toml"
@@ -202,3 +209,93 @@ def test_rotations_of_arrays_are_j1_row_by_row():
     assert R.shape == (30, 3, 3)
     for k in range(30):
         np.testing.assert_allclose(R[k], rotation_ned(phi[k], theta[k], psi[k]), atol=1e-15)
+
+
+# --- a varying current, one sample at a time ----------------------------------------------------
+def documented_knots(current: dict, h: float, count: int) -> np.ndarray:
+    """b_0 ... b_{count-1} (count, 3) of a `[current]` table with a variation, as
+    docs/physics.md defines them, written out here: each deviation d[k+1] = a d[k] +
+    sigma sqrt(1 - a^2) xi[k], a = exp(-h/tau), from 0; xi two standard normals a sample
+    (speed, then direction) from numpy's default_rng of the variation's seed; b_k the given
+    speed plus its deviation (held at 0) toward the given direction plus its own."""
+    v = current["variation"]
+    sigma = np.array([v["speed_std_mps"], math.radians(v["direction_std_deg"])])
+    a = np.exp(-h / np.array([v["speed_tau_s"], v["direction_tau_s"]]))
+    xi = np.random.default_rng(v["seed"]).standard_normal((count, 2))
+    d = np.zeros((count, 2))
+    for k in range(count - 1):
+        d[k + 1] = a * d[k] + sigma * np.sqrt(1.0 - a * a) * xi[k]
+    speed = np.maximum(current["speed_mps"] + d[:, 0], 0.0)
+    chi = math.radians(current["direction_deg"]) + d[:, 1]
+    down = np.full(count, current.get("down_mps", 0.0))
+    return np.column_stack([speed * np.cos(chi), speed * np.sin(chi), down])
+
+
+def test_a_varying_currents_inputs_are_its_definition_sample_by_sample():
+    """The input block of sample k: b_k, (b_{k+1} - b_k) / h and t_k = k h, b from the
+    Gauss-Markov recursion written out in the test with the same draws; not a steady
+    current's (the variation moved b by centimetres a second)."""
+    h = 0.1
+    plant = _Plant()
+    part = WaterPart.build([scenario_with(MANOEUVRE_PATH, current=VARYING_CURRENT)], h, plant)
+    b = documented_knots(VARYING_CURRENT, h, 42)
+    for k in range(41):
+        part.begin(k, k * h)
+        block = plant.given[-1]["current"][0]
+        np.testing.assert_allclose(block[:3], b[k], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(block[3:6], (b[k + 1] - b[k]) / h, rtol=0, atol=1e-13)
+        assert block[6] == k * h
+    assert np.abs(b[40] - b[0]).max() > 0.01
+
+
+def test_the_water_track_truth_at_a_sample_is_that_samples_current():
+    """In a run through a varying, sheared current with ideal instruments, the water-track
+    reading a controller gets at sample k is the bottom-track one minus R_k^T f(z_k) b_k:
+    the current of that sample (b from the recursion written out in the test), not of the
+    sample before (which differs by more than 1e-4 m/s) nor still water."""
+    current = {**VARYING_CURRENT, "profile": LINEAR}
+    seen = []
+
+    def controller(meas, cmd):
+        seen.append(meas.values.copy())
+        return np.full((1, 4), 3.0)
+
+    result = run_scenario(short_tank_test(3.0, current=current), controller=controller)
+    rows = len(seen)
+    assert result.status == "ok" and rows == result.table.shape[0] == 31
+    seen = np.array(seen)[:, :, 0]  # (rows, len(MEASURED))
+    b = documented_knots(current, 0.1, rows)
+    z = result.column("z")
+    factor = 1.0 + LINEAR["shear_per_m"] * (z - LINEAR["z_ref_m"])
+    R = rotations_ned(result.column("phi"), result.column("theta"), result.column("psi"))
+    water = np.einsum("nji,nj->ni", R, factor[:, None] * b)  # R^T f(z) b, per sample
+    ground = seen[:, [MEASURED.index(n) for n in ("u", "v", "w")]]
+    through = seen[:, [MEASURED.index(n) for n in CURRENT_COLUMNS]]
+    np.testing.assert_allclose(through, ground - water, rtol=0, atol=1e-12)
+    assert np.abs(water[1:] - water[:-1]).max() > 1e-4  # the sample before would not do
+
+
+def test_a_restarted_vehicles_water_starts_again_from_its_own_seed():
+    """Two varying currents (seeds 3 and 4) on one part: vehicle 1 started again before
+    sample 6 gets at sample 6 + j the block a fresh part gives at j (b_j and its rate; the
+    time is the loop's), whatever the run seed it is given, while vehicle 0's blocks go on
+    unchanged; every vehicle started again with the loop's clock back at 0 is a fresh part."""
+    other = {**VARYING_CURRENT, "variation": {**VARYING_CURRENT["variation"], "seed": 4}}
+    scenarios = [scenario_with(MANOEUVRE_PATH, current=c) for c in (VARYING_CURRENT, other)]
+
+    def blocks(part, samples):
+        for k in samples:
+            part.begin(k, 0.1 * k)
+        return np.array([g["current"] for g in part.plant.given[-len(samples) :]])
+
+    fresh = blocks(WaterPart.build(scenarios, 0.1, _Plant()), range(20))
+    part = WaterPart.build(scenarios, 0.1, _Plant())
+    blocks(part, range(6))
+    part.restart(np.array([1]), np.array([99]))
+    after = blocks(part, range(6, 20))
+    np.testing.assert_array_equal(after[:, 0], fresh[6:, 0])
+    np.testing.assert_array_equal(after[:, 1, :6], fresh[:14, 1, :6])
+    np.testing.assert_array_equal(after[:, 1, 6], fresh[6:, 1, 6])
+    assert np.abs(after[:, 1, :3] - fresh[6:, 1, :3]).max() > 1e-3  # it did start again
+    part.restart(np.arange(2), np.array([5, 6]))
+    np.testing.assert_array_equal(blocks(part, range(20)), fresh)
