@@ -1,9 +1,11 @@
 """`auvsim sweep SWEEP.toml [--out DIR] [--workers N | --dask ADDRESS] [--resume]`: many runs
 of one base scenario (docs/sweeps.md). Writes DIR/results.parquet (one row per run),
-DIR/summary.json, DIR/figures and DIR/worst; prints each check's pass rate. Exit 0 when the
-sweep ran (failing checks are results, not errors), 2 on bad input (a write that fails, a
-full disk included, is bad input naming --out: nothing is published), 130 on Ctrl-C and 143
-on SIGTERM (the finished runs are kept: --resume finishes the rest).
+DIR/summary.json, DIR/figures and DIR/worst; prints the runs by status and each check's pass
+rate. Exit 0 when the sweep ran (failing checks and failed runs are results, not errors), 2 on
+bad input (a write that fails, a full disk included, is bad input naming --out: nothing is
+published), 3 when it stopped short (a worker process died, or the statistics or figures
+failed: nothing is published, the finished runs are kept), 130 on Ctrl-C and 143 on SIGTERM
+(the finished runs are kept: --resume finishes the rest).
 """
 
 from __future__ import annotations
@@ -17,7 +19,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from sim.api import sweep
-from sim.cli.base import EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, Command, Terminated, writing
+from sim.cli.base import (
+    EXIT_DIVERGED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_TERMINATED,
+    Command,
+    Terminated,
+    writing,
+)
 from sim.errors import InputError
 from sim.lazy import lazy_import
 from sim.outputs.files import default_out_dir
@@ -30,6 +40,10 @@ if TYPE_CHECKING:
 _executors = lazy_import("sim.study.executors")
 _drive = lazy_import("sim.study.sweep.drive")
 _spec = lazy_import("sim.study.sweep.spec")
+# A sweep that stopped short keeps its finished runs, as a diverged run keeps its partial log.
+EXIT_STOPPED_SHORT = EXIT_DIVERGED
+# Sweeps of fewer runs are checked in a few seconds: no line for that.
+CHECKING_SHOWN_FROM = 10_000
 
 
 def _args(p: argparse.ArgumentParser) -> None:
@@ -96,12 +110,31 @@ def progress_printer() -> Callable[[int, int], None] | None:
     return show
 
 
+def checking_printer() -> Callable[[int, int], None] | None:
+    """The runs checked before the first one starts (every run is checked to be a valid
+    scenario), on stderr when it is a terminal and the sweep is large; else nothing."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        if total < CHECKING_SHOWN_FROM:
+            return
+        end = "\n" if done >= total else ""
+        sys.stderr.write(f"\rchecking the runs: {done}/{total}   {end}")
+        sys.stderr.flush()
+
+    return show
+
+
+def status_counts(runs: dict[str, int]) -> str:
+    """The runs by status as printed: each status that occurs, in summary.json's order, so
+    that the parts sum to the total ("6 runs (3 ok, 3 failed)")."""
+    parts = ", ".join(f"{n} {status}" for status, n in runs.items() if status != "total" and n)
+    return f"{runs['total']} runs ({parts})"
+
+
 def _report(summary: dict) -> None:
-    runs = summary["runs"]
-    print(
-        f"{summary['sweep']['name']}: {runs['total']} runs ({runs['ok']} ok, "
-        f"{runs['diverged']} diverged, {runs['invalid']} invalid)"
-    )
+    print(f"{summary['sweep']['name']}: {status_counts(summary['runs'])}")
     for c in summary["checks"]:
         lo, hi = c["wilson95"]
         line = (
@@ -148,6 +181,7 @@ def _sweep(args: argparse.Namespace) -> int:
                 chunk_size=args.chunk_size,
                 resume=args.resume,
                 progress=progress_printer(),
+                checking=checking_printer(),
             )
     except _drive.SweepInterrupted as exc:
         what = "terminated" if isinstance(exc.signal, Terminated) else "interrupted"
@@ -157,6 +191,13 @@ def _sweep(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_TERMINATED if isinstance(exc.signal, Terminated) else EXIT_INTERRUPTED
+    except _drive.SweepUnfinished as exc:
+        print(
+            f"auvsim: error: {exc}; finish them with: auvsim sweep {args.sweep} --out "
+            f"{exc.out} --resume",
+            file=sys.stderr,
+        )
+        return EXIT_STOPPED_SHORT
     summary = json.loads((out / SWEEP_SUMMARY_NAME).read_text(encoding="utf-8"))
     _report(summary)
     print(f"  -> {out}")

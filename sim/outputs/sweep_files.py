@@ -14,8 +14,9 @@ directory, its parents, home, mount points, a file, a symbolic link, a folder wi
 but a sweep's files are bad input); a sweep under way holds a lock on the directory, so a
 second sweep on it is refused at once; the finished sweep is staged beside the directory and
 published whole, so a previous sweep there is replaced only once the new one is complete, and
-a failure (a full disk included) publishes nothing. Ctrl-C keeps the finished chunks in
-`.work/`; `--resume` reads them back, each checked to be this sweep's.
+a failure (a full disk included) publishes nothing. Ctrl-C, a worker that dies and a failure
+after the runs (the statistics, the figures) keep the finished chunks in `.work/`; `--resume`
+reads them back, each checked to be this sweep's.
 """
 
 from __future__ import annotations

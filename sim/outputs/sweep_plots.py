@@ -11,6 +11,7 @@ suffix (`UNIT_SUFFIXES`)."""
 from __future__ import annotations
 
 import functools
+import math
 import textwrap
 import tomllib
 from collections.abc import Sequence
@@ -22,6 +23,7 @@ import numpy as np
 from sim.outputs.atomic import atomic_target
 from sim.paths import MODELS_DIR
 from sim.run.paper_checks import SIGNAL_UNITS
+from sim.study.sweep.stats import histogram
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -35,6 +37,11 @@ _DPI = 100
 _TITLE_MARGIN_PX = 4.0
 # Narrower than this (characters a line) a title is left as it is: a word would be split.
 _MIN_TITLE_CHARS = 12
+# matplotlib's transforms overflow for values near the largest float (1.8e308): a figure whose
+# values reach beyond this magnitude draws them in a unit of a power of ten, named on its axis.
+_PLOTTABLE = 1e300
+# A number in a title: fixed-point below this magnitude, scientific notation above.
+_FIXED_BELOW = 1e6
 
 # The project's naming convention: a key's suffix is its unit (docs/scenarios.md: `t_s`,
 # `depth_m`, `psi_deg`, `speed_mps`, ...). Longest first: `_mps2` before `_mps` and `_s`.
@@ -223,10 +230,29 @@ def axis_label(name: str) -> str:
     return name
 
 
+def plot_unit(*values: np.ndarray) -> float:
+    """1, or the power of ten the figure's values are drawn in when their finite magnitude
+    reaches beyond what matplotlib can transform (`_PLOTTABLE`)."""
+    finite = [np.abs(v[np.isfinite(v)]) for v in values]
+    big = max((float(v.max()) for v in finite if v.size), default=0.0)
+    return 1.0 if big <= _PLOTTABLE else 10.0 ** math.floor(math.log10(big))
+
+
+def _in_unit(label: str, unit: float) -> str:
+    return label if unit == 1.0 else f"{label}, in units of {unit:.0e}"
+
+
+def _number(x: float) -> str:
+    return f"{x:.3f}" if abs(x) < _FIXED_BELOW else f"{x:.4g}"
+
+
 def clearance_histograms(
     values: dict[str, np.ndarray], margins: dict[str, float | None], path: Path
 ) -> Path:
-    """One panel per boundary: the runs' minimum clearance (m), the margin as a red line."""
+    """One panel per boundary: the runs' minimum clearance (m), the margin as a red line. Any
+    finite values draw: the bins are `sim.study.sweep.stats.histogram`'s (values equal to
+    within a few ulps are one bin), and values near the largest float are drawn in a unit of
+    a power of ten (`plot_unit`)."""
     names = list(values)
     ncol = min(3, len(names))
     nrow = -(-len(names) // ncol)
@@ -235,15 +261,17 @@ def clearance_histograms(
     for ax, name in zip(axes, names, strict=False):
         v = values[name][np.isfinite(values[name])]
         margin = margins.get(name)
+        unit = plot_unit(v, np.array([np.nan if margin is None else margin]))
         if v.size:
-            ax.hist(v, bins=min(30, max(5, v.size // 2)), color="tab:blue", alpha=0.8)
+            _, edges = histogram(v / unit, min(30, max(5, v.size // 2)))
+            ax.hist(v / unit, bins=edges, color="tab:blue", alpha=0.8)
         if margin is not None:
-            ax.axvline(margin, color="tab:red", linestyle="--", label=f"margin {margin:g} m")
+            ax.axvline(margin / unit, color="tab:red", linestyle="--", label=f"margin {margin:g} m")
             below = int((v < margin).sum())
             ax.legend(loc="upper right", fontsize=8, title=f"{below} of {v.size} below")
-        low = f"min {v.min():.3f} m" if v.size else "no runs"
+        low = f"min {_number(float(v.min()))} m" if v.size else "no runs"
         ax.set_title(f"{name} ({low})", fontsize=9)
-        ax.set_xlabel("minimum clearance (m)")
+        ax.set_xlabel(_in_unit("minimum clearance (m)", unit))
         ax.set_ylabel("runs")
     for ax in axes[len(names) :]:
         ax.set_visible(False)
@@ -289,15 +317,18 @@ def check_scatter_figure(
     keep = np.isfinite(x) & np.isfinite(y)
     ok = keep & passed
     bad = keep & ~passed
+    # Values near the largest float are drawn in a unit of a power of ten (`plot_unit`).
+    xu, yu = plot_unit(x[keep]), plot_unit(y[keep], np.asarray(bounds, dtype=float))
+    x, y = x / xu, y / yu
     ax.scatter(x[ok], y[ok], s=14, color="tab:blue", label=f"pass ({int(ok.sum())})")
     ax.scatter(x[bad], y[bad], s=14, color="tab:red", marker="x", label=f"fail ({int(bad.sum())})")
     for b in bounds:
-        ax.axhline(b, color="k", linestyle="--", linewidth=0.8)
-    ax.set_xlabel(axis_label(xlabel))
+        ax.axhline(b / yu, color="k", linestyle="--", linewidth=0.8)
+    ax.set_xlabel(_in_unit(axis_label(xlabel), xu))
     if check is not None:
-        ax.set_ylabel(check_label(check.id, check))
+        ax.set_ylabel(_in_unit(check_label(check.id, check), yu))
     else:
-        ax.set_ylabel(axis_label(ylabel))
+        ax.set_ylabel(_in_unit(axis_label(ylabel), yu))
     ax.legend(fontsize=8)
     fit_title(fig, ax, title, fontsize=9)
     return fig

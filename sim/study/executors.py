@@ -6,9 +6,13 @@ it, on the number of workers or on the chunk size (rows are sorted by run index)
 - `InProcess`: the chunks one after another in this process (`--workers 1`).
 - `LocalProcesses`: `concurrent.futures.ProcessPoolExecutor` over N spawned processes. The
   workers ignore SIGINT: on Ctrl-C the parent cancels what has not started and terminates
-  the workers it started, and the chunks already reported are kept.
+  the workers it started, and the chunks already reported are kept. A worker that dies (its
+  controller calls `os._exit`, a signal kills it, it runs out of memory) is `WorkerDied`
+  naming the chunk it was running (each worker notes which it starts), once the chunks that
+  finished are reported.
 - `DaskExecutor`: a `distributed.Client` on an existing scheduler, the chunks as tasks. The
-  workers need only the package installed: a chunk carries the base scenario's content.
+  workers need only the package installed: a chunk carries the base scenario's content. A
+  chunk whose workers keep dying (Dask's `KilledWorker`) is `WorkerDied` too.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import threading
 import types
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -40,6 +45,18 @@ _CONNECT_SLACK_S = 2.0
 # Chunks per parallel slot by default: enough to balance uneven runs, few enough to batch.
 _CHUNKS_PER_SLOT = 4
 _MAX_DEFAULT_CHUNK = 64
+# How long the parent waits for a broken pool's workers to end before it reads their exit codes.
+_JOIN_S = 10.0
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended while it ran a task (a chunk): `chunk` is its index (None when it
+    cannot be told), `how` what is known of the end ("exit code 7", "killed by SIGKILL")."""
+
+    def __init__(self, chunk: int | None, how: str) -> None:
+        where = "before it started a task" if chunk is None else f"running task {chunk}"
+        super().__init__(f"a worker process died ({how}) {where}")
+        self.chunk, self.how = chunk, how
 
 
 class Executor(Protocol):
@@ -65,11 +82,53 @@ class InProcess:
         pass
 
 
-def _worker_init(threads: int) -> None:
+# In a worker process: where it says which task it starts (`_worker_init`).
+_started: Any = None
+
+
+def _worker_init(threads: int, started: Any = None) -> None:
+    global _started
     # A terminal's Ctrl-C reaches the whole process group: the parent alone handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # The workers' batches share the cores instead of each taking all of them.
     os.environ[BATCH_THREADS_ENV] = str(threads)
+    _started = started
+
+
+def _tracked(fn: Callable[[Any], Any], index: int, task: Any) -> Any:
+    """In a worker: note this process's id against the task before running it (a shared
+    array, one slot a task), so that the parent can name the task of a worker that dies."""
+    if _started is not None:
+        _started[index] = os.getpid()
+    return fn(task)
+
+
+def _how_it_ended(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def _dead_worker(
+    procs: Sequence[multiprocessing.process.BaseProcess], started: Any, finished: set[int]
+) -> WorkerDied:
+    """Which worker died, and the task it was running. Once one dies the pool terminates the
+    others (SIGTERM): the one that died ended otherwise. Its task is the one it noted
+    (`_tracked`) that did not finish: a worker runs one task at a time."""
+    for proc in procs:
+        proc.join(_JOIN_S)
+    running = {pid: i for i, pid in enumerate(started[:]) if pid and i not in finished}
+    dead = [p for p in procs if p.exitcode not in (None, -signal.SIGTERM)]
+    if not dead:  # it ended by SIGTERM itself: a process that left a task unfinished
+        dead = [p for p in procs if p.pid in running]
+    if not dead:
+        return WorkerDied(None, "its end unknown")
+    proc = dead[0]
+    how = "its end unknown" if proc.exitcode is None else _how_it_ended(proc.exitcode)
+    return WorkerDied(running.get(proc.pid), how)
 
 
 @contextlib.contextmanager
@@ -89,28 +148,43 @@ def _workers_skip_the_main_module() -> Iterator[None]:
 
 
 class LocalProcesses:
-    """The chunks over `workers` spawned processes of this machine."""
+    """The chunks over `workers` spawned processes of this machine; one chunk too (a resume's
+    last, say), so that a worker that dies is reported and not this process's end."""
 
     def __init__(self, workers: int) -> None:
         self.slots = workers
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any], on_result: OnResult) -> None:
-        if len(tasks) <= 1:
-            InProcess().run(fn, tasks, on_result)
+        if not tasks:
             return
         before = set(multiprocessing.active_children())
+        context = multiprocessing.get_context("spawn")
+        started = context.Array("q", len(tasks))  # the pid that started each task, or 0
         pool = ProcessPoolExecutor(
             max_workers=min(self.slots, len(tasks)),
-            mp_context=multiprocessing.get_context("spawn"),
+            mp_context=context,
             initializer=_worker_init,
-            initargs=(max(1, (os.cpu_count() or 1) // self.slots),),
+            initargs=(max(1, (os.cpu_count() or 1) // self.slots), started),
         )
         futures = {}
+        finished: set[int] = set()
         try:
             with _workers_skip_the_main_module():
-                futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
+                futures = {pool.submit(_tracked, fn, i, task): i for i, task in enumerate(tasks)}
+            # The pool starts its workers as the tasks are submitted (spawn: one a task, up to
+            # its size): they are all here now.
+            procs = sorted(set(multiprocessing.active_children()) - before, key=lambda p: p.pid)
+            broken = False
             for fut in as_completed(futures):
-                on_result(futures[fut], fut.result())
+                try:
+                    result = fut.result()
+                except BrokenProcessPool:  # every task not done by then: the others still count
+                    broken = True
+                    continue
+                finished.add(futures[fut])
+                on_result(futures[fut], result)
+            if broken:
+                raise _dead_worker(procs, started, finished)
         except BaseException:
             for fut in futures:
                 fut.cancel()
@@ -245,13 +319,18 @@ class DaskExecutor:
         self.slots = max(1, sum(self.client.nthreads().values()))
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any], on_result: OnResult) -> None:
+        from distributed import KilledWorker
         from distributed import as_completed as dask_completed
 
         futures = [self.client.submit(fn, task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
         try:
             for fut in dask_completed(futures, loop=self.client.loop):
-                on_result(index[fut.key], fut.result())
+                try:
+                    result = fut.result()
+                except KilledWorker as exc:  # the scheduler gave up on it after its retries
+                    raise WorkerDied(index[fut.key], f"Dask: {one_line(exc)}") from None
+                on_result(index[fut.key], result)
         except BaseException:
             self.client.cancel(futures)
             raise
@@ -325,5 +404,24 @@ def execute(
         if progress is not None:
             progress(finished, plan.n)
 
-    executor.run(run_chunk, chunks, take)
+    try:
+        executor.run(run_chunk, chunks, take)
+    except WorkerDied as exc:
+        raise ChunkLost(exc, chunks) from None
     return rows
+
+
+class ChunkLost(RuntimeError):
+    """A chunk whose worker died (`WorkerDied`), named by its runs: one line."""
+
+    def __init__(self, died: WorkerDied, chunks: Sequence[Chunk]) -> None:
+        self.died = died
+        if died.chunk is None:
+            what = "before it started a chunk"
+            self.runs: tuple[int, ...] = ()
+        else:
+            self.runs = tuple(i for i, _, _ in chunks[died.chunk].runs)
+            first, last, n = self.runs[0], self.runs[-1], len(self.runs)
+            span = f"run {first}" if n == 1 else f"{n} runs from {first} to {last}"
+            what = f"running chunk {died.chunk + 1} of {len(chunks)} ({span})"
+        super().__init__(f"a worker process died ({died.how}) {what}")

@@ -1,19 +1,28 @@
 """`auvsim sweep` (sim/cli/sweep.py): Ctrl-C keeps the finished chunks and says how to
-resume; what it prints."""
+resume; a worker that dies, and a failure in the statistics or figures, keep them too (exit 3,
+one line, nothing published); a controller's SystemExit is a failed run; what it prints."""
 
 from __future__ import annotations
 
+import io
+import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 
 from sim.api import sweep
-from sim.outputs.sweep_files import CHUNKS_DIR, WORK_DIR
-from tests.conftest import ROOT
+from sim.cli import main
+from sim.cli.sweep import CHECKING_SHOWN_FROM, EXIT_STOPPED_SHORT, checking_printer, status_counts
+from sim.outputs import sweep_files
+from sim.outputs.sweep_files import CHUNKS_DIR, RESULTS_NAME, SUMMARY_NAME, WORK_DIR
+from tests.conftest import ROOT, SCENARIOS, SWEEP_MC
 
 
 def test_ctrl_c_on_the_command_line_keeps_the_finished_chunks(sweep_dir, sweep_reference):
@@ -55,3 +64,207 @@ def test_ctrl_c_on_the_command_line_keeps_the_finished_chunks(sweep_dir, sweep_r
     # the runs are short); resuming completes the same table.
     assert 1 <= len(kept) <= 4
     assert sweep(sweep_dir / "mc.toml", out=out, workers=1, resume=True).equals(table)
+
+
+# --- a user's controller that ends its process, or raises SystemExit, in one run ---------------
+_CONTROLLER = """
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).parent
+
+
+def make(spec):
+    def control(m, cmd):
+        # The run that starts at 90 deg (the others start at or below 80 deg), from 0.5 s.
+        if m.t[0] >= 0.5 and np.any(m.psi > math.radians(85.0)):
+            if (HERE / "die").exists():
+                os._exit(7)
+            if (HERE / "exit").exists():
+                sys.exit(0)
+        n = np.full((spec.n_vehicles, 4), 3.0)
+        return np.clip(n, spec.n_min_rps[:, None], spec.n_max_rps[:, None])
+
+    return control
+"""
+_USER_BASE = f"""
+extends = "{(SCENARIOS / "tank_test.toml").as_posix()}"
+name = "user"
+[controller]
+type = "python"
+entry = "ctl.py:make"
+[run]
+duration_s = 1.0
+"""
+_USER_SWEEP = """
+schema = "auvsim.sweep/1"
+name = "user"
+base = "base.toml"
+[sampling]
+method = "grid"
+[initial.psi_deg]
+values = [60.0, 70.0, 80.0, 90.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def user_sweep(tmp_path_factory) -> Path:
+    """A sweep of four 1 s runs of a user's controller (ctl.py) that, in run 3, calls
+    os._exit(7) while the file `die` exists and sys.exit(0) while `exit` does; with neither,
+    its published reference in `ref/`."""
+    folder = tmp_path_factory.mktemp("user_sweep")
+    (folder / "ctl.py").write_text(_CONTROLLER, encoding="utf-8")
+    (folder / "base.toml").write_text(_USER_BASE, encoding="utf-8")
+    (folder / "sweep.toml").write_text(_USER_SWEEP, encoding="utf-8")
+    assert (
+        main(["sweep", str(folder / "sweep.toml"), "--out", str(folder / "ref"), "--workers", "1"])
+        == 0
+    )
+    return folder
+
+
+def _sweep_cli(capsys, sweep_file: Path, out: Path, *options: str) -> tuple[int, str, str]:
+    code = main(["sweep", str(sweep_file), "--out", str(out), *options])
+    printed = capsys.readouterr()
+    return code, printed.out, printed.err
+
+
+# The one line of a sweep whose worker died in run 3 (the last chunk: chunk k of k).
+_DIED = re.compile(
+    r"auvsim: error: a worker process died \(exit code 7\) running chunk (\d) of \1 \(run 3\); "
+    r"(\d) of 4 runs kept in (.+); finish them with: auvsim sweep .+ --out \3 --resume"
+)
+
+
+def test_a_dead_worker_names_its_chunk_and_keeps_the_finished_ones(user_sweep, capsys, tmp_path):
+    """Run 3's controller calls os._exit(7) in its worker: one line naming its chunk, exit 3,
+    the chunks that finished kept (the other worker's chunk may have been stopped with the
+    pool), nothing published; resumed while it still dies, the same (its last chunk runs in a
+    worker too: not this process's end); resumed once it no longer does, the sweep's table."""
+    out = tmp_path / "died"
+    marker = user_sweep / "die"
+    options = ("--workers", "2", "--chunk-size", "1")
+
+    def kept() -> list[str]:
+        return sorted(p.name for p in (out / WORK_DIR / CHUNKS_DIR).iterdir())
+
+    marker.touch()
+    try:
+        seen: list[str] = []
+        for resume in ((), ("--resume",)):
+            code, printed, err = _sweep_cli(
+                capsys, user_sweep / "sweep.toml", out, *options, *resume
+            )
+            assert code == EXIT_STOPPED_SHORT == 3 and printed == ""
+            lines = err.strip().splitlines()
+            assert len(lines) == 1, err
+            said = _DIED.fullmatch(lines[0])
+            assert said is not None, err
+            assert int(said.group(1)) == 4 - len(seen)  # the last of the chunks left to run
+            assert int(said.group(2)) == len(kept()) and Path(said.group(3)) == out
+            assert set(seen) <= set(kept()) <= {f"runs-000000{i}-1.parquet" for i in range(3)}
+            assert sorted(p.name for p in out.iterdir()) == [WORK_DIR]  # nothing published
+            seen = kept()
+    finally:
+        marker.unlink()
+    code, printed, err = _sweep_cli(capsys, user_sweep / "sweep.toml", out, *options, "--resume")
+    assert code == 0, err
+    assert (out / RESULTS_NAME).read_bytes() == (user_sweep / "ref" / RESULTS_NAME).read_bytes()
+
+
+# One run a chunk: a batch's controller is one object, so its failure is every run's of it.
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_controller_that_raises_system_exit_is_a_failed_run(
+    user_sweep, capsys, tmp_path, workers
+):
+    """sys.exit(0) in run 3's controller at 0.5 s neither ends the command nor stops the
+    sweep, in this process or in a worker: that run is a row with status `failed`, and the
+    printed count gives every status that occurs, summing to the total."""
+    marker = user_sweep / "exit"
+    marker.touch()
+    try:
+        options = ("--workers", workers, "--chunk-size", "1")
+        code, printed, err = _sweep_cli(
+            capsys, user_sweep / "sweep.toml", tmp_path / "exit", *options
+        )
+    finally:
+        marker.unlink()
+    assert code == 0, err
+    assert printed.splitlines()[0] == "user: 4 runs (3 ok, 1 failed)"
+    table = pq.read_table(tmp_path / "exit" / RESULTS_NAME)
+    assert table.column("status").to_pylist() == ["ok", "ok", "ok", "failed"]
+    message = table.column("message").to_pylist()[3]
+    assert "ctl.py:make" in message and "SystemExit" in message and "t = 0.500 s" in message
+
+
+def test_the_count_names_every_status_that_occurs():
+    runs = {"total": 6, "ok": 3, "diverged": 0, "failed": 3, "invalid": 0}
+    assert status_counts(runs) == "6 runs (3 ok, 3 failed)"
+    runs = {"total": 7, "ok": 1, "diverged": 2, "failed": 1, "invalid": 3}
+    assert status_counts(runs) == "7 runs (1 ok, 2 diverged, 1 failed, 3 invalid)"
+
+
+# --- statistics and figures: any finite data, and a failure there publishes nothing ------------
+def test_a_spread_of_a_few_ulps_gives_its_statistics_and_figures(sweep_dir, capsys, tmp_path):
+    """An enormous truncate_sd over a tiny sd: four runs whose minimum clearances differ by a
+    few ulps, which numpy would not cut into histogram bins (exit 1 with a traceback and an
+    empty directory before)."""
+    text = SWEEP_MC.split("[pmm]")[0].replace('name = "mc"', 'name = "ulps"') + (
+        '[initial.psi_deg]\ndist = "normal"\nsd = 1e-13\ntruncate_sd = 1e12\nmode = "absolute"\n'
+    )
+    path = sweep_dir / "ulps.toml"
+    path.write_text(text, encoding="utf-8")
+    out = tmp_path / "ulps"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0, capsys.readouterr()
+    summary = json.loads((out / SUMMARY_NAME).read_text())
+    floor = summary["clearance"]["basin_floor"]
+    assert floor["histogram"]["counts"] == [4]
+    assert floor["max"] - floor["min"] < 1e-12 * floor["max"]  # a spread of ulps, not zero
+    assert floor["max"] > floor["min"]
+    assert (out / "figures" / "clearance_histograms.png").stat().st_size > 1000
+
+
+def test_a_failure_in_the_figures_publishes_nothing_and_keeps_the_runs(
+    sweep_dir, sweep_reference, capsys, tmp_path, monkeypatch
+):
+    ref_out, _ = sweep_reference
+    out = tmp_path / "figs"
+
+    def broken(*args, **kwargs):
+        raise ValueError("Too many bins for data range. Cannot create 5 finite-sized bins.")
+
+    monkeypatch.setattr(sweep_files, "clearance_histograms", broken)
+    code, printed, err = _sweep_cli(capsys, sweep_dir / "mc.toml", out, "--workers", "1")
+    assert code == 3 and printed == "", err
+    assert err.count("\n") == 1 and "statistics or figures failed (ValueError: Too many bins" in err
+    assert "4 of 4 runs kept in" in err and err.strip().endswith("--resume")
+    assert sorted(p.name for p in out.iterdir()) == [WORK_DIR]  # nothing published
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
+    monkeypatch.undo()
+    code, _, err = _sweep_cli(capsys, sweep_dir / "mc.toml", out, "--workers", "1", "--resume")
+    assert code == 0, err
+    assert (out / RESULTS_NAME).read_bytes() == (ref_out / RESULTS_NAME).read_bytes()
+
+
+def test_the_check_of_a_large_sweep_shows_its_progress_on_a_terminal(monkeypatch):
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    monkeypatch.setattr(sys, "stderr", Terminal())
+    show = checking_printer()
+    for done in (1000, CHECKING_SHOWN_FROM):
+        show(done, CHECKING_SHOWN_FROM)
+    show(4, 4)  # a small sweep is checked in no time: no line
+    assert sys.stderr.getvalue() == (
+        f"\rchecking the runs: 1000/{CHECKING_SHOWN_FROM}   "
+        f"\rchecking the runs: {CHECKING_SHOWN_FROM}/{CHECKING_SHOWN_FROM}   \n"
+    )
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert checking_printer() is None  # not a terminal: quiet
+    shown = f"{CHECKING_SHOWN_FROM:,}".replace(",", " ")
+    assert f"a sweep of {shown} runs or more shows" in (ROOT / "docs" / "sweeps.md").read_text()

@@ -15,10 +15,13 @@ import sys
 import time
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 
+from sim.api import sweep_plan
 from sim.cli import main
 from sim.outputs.kinds import CHUNKS_DIR, RESULTS_NAME, STATE_NAME, WORK_DIR
+from sim.outputs.sweep_files import with_identity
 from tests.conftest import ROOT
 
 
@@ -135,3 +138,48 @@ def test_two_sweeps_on_one_directory_one_is_refused_at_once_and_nothing_is_lost(
     assert (out / RESULTS_NAME).read_bytes() == (ref_out / RESULTS_NAME).read_bytes()
     assert not (out / WORK_DIR).exists()
     assert os.listdir(out)  # published whole
+
+
+@pytest.mark.parametrize(
+    ("damage", "needle"),
+    [
+        ("a run one past the last", "holds run 4, not one of this sweep's"),
+        ("another sweep's identity", "holds rows of another sweep (its identity differs)"),
+    ],
+)
+def test_kept_rows_past_the_last_run_or_of_another_sweep_are_refused_naming_the_file(
+    sweep_dir, interrupted, damage, needle
+):
+    """Runs are 0 .. n - 1: a kept row numbered n (4 here) is refused, as is a chunk that
+    carries another sweep's identity (not only one that carries none); one line naming the
+    chunk, exit 2, and the kept files as they were."""
+    plan = sweep_plan(sweep_dir / "mc.toml")
+    chunk = sorted((interrupted / WORK_DIR / CHUNKS_DIR).iterdir())[-1]
+    table = pq.read_table(chunk)
+    if damage == "a run one past the last":
+        rows = table.to_pylist()
+        rows[0]["run"] = plan.n
+        damaged = with_identity(plan.table(rows), plan.spec_hash())
+    else:
+        damaged = with_identity(table, "f" * len(plan.spec_hash()))
+    pq.write_table(damaged, chunk)
+    before = _listing(interrupted)
+    code, printed, err = _sweep(sweep_dir, interrupted, "--resume")
+    assert code == 2 and printed == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and f"{chunk.name}: --resume: {needle}" in lines[0], err
+    assert _listing(interrupted) == before
+
+
+def test_a_published_table_of_another_sweep_is_refused_on_resume(
+    sweep_dir, sweep_reference, tmp_path
+):
+    ref_out, _ = sweep_reference
+    out = tmp_path / "done"
+    shutil.copytree(ref_out, out)
+    pq.write_table(with_identity(pq.read_table(out / RESULTS_NAME), "0" * 24), out / RESULTS_NAME)
+    before = _listing(out)
+    code, _, err = _sweep(sweep_dir, out, "--resume")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"{RESULTS_NAME}: --resume: holds rows of another sweep" in err
+    assert _listing(out) == before

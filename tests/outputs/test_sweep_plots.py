@@ -16,6 +16,7 @@ from sim.outputs.sweep_plots import (
     clearance_histograms,
     convergence,
     convergence_figure,
+    plot_unit,
 )
 from sim.run.scenario import PaperCheck
 from tests.conftest import SCENARIOS
@@ -161,3 +162,57 @@ def test_a_long_title_is_wrapped_inside_the_figure():
     # A short one stays on one line.
     short = convergence_figure([6], [0.1], [0.0], title="auvsim tune tank_test: Q.Z")
     assert short.axes[0].title.get_text() == "auvsim tune tank_test: Q.Z"
+
+
+_TOP = np.finfo(float).max
+_EXTREMES = {
+    "ulps": np.array(
+        [2.7458261441252514, 2.745826144125252, 2.7458261441252514, 2.745826144125252]
+    ),
+    "subnormal": np.array([0.0, 5e-324, 1e-323, 0.0]),
+    "beyond the largest float": np.array([-1.5e308, 1.5e308, 0.0, 1.0]),
+    "both ends": np.array([-_TOP, _TOP, 0.0, 1.0]),
+}
+
+
+@pytest.mark.parametrize("values", list(_EXTREMES.values()), ids=list(_EXTREMES))
+def test_any_finite_values_draw(tmp_path, values):
+    """matplotlib's hist asks numpy for 5 bins over four clearances a few ulps apart, which
+    numpy refuses ("Too many bins for data range"), and its transforms overflow near the
+    largest float: both figures draw whatever finite values a sweep gives, at their size."""
+    hist = clearance_histograms({"basin_floor": values}, {"basin_floor": 1.0}, tmp_path / "h.png")
+    assert imread(hist).shape[:2] == (300, 400)
+    passed = np.array([True, False, True, False])
+    scatter = check_scatter(
+        values,
+        values,
+        passed,
+        xlabel="x",
+        ylabel="y",
+        title="t",
+        bounds=[1.0],
+        path=tmp_path / "s.png",
+    )
+    assert imread(scatter).shape[:2] == (450, 600)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["h.png", "s.png"]
+
+
+def test_values_beyond_what_matplotlib_draws_are_drawn_in_a_named_unit():
+    assert plot_unit(np.array([0.5, -0.9e300, np.nan])) == 1.0
+    assert plot_unit(np.array([1.0, -1.5e308, np.inf])) == 1e308
+    assert plot_unit(np.array([np.nan]), np.array([])) == 1.0
+    v = _EXTREMES["beyond the largest float"]
+    fig = check_scatter_figure(
+        v,
+        np.arange(4.0),
+        np.ones(4, bool),
+        xlabel="input.initial.psi_deg",
+        ylabel="y",
+        title="t",
+        bounds=[],
+    )
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "initial heading ψ (deg), in units of 1e+308"
+    assert ax.get_ylabel() == "y"
+    lo, hi = ax.get_xlim()
+    assert lo < -1.5 and 1.5 < hi < 2.0

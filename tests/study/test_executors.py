@@ -4,6 +4,8 @@ answer is bad input."""
 
 from __future__ import annotations
 
+import os
+import signal
 import socket
 import time
 
@@ -15,6 +17,7 @@ from sim.errors import InputError
 from sim.study.executors import (
     InProcess,
     LocalProcesses,
+    WorkerDied,
     default_chunk_size,
     execute,
     make_executor,
@@ -161,3 +164,31 @@ def test_in_process_runs_each_task_in_order():
     got = []
     InProcess().run(lambda x: x * x, [3, 1, 2], lambda i, r: got.append((i, r)))
     assert got == [(0, 9), (1, 1), (2, 4)]
+
+
+# --- a worker that dies -----------------------------------------------------------------------
+def _dies_on_two(task: tuple[int, str]) -> int:
+    """A task for the worker processes (importable by them): task 2 ends its process."""
+    index, how = task
+    if index == 2:
+        if how == "exit":
+            os._exit(9)
+        os.kill(os.getpid(), signal.SIGKILL)
+    return 10 * index
+
+
+@pytest.mark.parametrize(("how", "said"), [("exit", "exit code 9"), ("kill", "killed by SIGKILL")])
+def test_a_worker_that_dies_is_named_with_its_task(how, said):
+    """Its future fails with BrokenProcessPool, as do those of the others' tasks still
+    running: the worker that died is the one the pool did not terminate, its task the last it
+    said it started. One task alone runs in a worker too: it does not end this process."""
+    got: list[tuple[int, int]] = []
+    tasks = [(i, how) for i in range(4)]
+    with pytest.raises(WorkerDied) as info:
+        LocalProcesses(2).run(_dies_on_two, tasks, lambda i, r: got.append((i, r)))
+    assert (info.value.chunk, info.value.how) == (2, said)
+    assert str(info.value) == f"a worker process died ({said}) running task 2"
+    assert all(r == 10 * i and i != 2 for i, r in got)
+    with pytest.raises(WorkerDied) as alone:
+        LocalProcesses(2).run(_dies_on_two, [(2, how)], lambda i, r: None)
+    assert alone.value.chunk == 0

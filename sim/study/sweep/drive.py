@@ -5,6 +5,11 @@ sim/outputs/sweep_files.py) only keeps what it is handed and reads back what it 
 Resume: the store's state says which sweep it holds (the plan's digest, `SweepPlan.spec_hash`);
 a resume with another sweep is refused, and the rows kept are the runs not run again. The table
 a resumed sweep ends with is the one an uninterrupted sweep writes.
+
+A sweep with a store that cannot finish keeps what it finished: Ctrl-C is `SweepInterrupted`;
+a worker that dies (`sim.study.executors.ChunkLost`) and a failure after the runs (the
+statistics, the figures: nothing is published then) are `SweepUnfinished`, each with the runs
+kept for `--resume`.
 """
 
 from __future__ import annotations
@@ -15,9 +20,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from sim.errors import InputError
+from sim.errors import InputError, one_line
 from sim.lazy import lazy_import
-from sim.study.executors import Executor, check_chunk_size, execute
+from sim.study.executors import ChunkLost, Executor, check_chunk_size, execute
 from sim.study.sweep.plan import SweepPlan
 from sim.study.sweep.stats import summarize
 
@@ -42,6 +47,15 @@ class SweepInterrupted(KeyboardInterrupt):
     ) -> None:
         super().__init__(f"{done} of {total} runs kept in {out}")
         self.out, self.done, self.total, self.signal = out, done, total, signal
+
+
+class SweepUnfinished(RuntimeError):
+    """A sweep that stopped before it was published: `why` (one line), and `done` of `total`
+    runs kept in `out` for `--resume`."""
+
+    def __init__(self, out: Path, done: int, total: int, why: str) -> None:
+        super().__init__(f"{why}; {done} of {total} runs kept in {out}")
+        self.out, self.done, self.total, self.why = out, done, total, why
 
 
 class SweepStore(Protocol):
@@ -157,10 +171,23 @@ def _run(
         if store is None:
             raise
         raise SweepInterrupted(store.out, finished[0], plan.n, signal=exc) from None
+    except ChunkLost as exc:
+        if store is None:
+            raise
+        raise SweepUnfinished(store.out, finished[0], plan.n, str(exc)) from exc
     table = plan.table(kept + rows)
     if not np.array_equal(table.column("run").to_numpy(), np.arange(plan.n)):
         raise RuntimeError(f"the sweep's rows are not runs 0..{plan.n - 1} once each")
-    summary = summarize(plan, table)
-    if store is not None:
-        summary = store.finish(plan, table, summary)
+    try:
+        summary = summarize(plan, table)
+        if store is not None:
+            summary = store.finish(plan, table, summary)
+    except (InputError, OSError):  # bad input, a full disk: the caller's to report
+        raise
+    except Exception as exc:
+        if store is None:
+            raise
+        # The runs are done and kept; the store published nothing (it publishes whole).
+        why = f"the sweep's statistics or figures failed ({type(exc).__name__}: {one_line(exc)})"
+        raise SweepUnfinished(store.out, plan.n, plan.n, why) from exc
     return table, summary

@@ -18,12 +18,13 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from sim.dynamics.params import VehicleParams
 from sim.dynamics.vehicle import physical_problem
@@ -47,6 +48,8 @@ from sim.world.tank import SURFACE, WORLD_GEOMS
 # scipy.stats and pyarrow take most of a second to import: only sweeps need them.
 pa = lazy_import("pyarrow")
 stats = lazy_import("scipy.stats")
+# How often (in runs) the check of every run reports its progress.
+CHECK_REPORT_EVERY = 1000
 
 
 # --- sampling -------------------------------------------------------------------------------------
@@ -227,10 +230,11 @@ def _put(out: dict[str, Any], target: tuple[str, ...], value: Any) -> None:
     out[target[-1]] = value
 
 
-def plan_sweep(spec: SweepSpec) -> SweepPlan:
+def plan_sweep(spec: SweepSpec, *, checking: Callable[[int, int], None] | None = None) -> SweepPlan:
     """Resolve a sweep against its base scenario and sample it. Bad input (an unknown
     coefficient, a spread that can make a mass or an inertia non-positive, a run that is not
-    a valid scenario) is an `InputError` naming the key."""
+    a valid scenario) is an `InputError` naming the key. `checking(done, total)` as the runs
+    are checked (`check_runs`)."""
     base = load_scenario(spec.resolve(spec.base))
     # What a run refuses before its first sample (the controller's weights or gains, the
     # instruments, faults against the vehicle) is refused for the base before any run, not
@@ -244,30 +248,58 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     if spec.sampling.run_seed == "per_run":
         inputs["input.run.seed"] = [run_seed(spec.sampling.seed, i) for i in range(len(unit))]
     plan = SweepPlan(spec, base, standalone_content(base), axes, unit, inputs)
-    nominal = load_vehicle_for(plant_scenario(base)).params
-    for i in range(plan.n):  # every run must be a valid scenario before any runs
-        try:
-            plan.scenario(i)
-        except InputError as exc:
-            raise InputError(
-                spec.path, exc.key, f"run {i} is not a valid scenario: {exc.detail}"
-            ) from None
-        _check_physical(plan, i, nominal)
+    check_runs(plan, checking=checking)
     return plan
 
 
-def _check_physical(plan: SweepPlan, i: int, nominal: VehicleParams) -> None:
-    """Run i's perturbed vehicle must be one (`physical_problem`: M positive definite); its
-    perturbations over the base's vehicle, applied as the run applies them."""
-    perturbations = plan.overrides(i).get("vehicle", {}).get("perturbations", {})
+def check_runs(plan: SweepPlan, *, checking: Callable[[int, int], None] | None = None) -> int:
+    """Every run must be a valid scenario, and its perturbed vehicle one, before any runs: an
+    `InputError` naming the first run that is not. A run is its overrides over the base (its
+    name aside), so each distinct set of overrides is checked once: a sweep whose axes are all
+    lists (and whose runs share the base's seed) repeats them; with a continuous axis or
+    per-run seeds every run is its own. The base's own loop was built once already.
+    `checking(done, total)` every `CHECK_REPORT_EVERY` runs and at the end. Returns the
+    number of runs checked."""
+    nominal = load_vehicle_for(plant_scenario(plan.base)).params.model_dump(by_alias=False)
+    repeats = "input.run.seed" not in plan.inputs and all(
+        a.axis.kind == "choice" for a in plan.axes
+    )
+    seen: set[str] = set()
+    checked = 0
+    for i in range(plan.n):
+        over = plan.overrides(i)
+        key = json.dumps(over, sort_keys=True) if repeats else None
+        if key is None or key not in seen:
+            if key is not None:
+                seen.add(key)
+            checked += 1
+            try:
+                run_scenario_of(plan.content, plan.folder, plan.run_name(i), over)
+            except InputError as exc:
+                raise InputError(
+                    plan.spec.path, exc.key, f"run {i} is not a valid scenario: {exc.detail}"
+                ) from None
+            _check_physical(plan, i, over, nominal)
+        if checking is not None and ((i + 1) % CHECK_REPORT_EVERY == 0 or i + 1 == plan.n):
+            checking(i + 1, plan.n)
+    return checked
+
+
+def _check_physical(plan: SweepPlan, i: int, over: dict[str, Any], nominal: dict[str, Any]) -> None:
+    """Run i's perturbed vehicle must be one (the coefficient schema, then `physical_problem`:
+    M positive definite): its perturbations over the base's vehicle (`nominal`, dumped),
+    applied together as the run applies them, in one validation."""
+    perturbations = over.get("vehicle", {}).get("perturbations", {})
     if not perturbations:
         return
-    params = nominal
+    data = {k: {**v, **perturbations[k]} if k in perturbations else v for k, v in nominal.items()}
     try:
-        for section, values in perturbations.items():
-            params = params.replace(section, **values)
-    except ValueError as exc:
-        raise InputError(plan.spec.path, "coefficients", f"run {i}: {exc}") from None
+        params = VehicleParams.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        where = ".".join(str(p) for p in err.get("loc", ()))
+        message = str(err.get("msg", "invalid value")).removeprefix("Value error, ")
+        raise InputError(plan.spec.path, "coefficients", f"run {i}: {where}: {message}") from None
     problem = physical_problem(params)
     if problem is not None:
         raise InputError(plan.spec.path, "coefficients", f"run {i}: {problem}")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +29,10 @@ stats = lazy_import("scipy.stats")
 # How many inputs each failing check lists, and the clearance quantiles reported.
 _RELATED = 5
 _QUANTILES = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95)
+_QUANTILE_KEYS = tuple(f"p{round(q * 100):02d}" for q in _QUANTILES)
 _HISTOGRAM_BINS = 20
+# A run's statuses (sim/run/result.py; `invalid`: it could not be built), counted in this order.
+STATUSES = ("ok", "diverged", "failed", "invalid")
 
 
 def wilson_interval(passed: int, runs: int, *, confidence: float = 0.95) -> tuple[float, float]:
@@ -75,7 +79,8 @@ def check_columns(plan: SweepPlan, cols: dict[str, np.ndarray]) -> list[CheckCol
         value = cols[f"clearance.{geom}.min_m"].astype(float)
         with np.errstate(invalid="ignore"):
             passed = ok & (value >= margin)
-        norm = (value - margin) / margin if margin > 0 else value - margin
+        with np.errstate(over="ignore"):  # a clearance near the largest float: an infinite margin
+            norm = (value - margin) / margin if margin > 0 else value - margin
         out.append(
             CheckColumns(
                 f"clearance.{geom}",
@@ -97,6 +102,11 @@ def _input_columns(plan: SweepPlan, cols: dict[str, np.ndarray]) -> dict[str, np
     return out
 
 
+def _constant(v: np.ndarray) -> bool:
+    # max == min rather than np.ptp: the spread of finite values can overflow.
+    return bool(v.max() == v.min())
+
+
 def related_inputs(
     inputs: dict[str, np.ndarray], value: np.ndarray, *, top: int = _RELATED
 ) -> list[dict[str, Any]]:
@@ -105,7 +115,7 @@ def related_inputs(
     ranked = []
     for name, x in inputs.items():
         keep = np.isfinite(x) & np.isfinite(value)
-        if keep.sum() < 3 or np.ptp(x[keep]) == 0 or np.ptp(value[keep]) == 0:
+        if keep.sum() < 3 or _constant(x[keep]) or _constant(value[keep]):
             continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -127,18 +137,44 @@ def worst_run(check: CheckColumns, status: np.ndarray) -> int | None:
     return int(np.argmin(margin))
 
 
+def _unit(lo: float, hi: float) -> float:
+    """1, or for finite values whose spread overflows a float (hi - lo beyond 1.8e308) a power
+    of two that brings them within +-2: dividing by it is exact, so quantiles and bins taken in
+    that unit and multiplied back are the values' own."""
+    with np.errstate(over="ignore"):
+        span = hi - lo
+    if math.isfinite(span):
+        return 1.0
+    return math.ldexp(1.0, math.frexp(max(abs(lo), abs(hi)))[1] - 1)
+
+
+def quantiles(v: np.ndarray, qs: Sequence[float]) -> list[float]:
+    """`np.quantile` of finite values at `qs`, whatever their spread (`_unit`)."""
+    unit = _unit(float(v.min()), float(v.max()))
+    return [float(np.quantile(v / unit, q) * unit) for q in qs]
+
+
+def histogram(v: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """Counts and edges of finite values in `bins` equal bins (`np.histogram`), whatever
+    their spread: a spread too small for distinct edges (values equal to within a few ulps)
+    is one bin from the least to the largest, a spread that overflows a float is binned in
+    the unit of `_unit`."""
+    lo, hi = float(v.min()), float(v.max())
+    unit = _unit(lo, hi)
+    try:
+        counts, edges = np.histogram(v / unit, bins=bins)
+    except ValueError:
+        return np.array([v.size]), np.array([lo, hi])
+    return counts, edges * unit
+
+
 def _distribution(value: np.ndarray) -> dict[str, Any]:
     v = value[np.isfinite(value)]
     if v.size == 0:
         return {"runs": 0}
     out: dict[str, Any] = {"runs": int(v.size), "min": float(v.min()), "max": float(v.max())}
-    out.update({f"p{round(q * 100):02d}": float(np.quantile(v, q)) for q in _QUANTILES})
-    try:
-        counts, edges = np.histogram(v, bins=_HISTOGRAM_BINS)
-    except ValueError:
-        # A spread too small for distinct bin edges (values equal to within a few ulps):
-        # one bin holds them all.
-        counts, edges = np.array([v.size]), np.array([float(v.min()), float(v.max())])
+    out.update(zip(_QUANTILE_KEYS, quantiles(v, _QUANTILES), strict=True))
+    counts, edges = histogram(v, _HISTOGRAM_BINS)
     out["histogram"] = {"edges": [float(e) for e in edges], "counts": [int(c) for c in counts]}
     return out
 
@@ -203,7 +239,7 @@ def _quantiles(value: np.ndarray) -> dict[str, Any]:
     if v.size == 0:
         return {"runs": 0}
     out: dict[str, Any] = {"runs": int(v.size), "min": float(v.min()), "max": float(v.max())}
-    out.update({f"p{round(q * 100):02d}": float(np.quantile(v, q)) for q in _QUANTILES})
+    out.update(zip(_QUANTILE_KEYS, quantiles(v, _QUANTILES), strict=True))
     return out
 
 
@@ -241,7 +277,9 @@ def summarize(plan: SweepPlan, table: pa.Table) -> dict[str, Any]:
         if m is not None:
             with np.errstate(invalid="ignore"):
                 entry["below_margin"] = int((cols[f"clearance.{g}.min_m"] < m).sum())
-    counts = {s: int((status == s).sum()) for s in ("ok", "diverged", "failed", "invalid")}
+    counts = {s: int((status == s).sum()) for s in STATUSES}
+    # A status this list does not know is counted too: the counts sum to the total.
+    counts.update({s: int((status == s).sum()) for s in sorted(set(status) - set(STATUSES))})
     out = {
         "schema": "auvsim.sweep-summary/1",
         "sweep": plan.describe(),

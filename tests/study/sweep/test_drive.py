@@ -124,7 +124,17 @@ def test_a_resume_runs_only_what_is_not_kept(plan, sweep_reference, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "what", ["none", "another_sweep", "another_identity", "a_foreign_run", "other_columns"]
+    "what",
+    [
+        "none",
+        "another_sweep",
+        "another_identity",
+        "a_foreign_run",
+        "other_columns",
+        "the_run_count",
+        "a_negative_run",
+        "another_sweeps_identity",
+    ],
 )
 def test_a_resume_refuses_what_is_not_this_sweeps(plan, sweep_reference, tmp_path, what):
     _, reference = sweep_reference
@@ -141,6 +151,16 @@ def test_a_resume_refuses_what_is_not_this_sweeps(plan, sweep_reference, tmp_pat
     elif what == "a_foreign_run":
         kept = [(tmp_path / "c.parquet", _identified(plan, [{**rows[0], "run": 7}]))]
         needle = "holds run 7, not one of this sweep's"
+    elif what == "the_run_count":  # one past the last run (runs are 0 .. n - 1)
+        kept = [(tmp_path / "c.parquet", _identified(plan, [rows[0], {**rows[1], "run": plan.n}]))]
+        needle = f"c.parquet: --resume: holds run {plan.n}, not one of this sweep's"
+    elif what == "a_negative_run":
+        kept = [(tmp_path / "c.parquet", _identified(plan, [{**rows[0], "run": -1}]))]
+        needle = "holds run -1, not one of this sweep's"
+    elif what == "another_sweeps_identity":  # rows carrying another sweep's digest, not none
+        other = plan.table(rows[:1]).replace_schema_metadata({IDENTITY_KEY: b"0" * 24})
+        kept = [(tmp_path / "c.parquet", other)]
+        needle = "c.parquet: --resume: holds rows of another sweep"
     else:
         kept = [(tmp_path / "c.parquet", _identified(plan, rows[:1]).drop_columns(["contacts"]))]
         needle = "its columns are not this sweep's"
@@ -180,3 +200,57 @@ def test_bad_options_before_any_work(plan, sweep_reference, tmp_path):
     assert store.calls == []  # refused before the store was opened
     assert identity_of(_identified(plan, [])) == plan.spec_hash()
     assert identity_of(plan.table([])) is None
+
+
+def test_a_failure_after_the_runs_keeps_them_and_publishes_nothing(plan, sweep_reference, tmp_path):
+    """The statistics or the figures failing (a bug) is `SweepUnfinished`: every run kept,
+    the store's place let go, nothing published; bad input from the store stays bad input."""
+    from sim.study.sweep.drive import SweepUnfinished
+
+    _, reference = sweep_reference
+
+    class Failing(Store):
+        def finish(self, plan, table, summary):
+            self.calls.append("finish")
+            raise ValueError("Too many bins for data range")
+
+    store = Failing(tmp_path)
+    with pytest.raises(SweepUnfinished) as info:
+        run_sweep(plan, Canned(reference), store=store, chunk_size=2)
+    assert (info.value.done, info.value.total, info.value.out) == (4, 4, tmp_path)
+    assert "(ValueError: Too many bins for data range)" in info.value.why
+    assert store.calls == ["open resume=False", "keep [0, 1]", "keep [2, 3]", "finish", "close"]
+
+    class Refusing(Store):
+        def finish(self, plan, table, summary):
+            raise InputError(self.out, "--out", "cannot be written: No space left on device")
+
+    with pytest.raises(InputError, match="No space left"):
+        run_sweep(plan, Canned(reference), store=Refusing(tmp_path))
+
+
+def test_a_dead_worker_keeps_the_finished_chunks_and_names_its_chunk(
+    plan, sweep_reference, tmp_path
+):
+    from sim.study.executors import ChunkLost, WorkerDied
+    from sim.study.sweep.drive import SweepUnfinished
+
+    _, reference = sweep_reference
+
+    class Dying(Canned):
+        def run(self, fn, tasks, on_result):
+            on_result(0, [self.outputs[i] for i, _, _ in tasks[0].runs])
+            raise WorkerDied(1, "exit code 7")
+
+    store = Store(tmp_path)
+    with pytest.raises(SweepUnfinished) as info:
+        run_sweep(plan, Dying(reference), store=store, chunk_size=2)
+    assert (info.value.done, info.value.total) == (2, 4)
+    assert (
+        info.value.why
+        == "a worker process died (exit code 7) running chunk 2 of 2 (2 runs from 2 to 3)"
+    )
+    assert store.calls == ["open resume=False", "keep [0, 1]", "close"]
+    with pytest.raises(ChunkLost) as lost:  # without a store: nothing kept to say
+        run_sweep(plan, Dying(reference), chunk_size=2)
+    assert lost.value.runs == (2, 3)

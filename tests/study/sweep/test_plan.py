@@ -131,3 +131,83 @@ def test_a_base_a_run_would_refuse_is_refused_before_any_run(tmp_path):
             tmp_path, text + '[initial.x_m]\ndist = "uniform"\nspread = 0.5\nmode = "absolute"\n'
         )
     assert (Path(info.value.file).name, info.value.key) == ("base.toml", "controller.R.zz_0")
+
+
+# --- every run checked before any runs: each distinct set of overrides once -------------------
+def _counting(monkeypatch) -> list[str]:
+    """Count the runs' scenarios the plan parses to check them."""
+    import sim.study.sweep.plan as plan_module
+
+    parsed: list[str] = []
+    real = plan_module.run_scenario_of
+
+    def counted(content, folder, name, over):
+        parsed.append(name)
+        return real(content, folder, name, over)
+
+    monkeypatch.setattr(plan_module, "run_scenario_of", counted)
+    return parsed
+
+
+def test_each_distinct_set_of_overrides_is_checked_once(sweep_dir, monkeypatch):
+    """50 random runs of two switches have at most 4 distinct sets of overrides: 4 parses,
+    not 50 (a continuous axis makes every run distinct: one parse each)."""
+    parsed = _counting(monkeypatch)
+    switches = (
+        "[surface.emergence]\nvalues = [true, false]\n[surface.buoyancy]\nvalues = [true, false]\n"
+    )
+    plan = plan_of(sweep_dir, sampling("random", 50, switches))
+    sets = {
+        (plan.inputs["input.surface.emergence"][i], plan.inputs["input.surface.buoyancy"][i])
+        for i in range(50)
+    }
+    assert len(parsed) == len(sets) == 4
+    parsed.clear()
+    plan_of(
+        sweep_dir,
+        sampling(
+            "random", 5, '[initial.psi_deg]\ndist = "uniform"\nspread = 5.0\nmode = "absolute"\n'
+        ),
+    )
+    assert len(parsed) == 5
+
+
+def test_a_repeated_invalid_run_is_refused_naming_its_first_run(sweep_dir, monkeypatch):
+    from sim.errors import InputError
+
+    parsed = _counting(monkeypatch)
+    with pytest.raises(InputError, match="run 2 is not a valid scenario") as info:
+        plan_of(
+            sweep_dir,
+            sampling("grid", None, "[initial.psi_deg]\nvalues = [60.0, 60.0, 400.0, 400.0]\n"),
+        )
+    assert info.value.key == "initial.psi_deg"
+    assert parsed == ["plan_00000", "plan_00002"]  # run 1 repeats run 0; run 3 is never reached
+
+
+def test_a_perturbed_vehicle_is_checked_per_run_naming_its_first_bad_run(sweep_dir):
+    """A grid's ends reach +-3 sd: Y_v = -0.1426 +- 3e9 leaves the coefficient schema's range
+    in run 0 (its lower end), named with the coefficient."""
+    from sim.errors import InputError
+
+    axis = '[coefficients.damping.Y_v]\ndist = "normal"\nsd = 1e9\nmode = "absolute"\n'
+    with pytest.raises(InputError) as info:
+        plan_of(sweep_dir, sampling("grid", None, axis, "levels = 3"))
+    assert info.value.key == "coefficients"
+    assert info.value.detail.startswith("run 0: damping.Y_v: must be within [-1e+09, 1e+09]")
+
+
+def test_the_check_of_every_run_reports_its_progress(sweep_dir, monkeypatch):
+    import sim.study.sweep.plan as plan_module
+
+    monkeypatch.setattr(plan_module, "CHECK_REPORT_EVERY", 2)
+    seen: list[tuple[int, int]] = []
+    spec_text = sampling(
+        "random", 5, '[initial.psi_deg]\ndist = "uniform"\nspread = 5.0\nmode = "absolute"\n'
+    )
+    from sim.api import sweep_plan
+
+    sweep_plan(
+        write(sweep_dir, "progress.toml", spec_text), checking=lambda d, n: seen.append((d, n))
+    )
+    assert seen == [(2, 5), (4, 5), (5, 5)]

@@ -13,8 +13,11 @@ import pytest
 from sim.api import sweep_plan
 from sim.study.sweep.stats import (
     CheckColumns,
+    _distribution,
     check_columns,
     columns,
+    histogram,
+    quantiles,
     related_inputs,
     summarize,
     wilson_interval,
@@ -261,3 +264,67 @@ def test_a_clearance_at_its_margin_keeps_it_and_one_that_stopped_does_not():
     assert "below_margin" not in out["clearance"]["basin_wall_east"]
     assert by_id["clearance.basin_floor"]["worst_run"] == 2
     assert out["runs"] == {"total": 4, "ok": 3, "diverged": 1, "failed": 0, "invalid": 0}
+
+
+# --- any finite data: a spread of a few ulps, one beyond the largest float --------------------
+_TOP = np.finfo(float).max
+_EXTREMES = {
+    "ulps": np.array([1.0, 1.0 + 2.0**-52, 1.0 + 2.0**-51, 1.0]),
+    "subnormal": np.array([0.0, 5e-324, 1e-323, 0.0]),
+    "beyond the largest float": np.array([-1.5e308, 1.5e308, 0.0, 1.0]),
+    "both ends": np.array([-_TOP, _TOP]),
+}
+
+
+@pytest.mark.parametrize("values", list(_EXTREMES.values()), ids=list(_EXTREMES))
+def test_the_distribution_of_any_finite_values(values):
+    """np.histogram refuses 20 bins over a spread of a few ulps ("Too many bins for data
+    range") and overflows over a spread beyond 1.8e308; the summary takes both: one bin from
+    the least to the largest, or the bins and quantiles taken in a power-of-two unit, each
+    value counted once and every edge and quantile finite and ordered."""
+    out = _distribution(np.append(values, np.nan))
+    assert out["runs"] == values.size
+    assert (out["min"], out["max"]) == (values.min(), values.max())
+    edges, counts = out["histogram"]["edges"], out["histogram"]["counts"]
+    assert sum(counts) == values.size and len(edges) == len(counts) + 1
+    assert np.all(np.isfinite(edges)) and np.all(np.diff(edges) > 0)
+    assert (edges[0], edges[-1]) == (values.min(), values.max())
+    qs = [out[k] for k in ("p01", "p05", "p25", "p50", "p75", "p95")]
+    assert np.all(np.isfinite(qs)) and qs == sorted(qs)
+    assert values.min() <= qs[0] and qs[-1] <= values.max()
+
+
+def test_bins_and_quantiles_beyond_the_largest_float_are_the_values_own():
+    """Taken in a power-of-two unit (exact), the bins are numpy's of the scaled values scaled
+    back, and the median of -1.5e308, 0, 1, 1.5e308 is 0.5 (numpy's own quantile overflows to
+    inf or NaN)."""
+    v = _EXTREMES["beyond the largest float"]
+    counts, edges = histogram(v, 4)
+    assert counts.tolist() == [1, 0, 2, 1]
+    assert edges.tolist() == [-1.5e308, -0.75e308, 0.0, 0.75e308, 1.5e308]
+    assert quantiles(v, [0.5]) == [0.5]
+    # Ordinary values are numpy's own, bit for bit (the summaries of existing sweeps).
+    w = np.array([0.3, 1.7, 2.9, 0.1, 5.5])
+    assert quantiles(w, [0.05, 0.5]) == [float(np.quantile(w, 0.05)), float(np.quantile(w, 0.5))]
+    c, e = histogram(w, 20)
+    assert np.array_equal(c, np.histogram(w, 20)[0]) and np.array_equal(e, np.histogram(w, 20)[1])
+    assert histogram(np.array([2.0, 2.0]), 20)[1][[0, -1]].tolist() == [1.5, 2.5]  # numpy's
+
+
+def test_every_status_is_counted_and_the_counts_sum_to_the_total(sweep_dir, sweep_reference):
+    import pyarrow as pa
+
+    _, table = sweep_reference
+    plan = sweep_plan(sweep_dir / "mc.toml")
+    status = pa.array(["failed", "ok", "failed", "stopped"])
+    table = table.set_column(table.schema.get_field_index("status"), "status", status)
+    runs = summarize(plan, table)["runs"]
+    assert runs == {
+        "total": 4,
+        "ok": 1,
+        "diverged": 0,
+        "failed": 2,
+        "invalid": 0,
+        "stopped": 1,
+    }
+    assert sum(v for k, v in runs.items() if k != "total") == runs["total"]
