@@ -10,9 +10,9 @@ one that designs.
 The disk is not trusted: every entry holds its key and a digest of its own arrays, both
 checked when it is read, and anything that does not match, does not read or has the wrong
 shapes is a miss (recomputed and written again). Entries are written with mode 0600 in
-folders of mode 0700; a cache folder that another user owns, or that others may write, is
-not used. Where a design came from (`Provenance`: computed or cached, and a digest of its
-arrays) is recorded by the runner.
+folders of mode 0700; a cache folder or an entry that another user owns, or that anyone but
+its owner may write (its group, or others), is not used. Where a design came from
+(`Provenance`: computed or cached, and a digest of its arrays) is recorded by the runner.
 """
 
 from __future__ import annotations

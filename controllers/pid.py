@@ -147,10 +147,13 @@ def load_pid_gains(
     overrides: Mapping[str, Mapping[str, Any]] | None = None,
     overrides_source: str | Path | None = None,
     overrides_prefix: str = "controller",
+    named_by: tuple[str | Path, str] | None = None,
 ) -> LoadedPIDConfig:
     """Read and validate a PID gains file; `overrides` is `{table: {key: value}}` from a
     scenario's `[controller.<table>]` (errors in them name the scenario and
-    `controller.<table>.<key>`; every other error names the file and its key)."""
+    `controller.<table>.<key>`); `named_by` the scenario and key that named the file (a
+    missing file, or one that is not a regular file, names them and the file); every other
+    error names the file and its key."""
     path = Path(path)
     config, provenance = load_entries_file(
         path,
@@ -159,6 +162,7 @@ def load_pid_gains(
         overrides=overrides,
         overrides_source=overrides_source,
         overrides_prefix=overrides_prefix,
+        named_by=named_by,
     )
     return LoadedPIDConfig(config=config, provenance=provenance, path=path)
 

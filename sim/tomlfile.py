@@ -90,13 +90,11 @@ def check_depth(data: Any, path: str | Path) -> None:
         raise InputError(path, None, f"tables and arrays nest deeper than {MAX_TOML_DEPTH} levels")
 
 
-def read_toml(path: str | Path, *, what: str = "file") -> dict[str, Any]:
-    """Parse a TOML file. A missing file, one that is not a regular file (a directory, a device,
-    a FIFO), one over `MAX_TOML_BYTES`, text that is not UTF-8, malformed TOML and TOML nested
-    deeper than `MAX_TOML_DEPTH` are `InputError`s naming the file."""
+def regular_file(path: str | Path, *, what: str = "file") -> os.stat_result:
+    """The stat of `path`, a regular file: a missing file, one that cannot be looked at and one
+    that is not a regular file (a directory, a device, a FIFO) are `InputError`s naming it."""
     path = Path(path)
     try:
-        # stat first: opening a FIFO would block, and reading a device would never end.
         info = path.stat()
     except FileNotFoundError:
         raise InputError(path, None, f"{what} not found") from None
@@ -106,6 +104,16 @@ def read_toml(path: str | Path, *, what: str = "file") -> dict[str, Any]:
         raise InputError(path, None, f"is a directory, not a {what}")
     if not stat.S_ISREG(info.st_mode):
         raise InputError(path, None, "is not a regular file (a device, FIFO or socket)")
+    return info
+
+
+def read_toml(path: str | Path, *, what: str = "file") -> dict[str, Any]:
+    """Parse a TOML file. A missing file, one that is not a regular file (a directory, a device,
+    a FIFO), one over `MAX_TOML_BYTES`, text that is not UTF-8, malformed TOML and TOML nested
+    deeper than `MAX_TOML_DEPTH` are `InputError`s naming the file."""
+    path = Path(path)
+    # stat first: opening a FIFO would block, and reading a device would never end.
+    info = regular_file(path, what=what)
     too_big = f"is over {MAX_TOML_BYTES} bytes, the largest {what} read (MAX_TOML_BYTES)"
     if info.st_size > MAX_TOML_BYTES:
         raise InputError(path, None, too_big)
@@ -216,6 +224,7 @@ def load_entries_file(
     overrides_prefix: str,
     plain_keys: tuple[str, ...] = ("schema",),
     named_tables: tuple[str, ...] = (),
+    named_by: tuple[str | Path, str] | None = None,
 ) -> tuple[M, dict[str, str]]:
     """Load a data file of `{value, unit, source}` entries into `model`, keeping provenance.
 
@@ -223,9 +232,17 @@ def load_entries_file(
     `schema_`); `named_tables` hold named sub-tables of entries (`initial_states.table1`).
     `overrides` is `{section: {key: value}}` from a scenario; a key the file lacks, and any
     invalid value it brings, is an `InputError` naming `overrides_source` and
-    `overrides_prefix.section.key`. Every other error names `path` and the file's key.
-    Loads are memoised by the file's path and content (a digest) and the request."""
+    `overrides_prefix.section.key`. `named_by` is the (file, key) that named `path` (a
+    scenario's `controller.gains`): a `path` that is missing or not a regular file is an
+    `InputError` naming them and then `path`, since the fix is there. Every other error names
+    `path` and the file's key. Loads are memoised by the file's path and content (a digest)
+    and the request."""
     path = Path(path)
+    if named_by is not None:
+        try:
+            regular_file(path, what=what)
+        except InputError as exc:
+            raise InputError(named_by[0], named_by[1], str(exc)) from None
     key = _load_key(
         path,
         model,

@@ -3,7 +3,8 @@ and a figure set's. A writer replaces a previous output of its own kind (`is_run
 ...) and writes nothing into another command's (`enclosing_output`, which the atomic writer
 asks of every target an option names, sim/outputs/atomic.py): a file written into a run
 directory would make it no longer a run directory, which the next `auvsim run` there would
-then refuse to replace.
+then refuse to replace. A symbolic link anywhere in a folder makes it nobody's output: the
+link, and what it points to, are a user's arrangement, never replaced.
 
 Names only: the modules that write each kind (sim/outputs/files.py, sweep_files.py,
 tune_files.py, plots.py) take their file names from here."""
@@ -77,16 +78,15 @@ is_figure_directory = holds_only(FIGURE_FILES)
 
 
 def _holds_only(folder: Path, allowed: Callable[[Path], bool]) -> bool:
+    # A link is never ours, at any depth: a folder holding one is a user's arrangement.
     return (
         folder.is_dir()
         and not folder.is_symlink()
-        and all(_partial(e.name) or allowed(e) for e in folder.iterdir())
+        and all(not e.is_symlink() and (_partial(e.name) or allowed(e)) for e in folder.iterdir())
     )
 
 
 def _sweep_entry(e: Path) -> bool:
-    if e.is_symlink():
-        return False
     if e.name in (STATE_NAME, RESULTS_NAME, SWEEP_SUMMARY_NAME):
         return e.is_file()
     if e.name == FIGURES_DIR:

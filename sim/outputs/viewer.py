@@ -76,6 +76,27 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def port_taken(port: int) -> bool:
+    """Whether TCP `port` on 127.0.0.1 is held by a server now (it cannot be bound). A port
+    whose last connection is closing (TIME_WAIT) is not taken: the viewer's servers reuse it,
+    as this probe does."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((BIND_ADDRESS, port))
+        except OSError:
+            return True
+    return False
+
+
+def _taken_error(ports: Sequence[tuple[str, int]], why: str) -> InputError | None:
+    """The error naming the first option whose port is taken, or None if none is."""
+    for option, port in ports:
+        if port_taken(port):
+            return InputError(None, option, f"port {port} on {BIND_ADDRESS} is in use{why}")
+    return None
+
+
 def web_url(web_port: int, grpc_port: int) -> str:
     """The page that opens the web viewer connected to the recordings' gRPC server."""
     proxy = f"rerun+http://{BIND_ADDRESS}:{grpc_port}/proxy"
@@ -171,6 +192,13 @@ def serve_web(
     grpc_port = grpc_port or free_port()
     if web_port == grpc_port:
         raise InputError(None, "--web-port", "must differ from --grpc-port")
+    # Each port checked before the server starts, so that a taken one is blamed on its own
+    # option (the server's exit says only that some address was in use); and a port held by
+    # another server would pass the listening probe below as if it were the viewer's.
+    ports = (("--web-port", web_port), ("--grpc-port", grpc_port))
+    taken = _taken_error(ports, "")
+    if taken is not None:
+        raise taken
     cmd = viewer_command(paths, web=True, web_port=web_port, grpc_port=grpc_port)
     # The server's own log goes to stderr; stdout carries only our one line, the URL.
     proc = _popen(cmd, stdout=sys.stderr)
@@ -178,14 +206,11 @@ def serve_web(
         deadline = time.monotonic() + _START_TIMEOUT_S
         while not (_listening(web_port) and _listening(grpc_port)):
             if proc.poll() is not None:
-                raise InputError(
-                    None,
-                    "--web-port",
-                    f"the viewer stopped at start (exit code {proc.returncode}); "
-                    f"is port {web_port} or {grpc_port} in use?",
-                )
+                stopped = f"the viewer stopped at start (exit code {proc.returncode})"
+                # Taken since the check above: the server's own ports are free again now.
+                raise _taken_error(ports, f": {stopped}") or InputError(None, "--web", stopped)
             if time.monotonic() > deadline:
-                raise InputError(None, "--web-port", "the web viewer did not start listening")
+                raise InputError(None, "--web", "the web viewer did not start listening")
             time.sleep(_POLL_S)
         if on_ready is not None:
             on_ready(web_url(web_port, grpc_port))

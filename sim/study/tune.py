@@ -119,7 +119,17 @@ def _names(
     what: str = "weight",
 ) -> list[str]:
     if weights is None:
-        return [n for n in default if start[n] > 0.0]
+        names = [n for n in default if start[n] > 0.0]
+        if not names:
+            # The PID's gains file and its [controller.<table>] overrides can give every gain
+            # 0 (the LQ's R.uT is > 0 by the weights file's rule).
+            raise InputError(
+                scenario.path,
+                "controller.gains" if what == "gain" else "controller.weights",
+                f"nothing to search: every {what} ({', '.join(default)}) is 0, and a search "
+                f"in log space needs a {what} > 0",
+            )
+        return names
     names = list(dict.fromkeys(weights))
     if not names:
         raise InputError(None, "--weights", f"names no {what}")

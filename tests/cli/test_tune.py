@@ -43,3 +43,21 @@ def test_a_pid_scenario_is_tuned_over_its_gains_and_names_them(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "--weights: unknown gain 'R.uT' (known: speed.kp, speed.ki, depth.kp" in err
     assert not out.exists()
+
+
+def test_a_pid_whose_gains_are_all_zero_exits_2_with_nothing_to_search(tmp_path, capsys):
+    """Every gain 0 (the gains file's, through [controller.<table>]): exit 2, one line naming
+    the scenario and controller.gains, nothing written."""
+    path = tmp_path / "zero.toml"
+    text = tune_scenario(tmp_path).read_text().replace("[controller.R]\nuT = 100.0\n", "")
+    text += '\n[controller]\ntype = "pid"\n'
+    for table, keys in (("speed", "kp ki"), ("depth", "kp ki"), ("pitch", "kp kd")):
+        text += f"[controller.{table}]\n" + "".join(f"{k} = 0.0\n" for k in keys.split())
+    text += "[controller.heading]\nkp = 0.0\nki = 0.0\nkd = 0.0\n"
+    path.write_text(text)
+    out = tmp_path / "o"
+    assert main(["tune", str(path), "--workers", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: controller.gains: nothing to search: every gain" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()

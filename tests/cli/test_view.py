@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -70,6 +71,19 @@ def test_bad_ports_exit_2(rrd, capsys):
     for option in ("--grpc-port", "--web-port"):
         assert _view(option, "9105", str(rrd)) == 2
         assert f"{option}: ports apply to the web viewer: add --web" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("option", ["--grpc-port", "--web-port"])
+def test_a_taken_port_is_blamed_on_its_own_option(rrd, capsys, option):
+    """A port another server listens on (this test's, on 127.0.0.1): exit 2 naming the
+    option that gave it, before any viewer starts."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        assert _view("--web", option, str(port), str(rrd)) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"auvsim: error: {option}: port {port} on 127.0.0.1 is in use"
 
 
 @linux_only

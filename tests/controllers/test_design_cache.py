@@ -117,6 +117,35 @@ def test_a_folder_that_others_may_write_is_not_used(fresh, config, vehicle, monk
     assert controller_with_provenance(config, vehicle.params)[1].source == "computed"
 
 
+@pytest.mark.skipif(not hasattr(os, "getuid"), reason="POSIX owners and modes")
+@pytest.mark.parametrize("what", ["entry", "kind folder", "cache folder"])
+@pytest.mark.parametrize("bit", [stat.S_IWGRP, stat.S_IWOTH], ids=["group", "others"])
+def test_what_the_group_or_others_may_write_is_not_trusted(
+    fresh, config, vehicle, monkeypatch, what, bit
+):
+    """Writable by more than its owner (the group alone is enough) and it is not read: the
+    design is computed again. A writable entry in the user's own folders is replaced by the
+    user's own, 0600; a writable folder is neither read nor written into."""
+    params = vehicle.params
+    good, _ = controller_with_provenance(config, params)
+    entry = fresh / "lq" / f"{design_key(config, params)}.npz"
+    target = {"entry": entry, "kind folder": fresh / "lq", "cache folder": fresh}[what]
+    target.chmod(stat.S_IMODE(target.stat().st_mode) | bit)
+    before = entry.read_bytes()
+    forget(monkeypatch)
+    again, prov = controller_with_provenance(config, params)
+    assert prov.source == "computed"  # not read
+    _same(again, good)
+    forget(monkeypatch)
+    source = controller_with_provenance(config, params)[1].source
+    if what == "entry":
+        assert stat.S_IMODE(entry.stat().st_mode) == 0o600 and source == "cached"
+    else:
+        assert stat.S_IMODE(target.stat().st_mode) == 0o700 | bit and source == "computed"
+        assert [p.name for p in (fresh / "lq").iterdir()] == [entry.name]
+        assert entry.read_bytes() == before
+
+
 def test_an_empty_cache_dir_switches_the_disk_cache_off(monkeypatch, tmp_path, config, vehicle):
     monkeypatch.setattr(design_cache, "_MEMORY", {})
     monkeypatch.setenv(CACHE_ENV, "")

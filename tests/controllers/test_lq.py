@@ -8,7 +8,7 @@ import pytest
 
 from controllers.config import build_controller, design_at
 from controllers.linear import paper_model
-from controllers.lq import design_lq, gains_at, lq_step
+from controllers.lq import LQController, design_lq, gains_at, lq_step
 from sim.dynamics.hydro import ForceLaw, thruster_loads
 from sim.world.python_physics import AUVPhysics
 from tests.conftest import MODELS, VEHICLE_XML
@@ -38,6 +38,64 @@ def test_interpolated_gains_stabilise_the_model_between_grid_speeds(vehicle, con
     assert np.abs(np.linalg.eigvals(d.Phi - d.Gamma @ K)).max() < 1.0
     # Between grid speeds the interpolated gain is close to the exact design there.
     assert np.abs(K - d.K).max() < 0.1 * np.abs(d.K).max()
+
+
+# A hand-made schedule: three design speeds (m/s), uneven, with gains that differ at every
+# entry (Kx[k] and Ki[k] of design k), so that each end and each neighbour pair is told apart.
+SCHEDULE_MPS = np.array([0.5, 1.0, 2.0])
+_KX = np.arange(3 * 4 * 6, dtype=float).reshape(3, 4, 6) ** 1.5 - 40.0
+_KI = np.sin(np.arange(3 * 4 * 3, dtype=float)).reshape(3, 4, 3)
+
+
+def _schedule(Kx=_KX, Ki=_KI):
+    return LQController(
+        speeds=SCHEDULE_MPS, Kx=Kx, Ki=Ki, dt=0.1, u0=2.0, n0=5.0, u_low=0.1, n_min=0.0, n_max=5.2
+    )
+
+
+def test_gains_below_and_above_the_schedule_are_its_end_designs():
+    """The clamp: at any speed below the lowest design speed (0 and reversing included) the
+    gains are the lowest design's, exactly; above the highest, the highest's."""
+    ctrl = _schedule()
+    for speed in (-1.0, 0.0, 0.2, 0.5):
+        Kx, Ki = gains_at(ctrl, np.array(speed))
+        np.testing.assert_array_equal(Kx, _KX[0])
+        np.testing.assert_array_equal(Ki, _KI[0])
+    for speed in (2.0, 2.5, 40.0):
+        Kx, Ki = gains_at(ctrl, np.array(speed))
+        np.testing.assert_array_equal(Kx, _KX[2])
+        np.testing.assert_array_equal(Ki, _KI[2])
+    Kx, Ki = gains_at(ctrl, np.array(1.0))  # a design speed inside: that design
+    np.testing.assert_array_equal(Kx, _KX[1])
+    np.testing.assert_array_equal(Ki, _KI[1])
+
+
+@pytest.mark.parametrize(
+    ("speed", "k", "w"),
+    [(0.75, 0, 0.5), (0.6, 0, 0.2), (1.25, 1, 0.25), (1.9, 1, 0.9)],
+)
+def test_gains_between_design_speeds_are_the_linear_interpolation(speed, k, w):
+    """Between designs k and k + 1 the gain is (1 - w) K_k + w K_k+1, w the speed's fraction
+    of the way (the interval of 0.5-1.0 m/s is half as long as 1.0-2.0 m/s)."""
+    Kx, Ki = gains_at(_schedule(), np.array(speed))
+    np.testing.assert_allclose(Kx, (1 - w) * _KX[k] + w * _KX[k + 1], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(Ki, (1 - w) * _KI[k] + w * _KI[k + 1], rtol=1e-12, atol=1e-12)
+
+
+def test_each_vehicle_clamps_and_interpolates_its_own_schedule():
+    """Two vehicles' tables (the second's gains the first's x 3), one below, one above the
+    schedule, in one call; then both between designs; and a batch of speeds of one table."""
+    ctrl = _schedule(Kx=np.stack([_KX, 3.0 * _KX]), Ki=np.stack([_KI, 3.0 * _KI]))
+    Kx, Ki = gains_at(ctrl, np.array([0.1, 9.0]))
+    np.testing.assert_array_equal(Kx, [_KX[0], 3.0 * _KX[2]])
+    np.testing.assert_array_equal(Ki, [_KI[0], 3.0 * _KI[2]])
+    Kx, _ = gains_at(ctrl, np.array([0.75, 1.5]))
+    np.testing.assert_allclose(Kx[0], 0.5 * (_KX[0] + _KX[1]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(Kx[1], 1.5 * (_KX[1] + _KX[2]), rtol=1e-12, atol=1e-12)
+    Kx, _ = gains_at(_schedule(), np.array([[0.0, 3.0], [0.75, 2.0]]))
+    assert Kx.shape == (2, 2, 4, 6)
+    np.testing.assert_array_equal(Kx[0], [_KX[0], _KX[2]])
+    np.testing.assert_array_equal(Kx[1, 1], _KX[2])
 
 
 def test_gain_structure_is_the_four_thruster_distribution(vehicle, config):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -199,6 +200,45 @@ def test_anti_windup_holds_an_integrator_while_it_would_push_a_saturated_propell
     assert back.integral[1] == pytest.approx(60.0 + DT * -0.1, abs=1e-12)
 
 
+def test_anti_windup_on_the_low_side_holds_the_integrators_at_n_min(config, vehicle):
+    """Zero speed commanded at 2 m/s: the speed loop asks for 2 x -2 + 0.5 x 0.2 = -3.9
+    rev/s, below n_min = -2.6 rev/s, and with the small depth and heading corrections all
+    four propellers sit at n_min. Each integrator's step would push a propeller further down
+    (the speed's all four, the depth's and the heading's two each): all three hold. Exactly at
+    n_min counts as saturated; an error that would pull the propellers back up integrates,
+    even with all four still at n_min (a wound-up integral)."""
+    ctrl = controller(config, vehicle)
+    n_min = vehicle.params.thrust.n_min
+    assert n_min == -2.6
+    start = np.array([0.2, 0.1, 0.3])
+    out = pid_step(ctrl, _y(u=2.0, z=0.49), np.array([0.0, 0.5, math.radians(0.5)]), start)
+    np.testing.assert_array_equal(out.n_cmd, [n_min] * 4)
+    assert out.loops[0] == pytest.approx(-3.9, abs=1e-12)
+    assert out.saturated.all()
+    np.testing.assert_array_equal(out.integral, start)
+    # The same heading error with the speed loop inside its range: everything integrates.
+    inside = pid_step(ctrl, _y(u=0.5), np.array([0.5, 0.5, math.radians(1.0)]), start)
+    assert not inside.saturated.any()
+    np.testing.assert_allclose(
+        inside.integral, start + DT * np.array([0.0, 0.0, math.radians(1.0)]), atol=1e-15
+    )
+    # Exactly at n_min (2 x -1.3 = -2.6 rev/s, no integral): saturated, and held.
+    edge = pid_step(ctrl, _y(u=1.3), np.array([0.0, 0.5, 0.0]), np.zeros(3))
+    np.testing.assert_array_equal(edge.loops, [n_min, 0.0, 0.0])
+    np.testing.assert_array_equal(edge.n_cmd, [n_min] * 4)
+    assert edge.saturated.all()
+    np.testing.assert_array_equal(edge.integral, np.zeros(3))
+    # Wound up: a speed integral of -10 m holds the propellers at n_min (2.6 x 0.5 + 2 x 0.1
+    # - 0.5 x 10 = -3.5 rev/s) while the vehicle is slower than commanded: e_u = +0.1 m/s
+    # would raise them, so the speed integrator unwinds by dt x 0.1.
+    wound = np.array([-10.0, 0.0, 0.0])
+    back = pid_step(ctrl, _y(u=0.4), np.array([0.5, 0.5, 0.0]), wound)
+    np.testing.assert_array_equal(back.n_cmd, [n_min] * 4)
+    assert back.loops[0] == pytest.approx(-3.5, abs=1e-12)
+    assert back.integral[0] == pytest.approx(-10.0 + DT * 0.1, abs=1e-12)
+    np.testing.assert_array_equal(back.integral[1:], [0.0, 0.0])
+
+
 def test_the_propellers_stay_within_each_vehicles_range(config, vehicle):
     ctrl = controller(config, vehicle)
     out = pid_step(ctrl, _y(u=0.0, z=-0.5, psi=2.0), np.array([2.0, 0.5, -1.0]), np.zeros(3))
@@ -346,6 +386,26 @@ def test_a_bad_override_names_the_scenario_and_its_key(tmp_path):
     loaded = load_pid_gains(GAINS, overrides={"heading": {"kp": 7.0}}, overrides_source=scenario)
     assert loaded.config.heading.kp == 7.0
     assert loaded.provenance["heading.kp"] == f"override: {scenario}"
+
+
+def test_a_gains_file_that_cannot_be_read_names_the_key_that_named_it(tmp_path):
+    """Missing, a device, a directory: the error names the scenario and its key, then the
+    file and what is wrong with it; a file that can be read is judged on its own keys."""
+    scenario = tmp_path / "s.toml"
+    named_by = (scenario, "controller.gains")
+    for path, why in (
+        (tmp_path / "missing.toml", "PID gains file not found"),
+        (Path("/dev/null"), "is not a regular file (a device, FIFO or socket)"),
+        (tmp_path, "is a directory, not a PID gains file"),
+    ):
+        with pytest.raises(InputError) as err:
+            load_pid_gains(path, named_by=named_by)
+        assert err.value.file == str(scenario) and err.value.key == "controller.gains"
+        assert err.value.detail == f"{path}: {why}"
+    bad = _gains_file(tmp_path, "speed", "kp =", _value("-2.0"))
+    with pytest.raises(InputError) as err:
+        load_pid_gains(bad, named_by=named_by)
+    assert err.value.file == str(bad) and err.value.key == "speed.kp"
 
 
 def test_a_propeller_exactly_at_its_limit_is_saturated_and_holds_the_integrator(config, vehicle):

@@ -142,15 +142,24 @@ def base(tmp_path_factory) -> Path:
 
 
 @pytest.fixture
-def workspace(base, tmp_path, monkeypatch) -> Path:
-    """A copy of `base` with a user's things beside it, the current and the home directory."""
+def home(tmp_path_factory, monkeypatch) -> Path:
+    """The home directory, apart from the workspace: not inside it, and under none of its
+    parents that a case names, so that the rule protecting the current directory and its
+    parents and the one protecting the home directory are each tested alone."""
+    folder = tmp_path_factory.mktemp("elsewhere") / "home"
+    folder.mkdir()
+    (folder / ".profile").write_text("the user's profile", encoding="utf-8")
+    monkeypatch.setenv("HOME", str(folder))
+    return folder
+
+
+@pytest.fixture
+def workspace(base, tmp_path, monkeypatch, home) -> Path:
+    """A copy of `base` with a user's things beside it: the current directory."""
     ws = tmp_path / "ws"
     shutil.copytree(base, ws, symlinks=True)
     (ws / "mine").mkdir()
     (ws / "mine" / "notes.txt").write_text("the user's notes", encoding="utf-8")
-    (ws / "home").mkdir()
-    (ws / "home" / ".profile").write_text("the user's profile", encoding="utf-8")
-    monkeypatch.setenv("HOME", str(ws / "home"))
     monkeypatch.chdir(ws)
     return ws
 
@@ -160,10 +169,12 @@ def _hostile(ws: Path, writer: Writer, case: str) -> str:
     s = writer.suffix
     if case == "current directory":
         return "."
+    if case == "parent directory":
+        return ".."
     if case == "root":
         return "/"
     if case == "home":
-        return str(ws / "home")
+        return os.environ["HOME"]
     if case == "user folder":
         folder = ws / f"mine{s}" if s else ws / "mine"
         folder.mkdir(exist_ok=True)
@@ -201,6 +212,7 @@ def _hostile(ws: Path, writer: Writer, case: str) -> str:
 
 CASES = [
     "current directory",
+    "parent directory",
     "root",
     "home",
     "user folder",
@@ -227,19 +239,30 @@ def _matrix():
             yield pytest.param(name, case, id=f"{name}-{case}")
 
 
+# Why a directory writer refuses the places that are never replaced (whatever they hold).
+PROTECTED = {
+    "current directory": "is the current directory or one of its parents",
+    "parent directory": "is the current directory or one of its parents",
+    "home": "is the home directory or one of its parents",
+    "root": "is the current directory or one of its parents",
+}
+
+
 @pytest.mark.parametrize(("name", "case"), list(_matrix()))
-def test_a_hostile_target_is_one_line_exit_2_and_touches_nothing(workspace, name, case):
+def test_a_hostile_target_is_one_line_exit_2_and_touches_nothing(workspace, home, name, case):
     writer = WRITERS[name]
     target = _hostile(workspace, writer, case)
-    before = _listing(workspace)
+    before = _listing(workspace), _listing(home)
     code, out, err = _call(writer.args(workspace, target))
     assert code == 2, err
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     shown = shown_path(target) if len(target) < 100 else Path(target).name[:50]
     assert writer.option in lines[0] and shown in lines[0], lines[0]
+    if writer.kind == "dir" and case in PROTECTED:
+        assert f"{writer.option}: {PROTECTED[case]}: it is never replaced" in lines[0]
     assert out == ""  # refused before any work: no report, no progress
-    assert _listing(workspace) == before
+    assert (_listing(workspace), _listing(home)) == before
 
 
 @pytest.mark.parametrize("name", list(WRITERS))

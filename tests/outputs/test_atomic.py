@@ -16,8 +16,10 @@ from pathlib import Path
 import pytest
 
 import sim.outputs.atomic as atomic
+from sim.cli import main
 from sim.errors import InputError
 from sim.outputs.files import write_atomically
+from sim.outputs.kinds import SUMMARY_NAME, TRAJECTORY_NAME, is_run_directory
 from tests.conftest import ROOT, SCENARIOS
 
 CRUISE = SCENARIOS / "open_loop_cruise.toml"
@@ -159,3 +161,48 @@ def test_check_target_from_python_names_the_option(tmp_path):
     (tmp_path / "f").write_text("x")
     with pytest.raises(InputError, match="--out: exists and is not a directory"):
         atomic.check_target(tmp_path / "f", directory=True, option="--out")
+
+
+def _run_dir_with_a_link(folder: Path, user: Path) -> Path:
+    """A would-be run directory: a real trajectory.csv, and summary.json a link to `user`."""
+    folder.mkdir()
+    (folder / TRAJECTORY_NAME).write_text("t,x\n0,0\n")
+    (folder / SUMMARY_NAME).symlink_to(user)
+    return folder
+
+
+def test_a_run_directory_holding_a_symlink_is_not_replaced(tmp_path, short, capsys):
+    """A folder that looks like a previous run but holds a link to a user's file: exit 2
+    naming --out, before the run; the folder, the link and the user's file as they were."""
+    user = tmp_path / "notes.json"
+    user.write_text('{"the user": "notes"}')
+    out = _run_dir_with_a_link(tmp_path / "run", user)
+    assert main(["run", str(short), "--out", str(out), "--no-rrd"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"auvsim: error: {out}: --out: exists and is not a previous run directory: only a "
+        "previous run directory or an empty directory is replaced; give another path"
+    )
+    assert sorted(p.name for p in out.iterdir()) == [SUMMARY_NAME, TRAJECTORY_NAME]
+    assert os.readlink(out / SUMMARY_NAME) == str(user)
+    assert user.read_text() == '{"the user": "notes"}'
+    assert (out / TRAJECTORY_NAME).read_text() == "t,x\n0,0\n"
+
+
+def test_a_symlink_planted_while_writing_stops_the_replacement(tmp_path):
+    """The target is checked again before the swap: a previous run that gains a link to a
+    user's file while the new one is written is not replaced, and the temporary goes."""
+    user = tmp_path / "notes.json"
+    user.write_text("the user's")
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / TRAJECTORY_NAME).write_text("old")
+    with pytest.raises(InputError, match=r"--out: exists and is not a previous output"):
+        with atomic.atomic_target(
+            out, directory=True, option="--out", replaceable=is_run_directory
+        ) as tmp:
+            (tmp / TRAJECTORY_NAME).write_text("new")
+            (out / SUMMARY_NAME).symlink_to(user)
+    assert (out / TRAJECTORY_NAME).read_text() == "old"
+    assert os.readlink(out / SUMMARY_NAME) == str(user) and user.read_text() == "the user's"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.json", "run"]

@@ -16,6 +16,7 @@ import sim.cli.run as cli_run
 import sim.outputs.files as files
 from controllers.servo import HAT_COLUMNS
 from sim.cli import main
+from sim.errors import shown_path
 from sim.run.parts.sensing import MEAS_COLUMNS
 from tests.conftest import MODELS, SCENARIOS, TEST_SCENARIOS
 
@@ -145,18 +146,38 @@ def test_an_unwritable_directory_is_exit_2(tmp_path, capsys, short, no_run):
         locked.chmod(0o700)
 
 
-@pytest.mark.parametrize("where", [".", "..", "~"])
+CWD_OR_PARENT = "is the current directory or one of its parents"
+HOME_OR_PARENT = "is the home directory or one of its parents"
+
+
+@pytest.mark.parametrize(
+    ("where", "reason"),
+    [
+        (".", CWD_OR_PARENT),
+        ("..", CWD_OR_PARENT),
+        ("../..", CWD_OR_PARENT),
+        ("~", HOME_OR_PARENT),
+        ("~/..", HOME_OR_PARENT),
+    ],
+)
 def test_the_current_directory_and_home_are_never_replaced(
-    tmp_path, capsys, monkeypatch, short, no_run, where
+    tmp_path, tmp_path_factory, capsys, monkeypatch, short, no_run, where, reason
 ):
+    """Each refused for its own reason: the home directory lies apart from the current one
+    (neither inside the other, nor under a parent of the current directory's that is
+    tested), so that neither rule stands in for the other."""
     cwd = tmp_path / "empty" / "cwd"
     cwd.mkdir(parents=True)
+    home = tmp_path_factory.mktemp("elsewhere") / "home"
+    home.mkdir()
     monkeypatch.chdir(cwd)
-    monkeypatch.setenv("HOME", str(tmp_path / "empty"))
+    monkeypatch.setenv("HOME", str(home))
     target = os.path.expanduser(where)
     assert main(["run", str(short), "--out", target]) == 2
-    assert "--out: is the " in capsys.readouterr().err
+    err = capsys.readouterr().err.strip()
+    assert err == f"auvsim: error: {shown_path(target)}: --out: {reason}: it is never replaced"
     assert cwd.is_dir() and list(cwd.iterdir()) == []
+    assert home.is_dir() and list(home.iterdir()) == []
 
 
 # --- a run directory is replaced whole ------------------------------------------------------

@@ -89,3 +89,47 @@ def test_the_nearest_enclosing_output_is_found(tmp_path):
     assert enclosing_output(inner / "r" / "x") == ("sweep directory", sweep)
     assert enclosing_output(tmp_path / "a" / "other" / "x.json") is None
     assert enclosing_output(run) is None  # the target itself is its writer's to judge
+
+
+@pytest.mark.parametrize(
+    ("names", "link", "test"),
+    [
+        ((SUMMARY_NAME,), TRAJECTORY_NAME, is_run_directory),
+        ((TRAJECTORY_NAME,), SUMMARY_NAME, is_run_directory),
+        ((WEIGHTS_NAME,), TUNE_NAME, is_tune_directory),
+        ((), "attitude.png", is_figure_directory),
+        ((STATE_NAME,), "results.parquet", is_sweep_directory),
+        (("results.parquet",), STATE_NAME, is_sweep_directory),
+        ((STATE_NAME,), "worst/mc_0001.toml", is_sweep_directory),
+        ((STATE_NAME,), f"{WORK_DIR}/{CHUNKS_DIR}/runs-0000000-4.parquet", is_sweep_directory),
+    ],
+)
+def test_a_symlinked_file_makes_a_folder_no_output_of_ours(tmp_path, names, link, test):
+    """One of a kind's own names, at the top or deeper, but a symbolic link to a user's file:
+    the folder is not that kind's to replace, nor an output of ours (the link is the user's
+    arrangement). The same folder with the real file is."""
+    user = tmp_path / "user.txt"
+    user.write_text("the user's", encoding="utf-8")
+    real = _make(tmp_path / "real", *names, link)
+    assert test(real)
+    folder = _make(tmp_path / "f", *names)
+    (folder / link).parent.mkdir(parents=True, exist_ok=True)
+    (folder / link).symlink_to(user)
+    assert (folder / link).is_file()  # through the link: a regular file to a naive test
+    assert not test(folder)
+    assert output_kind(folder) is None
+    assert enclosing_output(folder / "x.json") is None
+
+
+def test_a_symlinked_folder_inside_a_sweep_makes_it_no_sweep(tmp_path):
+    """A sweep's figures/ (or worst/, .work/) that is a link to a user's folder of figures."""
+    user = _make(tmp_path / "user_figures", "a.png")
+    for name in ("figures", "worst", WORK_DIR):
+        sweep = _make(tmp_path / f"sweep_{name}", STATE_NAME)
+        (sweep / name).symlink_to(user, target_is_directory=True)
+        assert not is_sweep_directory(sweep), name
+        assert output_kind(sweep) is None
+    # A folder that is itself a link is no output either.
+    run = _make(tmp_path / "run", TRAJECTORY_NAME, SUMMARY_NAME)
+    (tmp_path / "run_link").symlink_to(run, target_is_directory=True)
+    assert output_kind(run) == "run directory" and output_kind(tmp_path / "run_link") is None

@@ -10,11 +10,14 @@ import sys
 import pytest
 
 from sim.errors import InputError
+from sim.outputs import viewer
 from sim.outputs.recording import record_run
 from sim.outputs.viewer import (
     display_problem,
     free_port,
+    port_taken,
     rerun_executable,
+    serve_web,
     view,
     viewer_command,
     web_url,
@@ -83,3 +86,37 @@ def test_without_a_display_the_native_viewer_points_to_the_web_one(monkeypatch, 
     assert display_problem() is None
     with pytest.raises(InputError, match=r"FILE: give at least one \.rrd file"):
         view([])
+
+
+class _Stopped:
+    """A viewer process that has exited at start."""
+
+    returncode = 1
+
+    def poll(self) -> int:
+        return self.returncode
+
+
+def test_a_port_taken_while_the_viewer_starts_is_blamed_on_its_option(monkeypatch, rrd):
+    """Both ports free at the check; the gRPC one is taken before the server binds it, and
+    the server stops: the error names --grpc-port and the port. Nothing taken: --web."""
+    held = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    web_port, grpc_port = free_port(), free_port()
+
+    def start(cmd, **kwargs):
+        held.bind(("127.0.0.1", grpc_port))
+        held.listen()
+        return _Stopped()
+
+    monkeypatch.setattr(viewer, "_popen", start)
+    with held, pytest.raises(InputError) as err:
+        serve_web([rrd], web_port=web_port, grpc_port=grpc_port)
+    assert str(err.value) == (
+        f"--grpc-port: port {grpc_port} on 127.0.0.1 is in use: the viewer stopped at start "
+        "(exit code 1)"
+    )
+    assert not port_taken(grpc_port) and not port_taken(web_port)
+    monkeypatch.setattr(viewer, "_popen", lambda cmd, **kwargs: _Stopped())
+    with pytest.raises(InputError) as err:
+        serve_web([rrd], web_port=web_port, grpc_port=grpc_port)
+    assert str(err.value) == "--web: the viewer stopped at start (exit code 1)"

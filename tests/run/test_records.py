@@ -4,20 +4,24 @@ thruster does at any time from its schedule, and each record's summary.json form
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sim.dynamics.faults import Fault, schedule_from_faults
 from sim.run.records import (
     FaultsRecord,
     GuidanceRecord,
     KalmanRecord,
+    NavigationRecord,
     SensingRecord,
     SurfaceRecord,
     WaypointStatus,
 )
-from sim.run.scenario import FaultEntry
+from sim.run.scenario import FaultEntry, load_scenario
+from tests.conftest import SCENARIOS
 
 ENTRIES = (
     FaultEntry(thruster=2, kind="lost", t_s=1.0, detection_delay_s=0.5),
@@ -138,3 +142,74 @@ def test_the_guidance_and_surface_records():
         "values": {"damping": {"time_constant_s": 0.1}},
         "provenance": {},
     }
+
+
+# --- the navigation record: hand-made truth and estimates --------------------------------------
+class _Columns:
+    """A run's table as `NavigationRecord.from_run` reads it: columns by name."""
+
+    def __init__(self, **columns: list[float]) -> None:
+        self._columns = {k: np.array(v, dtype=float) for k, v in columns.items()}
+
+    def column(self, name: str) -> np.ndarray:
+        return self._columns[name]
+
+
+# Five samples. The errors x - x_hat = [0, -0.5, 3, 0, 1] and y - y_hat = [0, 0.3, 4, 0.25, 0]
+# m: the horizontal errors [0, 0.583, 5, 0.25, 1] m, the largest (a 3-4-5 triangle) at the
+# middle sample. Within 2 sigma: x at samples 0, 1 (exactly at 2 sigma: 0.5 = 2 x 0.25), 3;
+# y at samples 0 and 4 (0.3 > 0.2, 4 > 2, 0.25 > 0.2).
+NAV_COLUMNS = {
+    "t": [0.0, 0.1, 0.2, 0.3, 0.4],
+    "x": [1.0, 2.0, 5.0, 4.0, 5.0],
+    "x_hat": [1.0, 2.5, 2.0, 4.0, 4.0],
+    "x_hat_sd": [0.1, 0.25, 1.0, 0.1, 0.25],
+    "y": [10.0, 10.0, 10.0, 10.0, 10.0],
+    "y_hat": [10.0, 9.7, 6.0, 9.75, 10.0],
+    "y_hat_sd": [0.1, 0.1, 1.0, 0.1, 0.125],
+}
+
+
+def _navigation(**columns: list[float]) -> NavigationRecord:
+    section = load_scenario(SCENARIOS / "tank_nav.toml").navigation
+    return NavigationRecord.from_run(
+        _Columns(**columns),
+        section=section,
+        states=("x", "y"),
+        acoustic_values=None,
+        acoustic_provenance=None,
+        counts={"accepted": 3, "rejected": 1},
+        residuals=None,
+        gates={"lbl": 9.0},
+    )
+
+
+def test_the_navigation_record_pins_the_largest_error_and_the_2_sigma_fractions():
+    r = _navigation(**NAV_COLUMNS)
+    assert r.max_error_m == 5.0 and r.max_error_t_s == 0.2
+    assert r.max_error_position_m == (5.0, 10.0) and r.max_error_estimate_m == (2.0, 6.0)
+    assert r.final_error_m == 1.0
+    squares = [0.0, 0.5**2 + 0.3**2, 25.0, 0.25**2, 1.0]
+    assert r.rms_error_m == pytest.approx(math.sqrt(sum(squares) / 5), rel=1e-12)
+    assert r.within_2sd_x == 0.6 and r.within_2sd_y == 0.4
+    error = r.as_json()["error"]
+    assert error == {
+        "max_m": 5.0,
+        "t_s": 0.2,
+        "position_m": [5.0, 10.0],
+        "estimate_m": [2.0, 6.0],
+        "final_m": 1.0,
+        "rms_m": r.rms_error_m,
+        "within_2sd_x_frac": 0.6,
+        "within_2sd_y_frac": 0.4,
+    }
+    assert r.type == "ekf" and r.fixes == "lbl" and len(r.settings["lbl"]["beacons"]) == 4
+    assert r.as_json()["fixes_count"] == {"accepted": 3, "rejected": 1}
+
+
+def test_the_navigation_record_of_a_run_with_no_samples():
+    """Nothing logged: no error, and every (none) sample within 2 sigma."""
+    r = _navigation(**{k: [] for k in NAV_COLUMNS})
+    assert (r.max_error_m, r.max_error_t_s, r.final_error_m, r.rms_error_m) == (0.0,) * 4
+    assert r.max_error_position_m == (0.0, 0.0) == r.max_error_estimate_m
+    assert r.within_2sd_x == 1.0 and r.within_2sd_y == 1.0

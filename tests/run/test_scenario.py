@@ -258,6 +258,28 @@ def test_extends_cycles_and_missing_names_are_bad_input(tmp_path):
         load_scenario(d)
 
 
+def _extends_chain(folder: Path, levels: int) -> Path:
+    """s0.toml extends s1.toml ... which extends the tank test: `levels` levels of extends."""
+    for i in range(levels):
+        base = f"s{i + 1}.toml" if i < levels - 1 else str(TANK)
+        (folder / f"s{i}.toml").write_text(f'extends = "{base}"\nname = "s{i}"\n')
+    return folder / "s0.toml"
+
+
+def test_extends_may_go_8_levels_deep_and_no_deeper(tmp_path, monkeypatch):
+    """8 levels (the limit) load, every base recorded; a 9th is refused naming the file the
+    user gave and its `extends`, not the base where the 9th level is."""
+    monkeypatch.chdir(tmp_path)
+    sc = load_scenario(_extends_chain(tmp_path, 8))
+    assert sc.name == "s0" and len(sc.bases) == 8 and Path(sc.bases[-1]) == TANK
+    with pytest.raises(InputError) as err:
+        load_scenario(_extends_chain(tmp_path, 9))
+    assert err.value.file == "s0.toml" and err.value.key == "extends"
+    assert err.value.detail == (
+        f"more than 8 levels of extends (level 9: s8.toml extends '{TANK}')"
+    )
+
+
 @pytest.mark.parametrize(
     ("base", "change", "key"),
     [

@@ -25,6 +25,7 @@ from sim.run.setup import (
 )
 from sim.tomlfile import read_toml
 from sim.world.plugin import has_hydrodynamics
+from sim.world.vehicle_model import hull_capsule
 from tests.conftest import SCENARIOS, VEHICLE_TOML, scenario_with
 
 CRUISE = read_toml(SCENARIOS / "open_loop_cruise.toml")
@@ -51,6 +52,34 @@ def test_initial_pose_through_a_wall_is_bad_input(vehicle):
     sc = scenario(initial={"z_m": 2.75})  # 0.15 m from the floor: the hull's radius is 0.3
     with pytest.raises(InputError, match=r"initial.z_m: the hull intersects the floor"):
         prepare(sc)
+
+
+# The basin's surface (Z, m) and the hull capsule's radius and cylinder half-length (m).
+SURFACE_Z_M, HULL_RADIUS_M, HULL_HALF_LENGTH_M = -0.7, 0.3, 0.95
+# How far past the refusal's edge a start lies, either side (m).
+EDGE_M = 0.01
+
+
+@pytest.mark.parametrize("theta_deg", [0.0, 30.0, -30.0])
+def test_a_start_partly_awash_is_accepted_and_one_clear_of_the_water_refused(theta_deg):
+    """The rule: refused only when the hull's lowest point is at or above the surface. Its
+    lowest point lies sin|theta| x half-length + radius below the centre, so the edge is at
+    Z = surface - that reach: a start 1 cm deeper (1 cm of hull in the water) is accepted,
+    and so is the centre at the surface (the hull half out); 1 cm higher is refused."""
+    reach = abs(math.sin(math.radians(theta_deg))) * HULL_HALF_LENGTH_M + HULL_RADIUS_M
+    edge = SURFACE_Z_M - reach
+    for z in (edge + EDGE_M, SURFACE_Z_M, SURFACE_Z_M + HULL_RADIUS_M - EDGE_M):
+        prepared = prepare(scenario(initial={"z_m": z, "theta_deg": theta_deg}))
+        assert prepared.eta0[2] == z and prepared.eta0[4] == math.radians(theta_deg)
+    with pytest.raises(InputError, match=r"initial.z_m: the hull is entirely above the water"):
+        prepare(scenario(initial={"z_m": edge - EDGE_M, "theta_deg": theta_deg}))
+
+
+def test_the_awash_rule_reads_the_basins_surface_and_the_hull():
+    sc = scenario()
+    assert sc.basin.surface_z_m == SURFACE_Z_M
+    capsule = hull_capsule(prepare(sc).physics.model)
+    assert capsule.radius == HULL_RADIUS_M and capsule.half_length == HULL_HALF_LENGTH_M
 
 
 TANK = SCENARIOS / "tank_test.toml"

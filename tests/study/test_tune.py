@@ -191,6 +191,18 @@ def test_a_pid_search_refuses_what_it_cannot_search():
         tune(python, executor=ex, budget=12)
 
 
+def test_a_pid_with_every_gain_zero_has_nothing_to_search():
+    """No gain > 0 and no --weights: an InputError naming the scenario and controller.gains,
+    not the optimiser's ValueError about an empty search space."""
+    zeros = {"speed": {"kp": 0.0, "ki": 0.0}, "depth": {"kp": 0.0, "ki": 0.0}}
+    zeros |= {"pitch": {"kp": 0.0, "kd": 0.0}, "heading": {"kp": 0.0, "ki": 0.0, "kd": 0.0}}
+    sc = short_tank_test(3.0, paper_checks=SHORT_CHECKS, controller={"type": "pid", **zeros})
+    with pytest.raises(InputError, match=r"controller\.gains: nothing to search") as info:
+        tune(sc, executor=InProcess(), budget=12)
+    assert info.value.file == shown_path(sc.path)
+    assert "every gain (speed.kp, speed.ki, depth.kp," in str(info.value)
+
+
 def test_the_pids_default_search_is_every_nonzero_gain():
     """Without --weights: the nine gains (not the pitch limit), minus a gain set to 0."""
     sc = short_tank_test(
