@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -169,6 +170,8 @@ def _tls(args: argparse.Namespace) -> DaskTLS | None:
 def _sweep(args: argparse.Namespace) -> int:
     spec = _spec.load_sweep(args.sweep)
     out = args.out if args.out is not None else default_out_dir(spec.name, spec.path)
+    # Where it is now: the runs' user code may change the current directory.
+    written = Path(os.path.abspath(out))
     try:
         with writing(out, "--out"):
             sweep(
@@ -198,7 +201,7 @@ def _sweep(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_STOPPED_SHORT
-    summary = json.loads((out / SWEEP_SUMMARY_NAME).read_text(encoding="utf-8"))
+    summary = json.loads((written / SWEEP_SUMMARY_NAME).read_text(encoding="utf-8"))
     _report(summary)
     print(f"  -> {out}")
     return EXIT_OK

@@ -113,7 +113,12 @@ class SweepDir:
     `close` lets it go."""
 
     def __init__(self, out: str | Path) -> None:
-        self.out = Path(out)
+        # `given` names the directory in what the sweep writes (summary.json's paths, the
+        # worst runs' commands), as the user typed it; every file operation uses `out`, made
+        # absolute now, before any user code runs: a controller's os.chdir (with one worker
+        # the runs are in this process) does not move the sweep away from what was checked.
+        self.given = Path(out)
+        self.out = Path(os.path.abspath(out))
         self.work = self.out / WORK_DIR
         self._lock: int | None = None
         self._made: list[Path] = []
@@ -248,7 +253,7 @@ class SweepDir:
             )
             summary["worst"] = self._write_worst(plan, summary, table, tmp)
             summary["figures"] = [str(p) for p in self._figures(plan, table, summary, tmp)]
-            summary["files"] = {"results": str(self.out / RESULTS_NAME)}
+            summary["files"] = {"results": str(self.given / RESULTS_NAME)}
             (tmp / SUMMARY_NAME).write_text(json_text(summary), encoding="utf-8")
             state = {"schema": _STATE_SCHEMA, **plan.describe()}
             (tmp / STATE_NAME).write_text(json_text(state), encoding="utf-8")
@@ -267,6 +272,7 @@ class SweepDir:
         out = []
         for run, ids in sorted(runs.items()):
             path = self.out / WORST_DIR / f"{plan.run_name(run)}.toml"
+            shown = self.given / WORST_DIR / path.name
             text = run_scenario_text(plan, run, path, note=f"worst run of {', '.join(ids)}")
             staged = root / WORST_DIR / path.name
             staged.parent.mkdir(exist_ok=True)
@@ -282,11 +288,11 @@ class SweepDir:
                         }
                         for i in ids
                     },
-                    "scenario_file": str(path),
+                    "scenario_file": str(shown),
                     # Its run beside the sweep, not inside it: the sweep's directory holds
                     # only the sweep's files, so that it stays replaceable and resumable.
                     "command": shlex.join(
-                        ["auvsim", "run", str(path), "--out", str(self._worst_run_dir(plan, run))]
+                        ["auvsim", "run", str(shown), "--out", str(self._worst_run_dir(plan, run))]
                     ),
                 }
             )
@@ -294,7 +300,7 @@ class SweepDir:
 
     def _worst_run_dir(self, plan: SweepPlan, run: int) -> Path:
         """Where the printed command writes a worst run: DIR_worst/<name>_<run>/."""
-        return self.out.parent / f"{self.out.name}{WORST_RUNS_SUFFIX}" / plan.run_name(run)
+        return self.given.parent / f"{self.given.name}{WORST_RUNS_SUFFIX}" / plan.run_name(run)
 
     def _figures(
         self, plan: SweepPlan, table: pa.Table, summary: dict[str, Any], root: Path
@@ -332,7 +338,7 @@ class SweepDir:
                     check=checks.get(chk.id),
                 )
             )
-        return [self.out / FIGURES_DIR / p.name for p in drawn]
+        return [self.given / FIGURES_DIR / p.name for p in drawn]
 
 
 def run_scenario_text(plan: SweepPlan, run: int, path: Path, *, note: str = "") -> str:

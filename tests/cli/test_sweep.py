@@ -268,3 +268,35 @@ def test_the_check_of_a_large_sweep_shows_its_progress_on_a_terminal(monkeypatch
     assert checking_printer() is None  # not a terminal: quiet
     shown = f"{CHECKING_SHOWN_FROM:,}".replace(",", " ")
     assert f"a sweep of {shown} runs or more shows" in (ROOT / "docs" / "sweeps.md").read_text()
+
+
+# A controller whose factory changes the current directory (user code may do anything).
+_WANDERS = """
+import os
+import numpy as np
+
+def make(spec):
+    os.makedirs("elsewhere", exist_ok=True)
+    os.chdir("elsewhere")
+    return lambda m, c: np.full((spec.n_vehicles, 4), 3.0)
+"""
+
+
+def test_a_relative_out_is_where_it_was_checked_whatever_the_controller_does(
+    tmp_path, monkeypatch, capsys
+):
+    """With one worker the runs' user code is in this process: its os.chdir moves neither the
+    sweep's files nor what they say of them (summary.json names them as the user typed
+    --out)."""
+    (tmp_path / "wander.py").write_text(_WANDERS, encoding="utf-8")
+    base = _USER_BASE.replace("ctl.py:make", "wander.py:make")
+    (tmp_path / "base.toml").write_text(base, encoding="utf-8")
+    (tmp_path / "sweep.toml").write_text(_USER_SWEEP, encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    code, printed, err = _sweep_cli(capsys, Path("sweep.toml"), Path("runs/s"), "--workers", "1")
+    assert code == 0, err
+    assert printed.splitlines()[-1] == "  -> runs/s"
+    summary = json.loads((tmp_path / "runs" / "s" / SUMMARY_NAME).read_text(encoding="utf-8"))
+    assert summary["files"] == {"results": f"runs/s/{RESULTS_NAME}"}
+    assert all(f.startswith("runs/s/figures/") for f in summary["figures"])
+    assert not (tmp_path / "elsewhere" / "runs").exists()
