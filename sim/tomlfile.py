@@ -10,6 +10,7 @@ float).
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -315,6 +316,34 @@ def _digest(path: Path, st: os.stat_result) -> str:
     return digest
 
 
+_PARSED: dict[tuple, dict[str, Any]] = {}
+
+
+def read_toml_memo(path: str | Path, *, what: str = "file") -> dict[str, Any]:
+    """`read_toml(path)`, parsed once per content of the file (its digest: a rewritten file is
+    read again): a copy of the parse each call, for the files every run of a sweep's plan
+    reads (the basin). What `read_toml` refuses it refuses alike, each time."""
+    path = Path(path)
+    try:
+        st = path.stat()
+        key = (_digest(path, st), str(path), what) if _memoisable(st) else None
+    except OSError:
+        key = None
+    if key is None:
+        return read_toml(path, what=what)
+    parsed = _PARSED.get(key)
+    if parsed is None:
+        parsed = read_toml(path, what=what)
+        if len(_PARSED) >= _MAX_LOADED:
+            _PARSED.clear()
+        _PARSED[key] = parsed
+    return copy.deepcopy(parsed)
+
+
+def _memoisable(st: os.stat_result) -> bool:
+    return stat.S_ISREG(st.st_mode) and st.st_size <= MAX_TOML_BYTES
+
+
 def _load_key(
     path: Path,
     model: type[BaseModel],
@@ -329,7 +358,7 @@ def _load_key(
     overrides that are not plain TOML data), and then the load runs and says what is wrong."""
     try:
         st = path.stat()
-        if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_TOML_BYTES:
+        if not _memoisable(st):
             return None
         digest = _digest(path, st)
         request = json.dumps(overrides or {}, sort_keys=True, allow_nan=True)

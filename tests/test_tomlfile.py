@@ -12,6 +12,7 @@ from typing import Annotated
 import pytest
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+import sim.tomlfile as tomlfile
 from sim.cli import main
 from sim.dynamics.params import VehicleParams
 from sim.errors import InputError
@@ -264,3 +265,22 @@ def test_derived_values_are_remembered_for_the_same_objects_only():
         with pytest.raises(ValueError):
             derived((a,), "fails", fail)
     assert calls[-2:] == ["failed", "failed"]  # an error is not remembered
+
+
+def test_read_toml_memo_parses_each_content_once_and_hands_out_copies(tmp_path, monkeypatch):
+    path = tmp_path / "basin.toml"
+    path.write_text("[basin]\nlength_m = 50.0\n", encoding="utf-8")
+    parses = []
+    real = tomlfile.tomllib.loads
+    monkeypatch.setattr(tomlfile.tomllib, "loads", lambda text: parses.append(text) or real(text))
+    first = tomlfile.read_toml_memo(path, what="basin file")
+    first["basin"]["length_m"] = -1.0  # the caller's copy, not the memo's
+    again = tomlfile.read_toml_memo(path, what="basin file")
+    assert again == {"basin": {"length_m": 50.0}} and len(parses) == 1
+    path.write_text("[basin]\nlength_m = 30.0\n", encoding="utf-8")  # a new content: read anew
+    assert tomlfile.read_toml_memo(path, what="basin file") == {"basin": {"length_m": 30.0}}
+    assert len(parses) == 2
+    path.unlink()
+    for _ in range(2):  # what read_toml refuses, it refuses each time
+        with pytest.raises(InputError, match="basin file not found"):
+            tomlfile.read_toml_memo(path, what="basin file")

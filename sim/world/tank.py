@@ -30,7 +30,7 @@ from sim.tomlfile import (
     Number,
     PositiveNumber,
     input_error_from,
-    read_toml,
+    read_toml_memo,
     unwrap_section,
     within,
 )
@@ -153,7 +153,9 @@ BASIN_ONLY_KEYS = (
 
 def load_basin(path: str | Path = DEFAULT_BASIN) -> tuple[dict, dict[str, str]]:
     """The basin file's values and their provenance."""
-    raw = read_toml(path, what="basin file")
+    # Every scenario's parse reads it (a sweep's plan parses each of its runs): once per
+    # content.
+    raw = read_toml_memo(path, what="basin file")
     provenance: dict[str, str] = {}
     if raw.get("schema") != "auvsim.basin/1":
         raise InputError(path, "schema", "must be 'auvsim.basin/1'")
