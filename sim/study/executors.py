@@ -184,6 +184,9 @@ class LocalProcesses:
                 finished.add(futures[fut])
                 on_result(futures[fut], result)
             if broken:
+                # The pool's own thread reaps its workers as it breaks: once it is shut down
+                # each worker's end is known (a join racing that thread could find none).
+                pool.shutdown(wait=True, cancel_futures=True)
                 raise _dead_worker(procs, started, finished)
         except BaseException:
             for fut in futures:
