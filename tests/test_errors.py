@@ -131,3 +131,14 @@ def test_off_the_main_thread_no_keyboard_interrupt_is_a_signals():
         thread.start()
         thread.join()
     assert seen == [True]
+
+
+@pytest.mark.parametrize("handler", [signal.SIG_DFL, signal.SIG_IGN], ids=["default", "ignored"])
+def test_where_ctrl_c_raises_nothing_every_keyboard_interrupt_is_codes(handler):
+    """SIGINT left to the system (it ends the process: no KeyboardInterrupt) or ignored (a
+    sweep's worker): a KeyboardInterrupt there can only have been raised by code."""
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        assert interrupts_marked()
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -69,6 +69,23 @@ def test_a_free_port_is_one_that_can_be_bound_on_loopback():
         s.bind(("127.0.0.1", port))  # free indeed
 
 
+def test_a_port_whose_last_connection_is_closing_is_not_taken():
+    """A server (SO_REUSEADDR, as the viewer's servers bind) that closed its side of a
+    connection first leaves its port in TIME_WAIT: free to bind again, so not taken; while
+    it listens the port is taken."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
+        server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        assert port_taken(port)
+        with socket.create_connection(("127.0.0.1", port)) as client:
+            accepted, _ = server.accept()
+            accepted.close()  # the server's side closes first: its end waits in TIME_WAIT
+            assert client.recv(1) == b""  # its FIN has arrived
+    assert not port_taken(port)
+
+
 def test_the_viewer_binary_can_be_named_by_the_environment(monkeypatch, tmp_path):
     monkeypatch.setenv("RERUN_CLI_PATH", str(tmp_path / "my-rerun"))
     assert rerun_executable() == str(tmp_path / "my-rerun")
