@@ -47,28 +47,11 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-# The measured signals, in the order of the runner's buffer.
-MEASURED = (
-    "t",
-    "x",
-    "y",
-    "z",
-    "phi",
-    "theta",
-    "psi",
-    "u",
-    "v",
-    "w",
-    "p",
-    "q",
-    "r",
-    "u_r",
-    "v_r",
-    "w_r",
-    "ax",
-    "ay",
-    "az",
-)
+from sim.dynamics.state import STATE_NAMES
+
+# The measured signals, in the order of the runner's buffer: the time, the state's readings
+# (sim/dynamics/state.py), the DVL's water track and the accelerometers.
+MEASURED = ("t", *STATE_NAMES, "u_r", "v_r", "w_r", "ax", "ay", "az")
 COMMANDED = ("u_cmd", "z_cmd", "psi_cmd")
 _INDEX = {name: i for i, name in enumerate(MEASURED)}
 

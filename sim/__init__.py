@@ -16,6 +16,8 @@ the built-in controllers.
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 from typing import Any
 
 from sim import opengl
@@ -24,41 +26,21 @@ from sim import opengl
 # draws nothing (sim/opengl.py).
 opengl.set_aside_invalid()
 
-__all__ = [
-    "Command",
-    "ControllerSpec",
-    "Measurement",
-    "RunResult",
-    "Scenario",
-    "check_run_targets",
-    "check_scenario",
-    "default_run_dir",
-    "export_mjcf",
-    "load_scenario",
-    "parse_scenario",
-    "plot_runs",
-    "read_recording",
-    "read_trajectory",
-    "record_run",
-    "run_batch",
-    "run_file",
-    "run_scenario",
-    "run_warnings",
-    "static_check",
-    "summary",
-    "sweep",
-    "sweep_plan",
-    "tune",
-    "with_overrides",
-    "write_outputs",
-]
-
 
 def __getattr__(name: str) -> Any:
     # Lazy, so that `import sim.dynamics.hydro` does not pull in MuJoCo, Rerun and the
-    # controller: the API is imported on first use.
-    if name in __all__:
-        from sim import api
+    # controller: the API is imported on first use, and its names are sim/api.py's `__all__`
+    # (the one list of them). A private name is not the API's, nor is a module of the package
+    # that is not imported yet: `from sim import opengl` asks for it before importing it.
+    if (name.startswith("_") and name != "__all__") or not name.isidentifier():
+        raise AttributeError(f"module 'sim' has no attribute {name!r}")
+    if f"{__name__}.api" not in sys.modules:
+        if importlib.util.find_spec(f"{__name__}.{name}") is not None:
+            raise AttributeError(f"module 'sim' has no attribute {name!r}")
+    from sim import api
 
+    if name == "__all__":
+        return api.__all__
+    if name in api.__all__:
         return getattr(api, name)
     raise AttributeError(f"module 'sim' has no attribute {name!r}")

@@ -5,15 +5,39 @@ Every layer that sees something happen makes its event here: the clearance track
 (sim/dynamics/faults.py), the waypoint guidance a waypoint reached (sim/run/guidance.py), the
 reconfigurable LQ a change of design (controllers/servo.py). The readers (the warnings, the
 recording, summary.json) read the fields; `as_json()` is summary.json's form of each, with the
-keys in a fixed order so that the same run gives the same bytes.
+keys in a fixed order so that the same run gives the same bytes. Both it and `details()` (the
+values the recording shows) come from one table per kind, `layout`: which fields summary.json
+holds after `t_s` and `kind`, in order.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Iterator
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 Position = tuple[float, float, float]
+# Keys of summary.json's form that the recording's text does not repeat: the time and kind it
+# shows otherwise, the description it starts with, and the place it puts the label at.
+_NOT_DETAILS = frozenset({"t_s", "kind", "what", "position"})
+# A field of (name, value) pairs: each pair is a key of its own (a fault's values).
+_PAIRS = frozenset({"values"})
+
+
+def json_value(value: Any) -> Any:
+    """A field's value as summary.json holds it: tuples (positions, pairs) as lists, a typed
+    record by its own `as_json()`."""
+    if isinstance(value, tuple | list):
+        return [json_value(v) for v in value]
+    if hasattr(value, "as_json"):
+        return value.as_json()
+    return value
+
+
+def fields_json(record: Any) -> dict[str, Any]:
+    """A dataclass's fields, in their order, as summary.json holds them (`json_value`): the
+    `as_json()` of a record that writes every field as it is."""
+    return {f.name: json_value(getattr(record, f.name)) for f in fields(record)}
 
 
 @dataclass(frozen=True)
@@ -23,18 +47,29 @@ class Event:
     t_s: float
     what: str
     kind: ClassVar[str] = "event"
+    # The fields summary.json holds after `t_s` and `kind`, in its order.
+    layout: ClassVar[tuple[str, ...]] = ("what",)
 
     @property
     def position_m(self) -> Position | None:
         """Where it happened (NED, m), None when it is where the vehicle was at `t_s`."""
         return None
 
+    def _items(self) -> Iterator[tuple[str, Any]]:
+        for name in self.layout:
+            value = getattr(self, name)
+            if name in _PAIRS:
+                yield from value
+            else:
+                yield name, json_value(value)
+
     def details(self) -> dict[str, Any]:
-        """The kind's own values (the recording's text shows them)."""
-        return {}
+        """The kind's own values (the recording's text shows them): summary.json's, but the
+        time, the kind, the description and the place."""
+        return {k: v for k, v in self._items() if k not in _NOT_DETAILS}
 
     def as_json(self) -> dict[str, Any]:
-        return {"t_s": self.t_s, "kind": self.kind, "what": self.what, **self.details()}
+        return {"t_s": self.t_s, "kind": self.kind, **dict(self._items())}
 
     @property
     def sort_key(self) -> tuple[float, str]:
@@ -51,28 +86,17 @@ class Contact(Event):
     vehicle_position: Position = (0.0, 0.0, 0.0)
     approach_speed_mps: float = 0.0
     kind: ClassVar[str] = "contact"
+    layout: ClassVar[tuple[str, ...]] = (
+        "geom",
+        "what",
+        "position",
+        "vehicle_position",
+        "approach_speed_mps",
+    )
 
     @property
     def position_m(self) -> Position:
         return self.position
-
-    def details(self) -> dict[str, Any]:
-        return {
-            "geom": self.geom,
-            "vehicle_position": list(self.vehicle_position),
-            "approach_speed_mps": self.approach_speed_mps,
-        }
-
-    def as_json(self) -> dict[str, Any]:
-        return {
-            "t_s": self.t_s,
-            "kind": self.kind,
-            "geom": self.geom,
-            "what": self.what,
-            "position": list(self.position),
-            "vehicle_position": list(self.vehicle_position),
-            "approach_speed_mps": self.approach_speed_mps,
-        }
 
 
 @dataclass(frozen=True)
@@ -83,23 +107,7 @@ class ContactEnd(Event):
     duration_s: float = 0.0
     max_penetration_m: float = 0.0
     kind: ClassVar[str] = "contact_end"
-
-    def details(self) -> dict[str, Any]:
-        return {
-            "geom": self.geom,
-            "duration_s": self.duration_s,
-            "max_penetration_m": self.max_penetration_m,
-        }
-
-    def as_json(self) -> dict[str, Any]:
-        return {
-            "t_s": self.t_s,
-            "kind": self.kind,
-            "geom": self.geom,
-            "what": self.what,
-            "duration_s": self.duration_s,
-            "max_penetration_m": self.max_penetration_m,
-        }
+    layout: ClassVar[tuple[str, ...]] = ("geom", "what", "duration_s", "max_penetration_m")
 
 
 @dataclass(frozen=True)
@@ -109,21 +117,12 @@ class WaypointReached(Event):
     index: int = 0
     position: Position = (0.0, 0.0, 0.0)
     kind: ClassVar[str] = "waypoint_reached"
+    # Its description ("waypoint 2 reached") says no more than its index.
+    layout: ClassVar[tuple[str, ...]] = ("index", "position")
 
     @property
     def position_m(self) -> Position:
         return self.position
-
-    def details(self) -> dict[str, Any]:
-        return {"index": self.index}
-
-    def as_json(self) -> dict[str, Any]:
-        return {
-            "t_s": self.t_s,
-            "kind": self.kind,
-            "index": self.index,
-            "position": list(self.position),
-        }
 
 
 @dataclass(frozen=True)
@@ -134,9 +133,7 @@ class FaultOnset(Event):
     fault: str = ""  # lost, stuck, degraded, limited
     values: tuple[tuple[str, float], ...] = ()  # n_rps, thrust_factor or n_min_rps, n_max_rps
     kind: ClassVar[str] = "fault"
-
-    def details(self) -> dict[str, Any]:
-        return {"thruster": self.thruster, "fault": self.fault, **dict(self.values)}
+    layout: ClassVar[tuple[str, ...]] = ("what", "thruster", "fault", "values")
 
 
 @dataclass(frozen=True)
@@ -145,9 +142,7 @@ class FaultDetected(FaultOnset):
 
     delay_s: float = 0.0
     kind: ClassVar[str] = "fault_detected"
-
-    def details(self) -> dict[str, Any]:
-        return {"delay_s": self.delay_s, **super().details()}
+    layout: ClassVar[tuple[str, ...]] = ("what", "delay_s", *FaultOnset.layout[1:])
 
 
 @dataclass(frozen=True)
@@ -156,9 +151,7 @@ class Reconfigured(Event):
 
     design: int = 0
     kind: ClassVar[str] = "reconfigured"
-
-    def details(self) -> dict[str, Any]:
-        return {"design": self.design}
+    layout: ClassVar[tuple[str, ...]] = ("what", "design")
 
 
 def sorted_events(events: list[Event]) -> list[Event]:

@@ -1,10 +1,13 @@
 """The package's architecture, read from its source with `ast`: imports only go down the layers
-(docs/architecture.md), there are no import circles, and the one function-level import of the
-project's own code is the lazy API of `sim/__init__.py`."""
+(docs/architecture.md), there are no import circles, the one function-level import of the
+project's own code is the lazy API of `sim/__init__.py`, and the loop's parts neither import
+each other nor are imported from below them."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -150,6 +153,72 @@ def test_no_import_cycles():
     assert not cycles, "\n".join(cycles)
 
 
+PARTS = "sim.run.parts"
+# The stages every part implements: the one module of the parts' folder a part may import.
+PART_BASE = "sim.run.parts.base"
+
+
+def _is_part(module: str) -> bool:
+    return module.startswith(PARTS + ".") and module != PART_BASE
+
+
+def test_no_part_imports_another_part():
+    """A part (a module of sim/run/parts/ but base.py) imports no other part: what one offers
+    another is handed to it by the loop that builds them both."""
+    graph = _graph()
+    parts = sorted(m for m in graph if _is_part(m))
+    assert len(parts) >= 7, parts  # the rule reads the real folder
+    wrong = sorted(
+        {
+            f"{module} imports {dep}"
+            for module in parts
+            for dep, _lazy in graph[module]
+            if _is_part(dep) and dep != module
+        }
+    )
+    assert not wrong, "\n".join(wrong)
+
+
+def test_what_the_parts_import_imports_no_part():
+    """No arrow back up from below the parts: a module that a part imports, directly or
+    through others (setup, the schema, the records, the instruments, ...), imports no part, so
+    the parts sit above everything they use."""
+    graph = _graph()
+    below: set[str] = set()
+    todo = [dep for m in graph if _is_part(m) for dep, _lazy in graph[m] if dep in graph]
+    while todo:
+        m = todo.pop()
+        if m.startswith(PARTS) or m in below:
+            continue
+        below.add(m)
+        todo += [dep for dep, _lazy in graph[m] if dep in graph]
+    assert {"sim.run.setup", "sim.run.scenario", "sim.world.plant"} <= below, sorted(below)
+    wrong = sorted(
+        {
+            f"{module} imports {dep}"
+            for module in below
+            for dep, _lazy in graph[module]
+            if dep.startswith(PARTS + ".") or dep == PARTS
+        }
+    )
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_outputs_read_results_never_a_part():
+    """What the files and recordings show comes from the `RunResult` (and the layers below
+    the parts), never from a part of the loop."""
+    wrong = sorted(
+        {
+            f"{module} imports {dep}"
+            for module, deps in _graph().items()
+            if module.startswith("sim.outputs")
+            for dep, _lazy in deps
+            if dep.startswith(PARTS + ".") or dep == PARTS
+        }
+    )
+    assert not wrong, "\n".join(wrong)
+
+
 @pytest.mark.parametrize(
     ("module", "dep", "expected"),
     [
@@ -168,10 +237,35 @@ def test_the_rule_itself(module, dep, expected):
 
 
 def test_the_package_re_exports_exactly_the_api():
-    """`sim/__init__.py` names the API without importing it (so that `sim.dynamics` stays
-    light); the two lists are one list, and every name resolves to the API's own object."""
+    """The API's names are one list, sim/api.py's `__all__`: `sim/__init__.py` holds none of
+    its own, and every name resolves to the API's own object."""
     import sim
     import sim.api
 
-    assert sim.__all__ == sim.api.__all__
+    assert sim.__all__ is sim.api.__all__
+    assert "__all__" not in vars(sim)
     assert all(getattr(sim, name) is getattr(sim.api, name) for name in sim.__all__)
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        _ = sim.no_such_name
+
+
+def test_the_package_stays_light_until_the_api_is_used():
+    """Importing a low layer, or a module of the package by `from sim import ...`, imports
+    neither the API nor MuJoCo, Rerun or the controllers; the first API name used imports the
+    API (and MuJoCo, the controllers)."""
+    heavy = ("sim.api", "mujoco", "rerun", "controllers")
+    code = (
+        "import sys\n"
+        "import sim.dynamics.hydro\n"
+        "from sim import paths, tomlfile\n"
+        "import sim\n"
+        "assert not hasattr(sim, '_private')\n"
+        f"print(sorted(m for m in {heavy!r} if m in sys.modules))\n"
+        "sim.run_scenario\n"
+        f"print(sorted(m for m in {heavy!r} if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout.splitlines()
+    # Rerun waits longer still: for the first recording.
+    assert out == ["[]", str(["controllers", "mujoco", "sim.api"])]

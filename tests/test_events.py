@@ -15,6 +15,7 @@ from sim.events import (
     FaultOnset,
     Reconfigured,
     WaypointReached,
+    fields_json,
     sorted_events,
 )
 
@@ -131,3 +132,68 @@ def test_events_sort_by_time_then_kind_and_keep_their_order_otherwise():
     assert ordered == [a, e, d, b, c]  # contact < fault_detected < reconfigured; ties stable
     assert [x.sort_key for x in ordered] == sorted(x.sort_key for x in [a, b, c, d, e])
     assert sorted_events([]) == []
+
+
+KINDS = (Contact, ContactEnd, WaypointReached, FaultOnset, FaultDetected, Reconfigured)
+
+
+def test_both_forms_come_from_one_table_of_fields():
+    """Each kind's `layout` is summary.json's keys after t_s and kind, every one a field of
+    the kind (a fault's `values` one key per pair); the recording's `details()` is the same
+    without the time, kind, description and place. Every field is in it but the time and a
+    waypoint's description, which says no more than its index."""
+    for cls in KINDS:
+        fields = _fields(cls(t_s=0.0, what=""))
+        assert set(cls.layout) <= set(fields), cls
+        left_out = set(fields) - set(cls.layout)
+        assert left_out == ({"t_s", "what"} if cls is WaypointReached else {"t_s"}), cls
+    detected = FaultDetected(
+        t_s=2.0,
+        what="thruster 1 limited detected",
+        thruster=1,
+        fault="limited",
+        values=(("n_min_rps", -1.0), ("n_max_rps", 2.0)),
+        delay_s=0.5,
+    )
+    events = [CONTACT, ContactEnd(t_s=1.0, what="leaves", geom="basin_floor"), detected]
+    events.append(WaypointReached(t_s=3.0, what="waypoint 1 reached", index=1))
+    for e in events:
+        shown = {k: v for k, v in e.as_json().items() if k not in ("t_s", "kind", "what")}
+        shown.pop("position", None)
+        assert e.details() == shown
+    assert list(detected.as_json())[2:] == [
+        "what",
+        "delay_s",
+        "thruster",
+        "fault",
+        "n_min_rps",
+        "n_max_rps",
+    ]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Leg:
+    index: int
+    where: tuple[float, float]
+
+    def as_json(self) -> dict:
+        return fields_json(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Route:
+    legs: tuple[_Leg, ...]
+    finished: bool
+    note: str | None = None
+
+
+def test_a_record_written_as_its_fields_is_its_fields_in_order():
+    """`fields_json`: every field in its order, tuples as lists, a record by its as_json()."""
+    route = _Route(legs=(_Leg(0, (1.0, 2.0)), _Leg(1, (3.0, 4.0))), finished=True)
+    assert fields_json(route) == {
+        "legs": [{"index": 0, "where": [1.0, 2.0]}, {"index": 1, "where": [3.0, 4.0]}],
+        "finished": True,
+        "note": None,
+    }
+    assert list(fields_json(route)) == ["legs", "finished", "note"]
+    assert json.loads(json.dumps(fields_json(route))) == fields_json(route)

@@ -59,6 +59,22 @@ def _modules() -> set[str]:
     return out
 
 
+# A package that re-exports another module's `__all__` lazily, by a module `__getattr__`: its
+# names are that list (sim/__init__.py, the API of sim/api.py).
+_LAZY_REEXPORTS = {ROOT / "sim" / "__init__.py": ROOT / "sim" / "api.py"}
+
+
+def _literal_all(path: Path) -> list[str]:
+    """The names of a module's `__all__ = [...]`."""
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
+        ):
+            assert isinstance(node.value, ast.List | ast.Tuple), path
+            return [e.value for e in node.value.elts if isinstance(e, ast.Constant)]
+    return []
+
+
 @functools.cache
 def _definitions(path: Path) -> dict[str, set[str]]:
     """Top-level names of a Python file, and each class's attributes and methods."""
@@ -110,6 +126,9 @@ def _definitions(path: Path) -> dict[str, set[str]]:
         elif isinstance(node, ast.Import):
             for a in node.names:
                 names[(a.asname or a.name).split(".")[0]] = set()
+    if path in _LAZY_REEXPORTS:
+        source = _LAZY_REEXPORTS[path]
+        names.update({n: _definitions(source).get(n, set()) for n in _literal_all(source)})
     return names
 
 
@@ -214,6 +233,8 @@ def test_every_named_path_exists():
         ("asserted in tests/test_lq_tank_test.py", False),
         ("see docs/sweeps.md and scenarios/tank_test.toml", True),
         ("see models/nowhere.toml", False),
+        ("`sim.run_scenario` (the API, re-exported lazily)", True),
+        ("`sim.np` is not the API", False),
     ],
 )
 def test_the_check_itself(text, expected):

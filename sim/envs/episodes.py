@@ -186,7 +186,7 @@ class Episodes:
         self.seeds = np.array([sc.run.seed for sc in loop.scenarios], dtype=np.int64)
         # Where the reward's speed is through the water: a vehicle in a current whose
         # controller holds the speed through the water (the paper's u).
-        water = loop.water
+        water = loop.part("water")
         self._through_water = (
             None
             if water is None
@@ -203,17 +203,18 @@ class Episodes:
         self._seen_contacts = np.zeros(N, dtype=np.int64)
         self._seen_waypoints = np.zeros(N, dtype=np.int64)
         self._seen_control = np.zeros(N, dtype=np.int64)
-        commands = loop.commands
+        commands = loop.part("commands")
         self._guided = (
             []
             if commands is None
             else [i for i, g in enumerate(commands.guidance) if g is not None]
         )
         self._faults: list[list[tuple[int, Event]]] | None = None
-        if loop.faults is not None:
+        faults = loop.part("faults")
+        if faults is not None:
             dt = self.control_dt_s
             self._faults = [
-                [(round(e.t_s / dt), e) for e in fault_events(loop.faults.schedule, i)]
+                [(round(e.t_s / dt), e) for e in fault_events(faults.schedule, i)]  # type: ignore[attr-defined]
                 for i in range(N)
             ]
         self._control_events = loop.control.designs is not None
@@ -309,7 +310,7 @@ class Episodes:
             loop.active[again] = False
         if loop.active.any():
             loop.act(n)
-            loop.clearance.flush_if_near()
+            loop.part("clearance").flush_if_near()
         self.steps += 1
         if self.keep_rows:
             self.rows.append(np.concatenate([self.state[0], loop.last_logged()[0]]))
@@ -322,7 +323,7 @@ class Episodes:
 
     def _outcome(self, sample: np.ndarray | None) -> Outcome:
         loop = self.loop
-        tracker = loop.clearance.tracker
+        tracker = loop.part("clearance").tracker
         fed = tracker.count != self._tracked  # steps the tracker has not seen since: new flags
         if fed:
             self._flags = (tracker.in_contact, tracker.margin_broken)
@@ -356,7 +357,7 @@ class Episodes:
 
     def _current_surge(self) -> np.ndarray:
         """(N,) the current's component along each body's x axis at its origin now (m/s)."""
-        water = self.loop.water
+        water = self.loop.part("water")
         assert water is not None
         qpos, _ = self.loop.plant.joint_state()
         R_ned = frames.rotation_ned_from_mj(frames.rotation_mj_from_quat(qpos[:, 3:7]))
@@ -379,7 +380,7 @@ class Episodes:
                 out = [[] for _ in range(N)]
             return out[i]
 
-        tracker = loop.clearance.tracker
+        tracker = loop.part("clearance").tracker
         counts = (
             np.fromiter(map(len, tracker.events), dtype=np.int64, count=N)
             if contacts
@@ -398,7 +399,7 @@ class Episodes:
                 )
             self._seen_contacts[i] = counts[i]
         if self._guided:
-            guidance = loop.commands.guidance  # type: ignore[union-attr]
+            guidance = loop.part("commands").guidance  # type: ignore[union-attr]
             for i in self._guided:
                 g = guidance[i]
                 if g is not None and len(g.events) > self._seen_waypoints[i]:

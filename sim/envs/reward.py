@@ -11,7 +11,7 @@ environment").
 
 The errors are of the true state after the step against the commands of that sample; n the
 propeller commands the step held (clipped to the vehicle's range). The weights come from the
-scenario's `[reward]` table (sim/run/scenario.py::RewardSection), each replaced by a keyword
+scenario's `[reward]` table (sim/run/sections/reward.py::RewardSection), each replaced by a keyword
 given to the environment; every weight is a number in [0, MAX_WEIGHT]. `alive` pays for every
 step the vehicle stays in the water and clear: without it a reward of penalties only would
 make ending an episode early at a wall the better bargain.
@@ -29,12 +29,13 @@ from pydantic import ValidationError
 
 from sim.dynamics.kinematics import wrap_angle
 from sim.errors import InputError
-from sim.run.scenario import MAX_REWARD_WEIGHT, RewardSection, Scenario
+from sim.run.scenario import Scenario
+from sim.run.sections.reward import MAX_REWARD_WEIGHT, RewardSection
 from sim.tomlfile import input_error_from
 
 # The reward's terms, in the order of `RewardSection`.
 TERMS = tuple(RewardSection.model_fields)
-# The largest weight, with its reason: sim/run/scenario.py.
+# The largest weight, with its reason: sim/run/sections/reward.py.
 MAX_WEIGHT = MAX_REWARD_WEIGHT
 
 

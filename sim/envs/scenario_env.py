@@ -207,8 +207,8 @@ class ScenarioEnv(gymnasium.Env):
         table = np.array([*ep.rows, np.concatenate([ep.state[0], last])])
         s = loop.setups[0]
         start = float(loop.clock.start[0])
-        loop.clearance.flush()
-        report = loop.clearance.tracker.report(
+        loop.part("clearance").flush()
+        report = loop.part("clearance").tracker.report(
             0,
             scenario=s.scenario.name,
             path=s.scenario.path,
@@ -217,21 +217,19 @@ class ScenarioEnv(gymnasium.Env):
             status=self._status,
             message=self._message,
         )
-        result = RunResult(
-            scenario=s.scenario,
-            vehicle=s.vehicle,
-            tank=s.tank,
-            geometry=loop.geometry,
-            physics=loop.physics_kind,
-            columns=loop.columns,
-            table=table,
+        result = loop.result_of(
+            0,
+            table,
             steps=int(ep.steps[0]) * loop.grid.substeps,
             wall_time_s=time.perf_counter() - self._wall0,
             clearance=_shifted(report, start),
             status=self._status,
             message=self._message,
         )
-        for part in (loop.faults, loop.commands, loop.sensing, loop.surface):
+        # Its own clearance report (above), events (the episode's) and no controller's record:
+        # the records of these parts.
+        for name in ("faults", "commands", "sensing", "surface"):
+            part = loop.part(name)
             if part is not None:
                 result = part.finish(0, result)
         result.events = sorted_events(list(ep.events))

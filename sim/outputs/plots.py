@@ -37,6 +37,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from pydantic import ValidationError
 
 from sim.dynamics.params import RANGES
+from sim.dynamics.state import ANGULAR_VELOCITY, ATTITUDE, POSITION
 from sim.dynamics.vehicle import load_vehicle
 from sim.errors import InputError
 from sim.outputs.angles import heading_deg as wrapped_heading_deg
@@ -60,18 +61,14 @@ DPI = 100
 # runner's divergence speed (100 m/s) over the longest run (1e6 s), 1e8 m; matplotlib's 3-D
 # projection fails on coordinates near 1e20.
 MAX_COORDINATE_M = 1e9
+# The columns the figures draw: the state's position, attitude, speed and angular velocities
+# (sim/dynamics/state.py; v and w are not drawn) and the propeller speeds.
 REQUIRED_COLUMNS = (
     "t",
-    "x",
-    "y",
-    "z",
-    "phi",
-    "theta",
-    "psi",
+    *POSITION,
+    *ATTITUDE,
     "u",
-    "p",
-    "q",
-    "r",
+    *ANGULAR_VELOCITY,
     "n1",
     "n2",
     "n3",

@@ -30,7 +30,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
     from matplotlib.text import Text
 
-    from sim.run.scenario import PaperCheck
+    from sim.run.sections.paper_checks import PaperCheck
 
 _DPI = 100
 # A title keeps this far (px) inside the figure's edges, so no glyph touches the border.

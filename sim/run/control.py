@@ -52,9 +52,10 @@ from sim.dynamics.faults import FaultSchedule
 from sim.dynamics.vehicle import Vehicle
 from sim.errors import InputError, one_line
 from sim.events import Event
+from sim.run.grouping import groups
 from sim.run.instruments import LoadedSensors, instrument_model, load_sensors, lq_measurement_std
 from sim.run.parts.navigation import NAV_COLUMNS
-from sim.run.parts.sensing import MEAS_COLUMNS, groups, instrument_models
+from sim.run.parts.sensing import MEAS_COLUMNS, instrument_models
 from sim.run.records import KalmanRecord
 from sim.run.result import BASE_COLUMNS, CURRENT_COLUMNS, SURFACE_COLUMNS
 from sim.run.scenario import Scenario
@@ -411,5 +412,5 @@ def build_control(
     first = scenarios[0]
     spec = controller_spec(scenarios, vehicles)
     built = load_entry(first, spec)
-    name = f"the controller {first.controller.entry!r}"
+    name = f"the controller {str(first.controller.entry)!r}"
     return _user(built, name, spec, source=first.path, key="controller.entry")

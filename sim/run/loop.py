@@ -32,15 +32,18 @@ from sim.dynamics.vehicle import Vehicle
 from sim.events import sorted_events
 from sim.run.control import Control, build_control
 from sim.run.paper_checks import evaluate_all
-from sim.run.parts.base import Clock, Part
-from sim.run.parts.clearance import ClearancePart
-from sim.run.parts.commands import CommandsPart
-from sim.run.parts.faults import FaultPart, fault_schedule_for
-from sim.run.parts.navigation import NavigationPart
-from sim.run.parts.sensing import SensingPart
-from sim.run.parts.surface import SurfacePart
-from sim.run.parts.water import WaterPart
+from sim.run.parts.base import Clock, Context, Part
 from sim.run.perturbed import design_vehicle, plant_scenario
+from sim.run.registry import (
+    COLUMNS,
+    FINISH,
+    PARTS,
+    STAGES,
+    PartSpec,
+    build_parts,
+    ordered,
+    with_stage,
+)
 from sim.run.result import BASE_COLUMNS, RunResult
 from sim.run.scenario import Scenario
 from sim.run.setup import (
@@ -48,17 +51,17 @@ from sim.run.setup import (
     build_physics,
     build_plugin_model,
     check_initial_pose,
+    fault_schedule_for,
     load_vehicle_for,
     setup,
 )
 from sim.world import frames
+from sim.world.clearance import ClearanceReport
 from sim.world.plant import Plant, PluginPlant, PluginVehicle, PythonPlant
 from sim.world.vehicle_model import (
     COMPASS,
-    hull_capsule,
     linear_reading_columns,
     sensor_slices,
-    surface_model,
     vehicle_geometry,
 )
 
@@ -115,7 +118,7 @@ def build_plant(kind: str, setups: list[Setup]) -> tuple[Plant, mujoco.MjModel]:
     if kind == "python":
         physics = []
         for s in setups:
-            ph = build_physics(s.scenario, s.vehicle, surface=s.surface_params)
+            ph = build_physics(s.scenario, s.vehicle, surface=s.surface_params, current=s.current)
             check_initial_pose(s.scenario, ph.model, s.tank, s.eta0)
             n0 = s.scenario.initial.n_rps
             ph.set_state(s.eta0, s.nu0, n=None if n0 is None else np.asarray(n0, dtype=float))
@@ -125,7 +128,9 @@ def build_plant(kind: str, setups: list[Setup]) -> tuple[Plant, mujoco.MjModel]:
     xml = {str(s.scenario.resolve(s.scenario.vehicle.model)) for s in setups}
     if len(lag) != 1 or len(xml) != 1:
         raise ValueError("a batch's vehicles must share the MJCF and rotor lag on or off")
-    model = build_plugin_model(first.scenario, first.vehicle, first.surface_params)
+    model = build_plugin_model(
+        first.scenario, first.vehicle, first.surface_params, current=first.current
+    )
     scratch = mujoco.MjData(model)
     for s in setups:
         check_initial_pose(s.scenario, model, s.tank, s.eta0, scratch=scratch)
@@ -161,10 +166,12 @@ class Loop:
         controller_vehicles: Sequence[Vehicle] | None = None,
         controller: Controller | None = None,
         log: bool = True,
+        parts: tuple[PartSpec, ...] = PARTS,
     ) -> None:
         """`log`: keep every sample's row for `finish` (the runner); without, the loop keeps
         only the sample at hand and runs on past the scenarios' end, its vehicles started
-        again by `restart` (a step-by-step environment)."""
+        again by `restart` (a step-by-step environment). `parts`: the registry of the run's
+        features (sim/run/registry.py)."""
         self.wall0 = time.perf_counter()
         self.log = log
         self.given = list(scenarios)
@@ -198,49 +205,28 @@ class Loop:
         compass = self.sensors[COMPASS]
         self._compass = list(range(compass.start, compass.stop))
         self.geometry = vehicle_geometry(model)
-        closed = any(sc.controller is not None for sc in scenarios)
-        plant = self.plant
-        self.clearance = ClearancePart(
-            scenarios, self.tank, hull_capsule(model), plant, keep_series=None if log else False
+        context = Context(
+            scenarios=scenarios,
+            setups=setups,
+            plant=self.plant,
+            model=model,
+            tank=self.tank,
+            control_dt_s=self.grid.control_dt_s,
+            log=log,
+            closed_loop=any(sc.controller is not None for sc in scenarios),
+            faults=faults,
+            control=self.control,
+            loop_time=lambda: self.t,
         )
-        self.commands = CommandsPart(scenarios) if closed else None
-        self.faults = (
-            None
-            if faults is None
-            else FaultPart(scenarios, faults, plant, designs=self.control.designs)
-        )
-        self.water = WaterPart.build(scenarios, self.grid.control_dt_s, plant, keep_history=log)
-        kalman = self.control.kalman or [None] * N
-        self.sensing = SensingPart(scenarios, kalman) if closed else None
-        # With [navigation], the vehicles steer on their estimate: it replaces the position
-        # fix after the instruments and before the commands.
-        navigating = any(sc.navigation is not None for sc in scenarios)
-        self.navigation = (
-            NavigationPart(scenarios, self.sensing, plant)
-            if navigating and self.sensing is not None
-            else None
-        )
-        self.surface = SurfacePart(
-            setups,
-            [surface_model(model, s.vehicle.params, s.terms, s.free_surface) for s in setups],
-        )
-        # The stages run in this order: the current's inputs before the measurement, its
-        # water-track truth before the instruments read it, the navigation on their readings,
-        # the commands last.
-        self.parts: list[Part] = [
-            p
-            for p in (self.water, self.sensing, self.navigation, self.commands, self.faults)
-            if p is not None
-        ]
-        # What each sample logs after t, the states and n1..n4: the commands, the
-        # controller's own columns, the instruments' readings.
-        self.columns = (
-            BASE_COLUMNS
-            + (self.commands.columns if self.commands else ())
-            + self.control.columns
-            + (self.sensing.columns if self.sensing else ())
-            + (self.navigation.columns if self.navigation else ())
-        )
+        # The features of the run, in the registry's order (sim/run/registry.py): each
+        # sample's stages call only the parts that have them.
+        self.parts: dict[str, Part] = build_parts(context, parts)
+        self._stages = {stage: with_stage(self.parts, stage) for stage in STAGES}
+        # What each sample logs after t, the states and n1..n4, in the registry's order of
+        # columns: the commands, the controller's own columns, the instruments' readings.
+        self._logging = [p for p in ordered(self.parts, COLUMNS) if p.columns]
+        self._finishing = ordered(self.parts, FINISH)
+        self.columns = BASE_COLUMNS + tuple(c for p in self._logging for c in p.columns)
         self.meas = Measurement.empty(N)
         self.cmd = Command.empty(N)
         rows = self.grid.samples + 1 if log else 1
@@ -259,6 +245,11 @@ class Loop:
         # propeller speeds it is also the propellers' initial state (it matters with a lag).
         self._initial = np.array([sc.initial.n_rps is None for sc in scenarios])
         self._first = np.ones(N, dtype=bool)  # at the first sample of their run
+
+    def part(self, name: str) -> Part | None:
+        """The batch's part of that name in the registry (sim/run/registry.py), None where
+        the batch does not have the feature."""
+        return self.parts.get(name)
 
     @property
     def t(self) -> float:
@@ -287,12 +278,13 @@ class Loop:
         """The measurement and the command of the current sample (the loop's own buffers,
         overwritten at the next sample)."""
         k, t = self.k, self.run_time
-        for p in self.parts:
+        stages = self._stages
+        for p in stages["begin"]:
             p.begin(k, t)
         self._measure(t)
-        for p in self.parts:
+        for p in stages["sense"]:
             p.sense(k, t, self.meas)
-        for p in self.parts:
+        for p in stages["command"]:
             p.command(k, t, self.meas, self.cmd)
         return self.meas, self.cmd
 
@@ -301,7 +293,7 @@ class Loop:
         sample, and move to the next (or finish the run after the last)."""
         k, t = self.k, self.run_time
         n = n_cmd
-        for p in self.parts:
+        for p in self._stages["actuate"]:
             n = p.actuate(k, t, n)
         plant = self.plant
         plant.set_commands(n)
@@ -317,7 +309,8 @@ class Loop:
             self.done = True
             return
         steps = plant.advance(self.grid.substeps, self.active)
-        self.clearance.after_physics(k, steps)
+        for p in self._stages["after_physics"]:
+            p.after_physics(k, steps)
         self.steps_done += np.where(self.active, steps.done, 0)
         for i, said in enumerate(steps.mujoco_warnings):
             self.mujoco_warnings[i] += said
@@ -330,14 +323,7 @@ class Loop:
 
     def _log(self, k: int) -> None:
         row = [self.plant.propeller_speeds()]
-        if self.commands is not None:
-            row.append(self.commands.log())
-        if self.control.logged is not None:
-            row.append(self.control.logged())
-        if self.sensing is not None and self.sensing.columns:
-            row.append(self.sensing.log())
-        if self.navigation is not None:
-            row.append(self.navigation.log())
+        row += [p.log() for p in self._logging]
         self._logged[:, k] = np.concatenate(row, axis=1)
 
     def restart(self, which: np.ndarray, seeds: np.ndarray | None = None) -> None:
@@ -370,12 +356,9 @@ class Loop:
         self.active[which] = True
         for i in which:
             self.status[i], self.message[i] = "ok", ""
-        self.clearance.restart_at(which, self.t)
         seeds = np.asarray(seeds)
-        for p in self.parts:
+        for p in self._stages["restart"]:
             p.restart(which, seeds)
-        if self.control.restart is not None:
-            self.control.restart(which, seeds)
 
     def rewind(self) -> None:
         """Set the loop's clock, and the plant's, back to the first sample, before every
@@ -409,9 +392,41 @@ class Loop:
         self.active[:] = False
         self.done = True
 
+    def result_of(
+        self,
+        i: int,
+        table: np.ndarray,
+        *,
+        steps: int,
+        wall_time_s: float,
+        status: str,
+        message: str,
+        clearance: ClearanceReport | None = None,
+        mujoco_warnings: Sequence[str] = (),
+    ) -> RunResult:
+        """Vehicle i's `RunResult` of the rows `table` (the loop's `columns`), before the parts
+        add what they recorded: the one place a result is assembled (`finish`, and the
+        environment's episode, sim/envs/scenario_env.py). Its scenario is the simulated one
+        (the parts read it); the caller puts the one as given (`given[i]`) last."""
+        s = self.setups[i]
+        return RunResult(
+            scenario=s.scenario,
+            vehicle=s.vehicle,
+            tank=s.tank,
+            geometry=self.geometry,
+            physics=self.physics_kind,
+            columns=self.columns,
+            table=table,
+            steps=steps,
+            wall_time_s=wall_time_s,
+            clearance=clearance,  # type: ignore[arg-type]  # None: the clearance part's, next
+            status=status,
+            message=message,
+            mujoco_warnings=list(mujoco_warnings),
+        )
+
     def finish(self) -> list[RunResult]:
         """Every vehicle's `RunResult`: its rows, and what the parts recorded."""
-        self.clearance.flush()
         rows = int(self.nrows.max()) if self.nrows.any() else 0
         eta, nu = frames.states_from_qpos_qvel(self._joints_q[:, :rows], self._joints_v[:, :rows])
         times = np.broadcast_to(
@@ -419,39 +434,22 @@ class Loop:
         )
         table = np.concatenate([times, eta, nu, self._logged[:, :rows]], axis=2)
         wall = time.perf_counter() - self.wall0
-        # The events in the order the parts saw them (a stable sort by time keeps it):
-        # contacts, waypoints, faults, then what the controller did.
-        before = [p for p in (self.commands, self.faults) if p is not None]
-        after = [
-            p for p in (self.sensing, self.navigation, self.surface, self.water) if p is not None
-        ]
         results = []
         for i in range(self.n):
-            s = self.setups[i]
-            result = RunResult(
-                scenario=s.scenario,
-                vehicle=s.vehicle,
-                tank=s.tank,
-                geometry=self.geometry,
-                physics=self.physics_kind,
-                columns=self.columns,
-                table=table[i, : self.nrows[i]],
+            result = self.result_of(
+                i,
+                table[i, : self.nrows[i]],
                 steps=int(self.steps_done[i]),
                 wall_time_s=wall,
-                clearance=None,  # type: ignore[arg-type]  # the clearance part's, next
                 status=self.status[i],
                 message=self.message[i],
-                mujoco_warnings=list(self.mujoco_warnings[i]),
+                mujoco_warnings=self.mujoco_warnings[i],
             )
-            result = self.clearance.finish(i, result)
-            for p in before:
-                result = p.finish(i, result)
-            result.events = [*result.events, *self.control.events(i)]
-            for p in after:
+            # The events in the registry's order of finishing (a stable sort by time keeps
+            # it): contacts, waypoints, faults, then what the controller did.
+            for p in self._finishing:
                 result = p.finish(i, result)
             result.events = sorted_events(result.events)
-            if self.control.provenance:
-                result.designs = list(self.control.provenance[i])
             result.scenario = self.given[i]  # the scenario as given, perturbations and all
             if result.scenario.paper_checks:
                 result.paper_checks = evaluate_all(result)

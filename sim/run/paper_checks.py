@@ -15,7 +15,7 @@ import numpy as np
 
 from sim.dynamics.kinematics import wrap_angle
 from sim.run.result import RunResult
-from sim.run.scenario import PaperCheck
+from sim.run.sections.paper_checks import PaperCheck
 
 # A propeller is saturated when its speed is at a limit to within this (rev/s).
 _SAT_TOL = 1e-9

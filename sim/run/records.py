@@ -1,7 +1,8 @@
 """Typed records of a run beyond its table: the thruster faults, the instruments and the
 filter, the waypoint guidance's progress, the surface effects. The runner's parts make them
 (sim/run/parts/), the readers (the warnings, the recording, summary.json) read their fields,
-and `as_json()` is summary.json's form of each.
+and `as_json()` is summary.json's form of each: its fields as they are
+(`sim.events.fields_json`) where summary.json holds them so, its own layout where it does not.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from sim.dynamics.faults import FaultSchedule, failed_mask, thrust_factors
-from sim.run.scenario import FaultEntry
+from sim.events import fields_json
+from sim.run.sections.faults import FaultEntry
 
 
 @dataclass(frozen=True)
@@ -57,11 +59,7 @@ class KalmanRecord:
     states: tuple[str, ...]
 
     def as_json(self) -> dict[str, Any]:
-        return {
-            "designed_for_grade": self.designed_for_grade,
-            "measurement_std": list(self.measurement_std),
-            "states": list(self.states),
-        }
+        return fields_json(self)
 
 
 @dataclass(frozen=True)
@@ -217,13 +215,7 @@ class WaypointStatus:
     reached_s: float | None
 
     def as_json(self) -> dict[str, Any]:
-        return {
-            "index": self.index,
-            "x_m": self.x_m,
-            "y_m": self.y_m,
-            "depth_m": self.depth_m,
-            "reached_s": self.reached_s,
-        }
+        return fields_json(self)
 
 
 @dataclass(frozen=True)
@@ -234,7 +226,7 @@ class GuidanceRecord:
     finished: bool
 
     def as_json(self) -> dict[str, Any]:
-        return {"waypoints": [w.as_json() for w in self.waypoints], "finished": self.finished}
+        return fields_json(self)
 
 
 @dataclass(frozen=True)

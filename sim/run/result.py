@@ -14,6 +14,13 @@ from typing import Any
 import numpy as np
 
 from controllers.design_cache import Provenance
+from sim.dynamics.state import (
+    ANGULAR_VELOCITY,
+    ATTITUDE,
+    LINEAR_VELOCITY,
+    POSITION,
+    STATE_NAMES,
+)
 from sim.dynamics.vehicle import Vehicle
 from sim.events import Event
 from sim.run.records import (
@@ -28,7 +35,8 @@ from sim.world.clearance import ClearanceReport
 from sim.world.tank import Tank
 from sim.world.vehicle_model import VehicleGeometry
 
-STATE_COLUMNS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+# trajectory.csv's state columns: the state's names (sim/dynamics/state.py), in its order.
+STATE_COLUMNS = STATE_NAMES
 BASE_COLUMNS = ("t", *STATE_COLUMNS, "n1", "n2", "n3", "n4")
 # With surface effects on: each thruster's emergence factor on eq. (10)'s loads and B_eff/B.
 SURFACE_COLUMNS = ("kT1", "kT2", "kT3", "kT4", "B_frac")
@@ -38,10 +46,10 @@ CURRENT_COLUMNS = ("u_r", "v_r", "w_r")
 # radians; what is printed or written to summary.json names its unit (README, "Units").
 COLUMN_UNITS: dict[str, str] = {
     "t": "s",
-    **dict.fromkeys(("x", "y", "z", "z_cmd"), "m"),
-    **dict.fromkeys(("phi", "theta", "psi", "psi_cmd"), "rad"),
-    **dict.fromkeys(("u", "v", "w", "u_cmd", *CURRENT_COLUMNS), "m/s"),
-    **dict.fromkeys(("p", "q", "r"), "rad/s"),
+    **dict.fromkeys((*POSITION, "z_cmd"), "m"),
+    **dict.fromkeys((*ATTITUDE, "psi_cmd"), "rad"),
+    **dict.fromkeys((*LINEAR_VELOCITY, "u_cmd", *CURRENT_COLUMNS), "m/s"),
+    **dict.fromkeys(ANGULAR_VELOCITY, "rad/s"),
     **dict.fromkeys(("n1", "n2", "n3", "n4"), "rev/s"),
     **dict.fromkeys(("uT1", "uT2", "uT3", "uT4"), "1"),  # u_Ti = eta_i - 1 (eq. 10)
     # The PID autopilot's (controllers/pid.py): its pitch command, its loops' outputs, the

@@ -1,7 +1,8 @@
 """What a run needs before its loop, built once and checked.
 
 `setup(scenario)`: the vehicle's coefficients with the scenario's overrides, the commands it
-can follow, the physics switches, the surface laws, the initial state (no MuJoCo yet). The
+can follow, the physics switches, the surface laws, the current's field (`current_field`, built
+once here and handed to the physics and the water part), the initial state (no MuJoCo yet). The
 MuJoCo models: `build_plugin_model` (the native path, one model for a batch) and
 `build_physics` (the Python path's `AUVPhysics`), with the scenario's basin written into them;
 `check_initial_pose` holds the initial pose against the basin (bad input naming the key).
@@ -17,7 +18,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from sim.dynamics.current import Profile
+from sim.dynamics.current import CurrentField, Profile, Variation, polar_velocity
+from sim.dynamics.faults import Fault, FaultSchedule, schedule_from_faults
 from sim.dynamics.hydro import Terms
 from sim.dynamics.kinematics import rotation_ned
 from sim.dynamics.surface import (
@@ -29,9 +31,9 @@ from sim.dynamics.surface import (
 from sim.dynamics.vehicle import Vehicle, load_vehicle, roll_trim_y_G
 from sim.errors import InputError, one_line
 from sim.run.feasibility import check_commands
-from sim.run.parts.water import current_profile
 from sim.run.result import STATE_COLUMNS
 from sim.run.scenario import Scenario
+from sim.run.sections.current import CurrentSection
 from sim.tomlfile import derived
 from sim.world import frames, plugin
 from sim.world.clearance import Margins, distances_at
@@ -89,6 +91,46 @@ def load_surface_for(scenario: Scenario) -> LoadedSurfaceParams:
     )
 
 
+def field_of(section: CurrentSection) -> CurrentField:
+    """The current field of a validated `[current]` section."""
+    down = section.down_mps or 0.0
+    if section.speed_mps is not None and section.direction_deg is not None:
+        velocity = polar_velocity(section.speed_mps, math.radians(section.direction_deg), down)
+    else:
+        velocity = (section.north_mps or 0.0, section.east_mps or 0.0, down)
+    p = section.profile
+    if p.kind == "linear":
+        assert p.shear_per_m is not None and p.z_ref_m is not None
+        profile = Profile("linear", shear_per_m=p.shear_per_m, z_ref_m=p.z_ref_m)
+    elif p.kind == "table":
+        assert p.depths_m is not None and p.factors is not None
+        profile = Profile("table", depths_m=tuple(p.depths_m), factors=tuple(p.factors))
+    else:
+        profile = Profile()
+    v = section.variation
+    variation = None
+    if v is not None and (v.speed_std_mps > 0.0 or v.direction_std_deg > 0.0):
+        variation = Variation(
+            speed_std_mps=v.speed_std_mps,
+            speed_tau_s=v.speed_tau_s,
+            direction_std_rad=math.radians(v.direction_std_deg),
+            direction_tau_s=v.direction_tau_s,
+            seed=v.seed,
+        )
+    return CurrentField(velocity_ned=velocity, profile=profile, variation=variation)
+
+
+def current_field(scenario: Scenario) -> CurrentField | None:
+    """The scenario's current field, None in still water (no `[current]`). A run builds it
+    once, in `setup` (`Setup.field`)."""
+    return None if scenario.current is None else field_of(scenario.current)
+
+
+def profile_of(current: CurrentField | None) -> Profile:
+    """The depth profile the physics is built with: the field's, uniform in still water."""
+    return Profile() if current is None else current.profile
+
+
 def terms_for(scenario: Scenario, vehicle: Vehicle) -> Terms:
     """The physics switches of a scenario: the paper's terms, the vehicle file's C_A option and
     the scenario's `[surface]` effects."""
@@ -112,19 +154,23 @@ def build_physics(
     vehicle: Vehicle | None = None,
     *,
     surface: LoadedSurfaceParams | None = None,
+    current: Profile | None = None,
 ) -> AUVPhysics:
     """The Python path's MuJoCo model of the scenario: the vehicle's MJCF with the coefficient
     file and the scenario's basin (or open water) written into it, its surface effects and
-    its current's depth profile (the current's inputs are set per sample by the runner)."""
+    its current's depth profile `current` (default: the scenario's; a run passes its
+    `Setup.current`), whose inputs the runner sets per sample."""
     vehicle = vehicle or load_vehicle_for(scenario)
     surface = surface or load_surface_for(scenario)
+    if current is None:
+        current = profile_of(current_field(scenario))
     xml = scenario.resolve(scenario.vehicle.model)
     physics = AUVPhysics.from_spec(
         scene_spec(xml, vehicle, scenario.basin),
         vehicle,
         terms=terms_for(scenario, vehicle),
         surface=free_surface_for(scenario, surface),
-        current=current_profile(scenario),
+        current=current,
         source=xml,
     )
     physics.model.opt.timestep = scenario.run.dt_s
@@ -132,12 +178,19 @@ def build_physics(
 
 
 def scene_with_plugin(
-    scenario: Scenario, vehicle: Vehicle, surface: LoadedSurfaceParams
+    scenario: Scenario,
+    vehicle: Vehicle,
+    surface: LoadedSurfaceParams,
+    *,
+    current: Profile | None = None,
 ) -> mujoco.MjSpec:
     """The scenario's complete scene (vehicle, basin, scenery) with the native force law
-    configured in it: a spec that plain MuJoCo simulates. The current's depth profile is in
-    its numerics; its base velocity is an input (userdata), which a run sets per sample and
-    an exported scene leaves at zero (still water)."""
+    configured in it: a spec that plain MuJoCo simulates. The current's depth profile
+    (`current`, default: the scenario's) is in its numerics; its base velocity is an input
+    (userdata), which a run sets per sample and an exported scene leaves at zero (still
+    water)."""
+    if current is None:
+        current = profile_of(current_field(scenario))
     xml = scenario.resolve(scenario.vehicle.model)
     spec = scene_spec(xml, vehicle, scenario.basin)
     plugin.add_hydrodynamics(
@@ -145,7 +198,7 @@ def scene_with_plugin(
         vehicle.params,
         terms=terms_for(scenario, vehicle),
         surface=free_surface_for(scenario, surface),
-        current=current_profile(scenario),
+        current=current,
     )
     spec.option.timestep = scenario.run.dt_s
     return spec
@@ -155,7 +208,7 @@ def scene_for_export(scenario: Scenario) -> mujoco.MjSpec:
     """`scene_with_plugin` for the scenario's own vehicle, with its initial state as the
     keyframe `initial` (pose, velocity and the first propeller speeds it gives, else 0)."""
     s = setup(scenario)
-    spec = scene_with_plugin(scenario, s.vehicle, s.surface_params)
+    spec = scene_with_plugin(scenario, s.vehicle, s.surface_params, current=s.current)
     qpos = frames.qpos_from_eta(s.eta0)
     R_mj = frames.rotation_mj_from_quat(qpos[3:7])
     n0 = scenario.initial.n_rps
@@ -171,10 +224,14 @@ def scene_for_export(scenario: Scenario) -> mujoco.MjSpec:
 
 
 def build_plugin_model(
-    scenario: Scenario, vehicle: Vehicle, surface: LoadedSurfaceParams
+    scenario: Scenario,
+    vehicle: Vehicle,
+    surface: LoadedSurfaceParams,
+    *,
+    current: Profile | None = None,
 ) -> mujoco.MjModel:
     """`scene_with_plugin`, compiled for a batch whose vehicles may differ in inertia."""
-    spec = scene_with_plugin(scenario, vehicle, surface)
+    spec = scene_with_plugin(scenario, vehicle, surface, current=current)
     per_simulation_inertia(spec)
     try:
         return spec.compile()
@@ -288,7 +345,9 @@ def check_initial_pose(
 
 @dataclass
 class Setup:
-    """A scenario's vehicle, surface effects and initial state, validated; nothing compiled."""
+    """A scenario's vehicle, surface effects, current and initial state, validated; nothing
+    compiled. `field` is the scenario's current field (None in still water), built once: the
+    physics takes its depth profile (`current`), the water part the field itself."""
 
     scenario: Scenario
     vehicle: Vehicle
@@ -297,6 +356,7 @@ class Setup:
     surface_params: LoadedSurfaceParams
     eta0: np.ndarray
     nu0: np.ndarray
+    field: CurrentField | None
 
     @property
     def free_surface(self) -> FreeSurface:
@@ -305,7 +365,7 @@ class Setup:
     @property
     def current(self) -> Profile:
         """The current's depth profile (uniform without a `[current]`)."""
-        return current_profile(self.scenario) or Profile()
+        return profile_of(self.field)
 
 
 def setup(scenario: Scenario) -> Setup:
@@ -314,8 +374,9 @@ def setup(scenario: Scenario) -> Setup:
     check_commands(scenario, vehicle)
     surface = load_surface_for(scenario)
     eta0, nu0 = initial_state(scenario, vehicle)
+    terms = terms_for(scenario, vehicle)
     return Setup(
-        scenario, vehicle, scenario.basin, terms_for(scenario, vehicle), surface, eta0, nu0
+        scenario, vehicle, scenario.basin, terms, surface, eta0, nu0, current_field(scenario)
     )
 
 
@@ -342,8 +403,32 @@ def prepare(scenario: Scenario) -> Prepared:
     initial pose against the basin (an `InputError` naming the key) and place the vehicle
     there."""
     s = setup(scenario)
-    physics = build_physics(scenario, s.vehicle, surface=s.surface_params)
+    physics = build_physics(scenario, s.vehicle, surface=s.surface_params, current=s.current)
     check_initial_pose(scenario, physics.model, scenario.basin, s.eta0)
     n0 = scenario.initial.n_rps
     physics.set_state(s.eta0, s.nu0, n=None if n0 is None else np.asarray(n0, dtype=float))
     return Prepared(scenario, s.vehicle, scenario.basin, physics, s.eta0, s.nu0, s.surface_params)
+
+
+def fault_schedule_for(scenarios: list[Scenario], vehicles: list[Vehicle]) -> FaultSchedule | None:
+    """The `[[faults]]` of every vehicle as one schedule (None when no vehicle has any); a
+    speed outside a vehicle's propeller range is an `InputError` naming the key."""
+    if not any(sc.faults for sc in scenarios):
+        return None
+    ranges = {(v.params.thrust.n_min, v.params.thrust.n_max) for v in vehicles}
+    if len(ranges) > 1:
+        raise ValueError("a batch with [[faults]] must share the propeller range")
+    n_min, n_max = ranges.pop()
+    per_vehicle = []
+    for sc in scenarios:
+        rng = f"the propeller range [{n_min:g}, {n_max:g}] rev/s"
+        for i, f in enumerate(sc.faults):
+            key = f"faults[{i}]"
+            if f.n_rps is not None and not n_min <= f.n_rps <= n_max:
+                raise InputError(sc.path, f"{key}.n_rps", f"{f.n_rps} is outside {rng}")
+            for name in ("n_min_rps", "n_max_rps"):
+                value = getattr(f, name)
+                if value is not None and not n_min <= value <= n_max:
+                    raise InputError(sc.path, f"{key}.{name}", f"{value} is outside {rng}")
+        per_vehicle.append([Fault(**f.model_dump()) for f in sc.faults])
+    return schedule_from_faults(per_vehicle, n_min=n_min, n_max=n_max)

@@ -50,6 +50,7 @@ from sim.errors import (
     one_line,
 )
 from sim.run.scenario import Scenario
+from sim.run.sections.controller import ControllerEntry
 
 _KEY = "controller.entry"
 # How much of an exception's message a failure quotes: enough to say what went wrong, not the
@@ -122,25 +123,17 @@ def guarded(fail: Callable[[str], Exception], call: Callable[..., T], *args: Any
         raise error from exc
 
 
-def _split(entry: str) -> tuple[str, str]:
-    where, sep, name = entry.rpartition(":")
-    if not sep or not where or not name.isidentifier():
-        raise ValueError(f"{entry!r} is not 'FILE.py:NAME' or 'package.module:NAME'")
-    return where, name
-
-
 def entry_source(scenario: Scenario) -> Path | None:
     """The file of a scenario's `[controller] entry` (its module's file for
     "package.module:NAME"), None without a Python controller or when it cannot be found."""
     c = scenario.controller
     if c is None or c.type != "python" or c.entry is None:
         return None
-    where, _ = _split(c.entry)
-    if where.endswith(".py"):
-        path = scenario.resolve(where)
+    if c.entry.is_file:
+        path = scenario.resolve(c.entry.where)
         return path if path.is_file() else None
     try:
-        found = importlib.util.find_spec(where)
+        found = importlib.util.find_spec(c.entry.where)
     except (ImportError, ValueError):
         return None
     origin = getattr(found, "origin", None)
@@ -154,11 +147,13 @@ def entry_digest(scenario: Scenario) -> str | None:
     return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _module(scenario: Scenario, where: str) -> ModuleType:
+def _module(scenario: Scenario, entry: ControllerEntry) -> ModuleType:
+    where = entry.where
+
     def failed(what: str) -> InputError:
         return InputError(scenario.path, _KEY, f"{where} failed to import: {what}")
 
-    if not where.endswith(".py"):
+    if not entry.is_file:
         return guarded(failed, importlib.import_module, where)
     path = scenario.resolve(where)
     if not path.is_file():
@@ -184,8 +179,8 @@ def load_entry(scenario: Scenario, spec: ControllerSpec) -> Controller:
     c = scenario.controller
     assert c is not None and c.entry is not None
     entry = c.entry
-    where, name = _split(entry)
-    module = _module(scenario, where)
+    where, name = entry.where, entry.name
+    module = _module(scenario, entry)
 
     def failed(what: str) -> Callable[[str], InputError]:
         return lambda detail: InputError(scenario.path, _KEY, f"{entry}: {what} raised {detail}")

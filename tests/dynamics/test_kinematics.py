@@ -1,6 +1,6 @@
 """Kinematics of eq. (2)-(3) (sim/dynamics/kinematics.py): J1 against the product of the three
 elementary rotations, the Euler angles read back, J2 against the attitude's own derivative,
-and angle wrapping."""
+their forms over arrays of attitudes, and angle wrapping."""
 
 from __future__ import annotations
 
@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from sim.dynamics.kinematics import euler_from_rotation, euler_rate_matrix, rotation_ned, wrap_angle
+from sim.dynamics.kinematics import (
+    euler_from_rotation,
+    euler_rate_matrix,
+    euler_rates,
+    rotation_ned,
+    rotations_ned,
+    wrap_angle,
+)
 from sim.dynamics.matrices import skew
 
 
@@ -96,3 +103,27 @@ def test_wrap_angle_lands_in_minus_pi_to_pi():
     assert wrap_angle(3 * math.pi) == pytest.approx(math.pi)
     assert wrap_angle(0.25) == 0.25
     np.testing.assert_allclose(wrap_angle(0.3 + 2 * math.pi * np.arange(-3, 4)), 0.3, atol=1e-12)
+
+
+def test_rotations_of_arrays_are_j1_row_by_row():
+    rng = np.random.default_rng(0)
+    phi, theta, psi = rng.uniform(-1.0, 1.0, (3, 30))
+    R = rotations_ned(phi, theta, psi)
+    assert R.shape == (30, 3, 3)
+    for k in range(30):
+        np.testing.assert_allclose(R[k], rotation_ned(phi[k], theta[k], psi[k]), atol=1e-15)
+
+
+def test_euler_rates_of_arrays_are_j2_row_by_row():
+    """[phi, theta, psi]_dot of N attitudes and body rates at once is J2 [p, q, r] of each,
+    also near the pitch singularity, where the rates grow as 1 / cos(theta)."""
+    rng = np.random.default_rng(2)
+    att = _angles(rng, 40)
+    att[-1, 1] = math.radians(89.0)
+    rates = rng.normal(0.0, 0.5, (40, 3))
+    got = euler_rates(att, rates)
+    assert got.shape == (40, 3)
+    for k in range(40):
+        want = euler_rate_matrix(att[k, 0], att[k, 1]) @ rates[k]
+        np.testing.assert_allclose(got[k], want, rtol=1e-13, atol=1e-15)
+    assert np.abs(got[-1]).max() > 10.0 * np.abs(rates[-1]).max()

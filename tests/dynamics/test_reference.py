@@ -16,10 +16,9 @@ from sim.dynamics.current import (
 from sim.dynamics.kinematics import wrap_angle
 from sim.dynamics.reference import simulate_reference
 from sim.dynamics.vehicle import Vehicle
-from sim.run.parts.water import current_field
 from sim.run.result import STATE_COLUMNS
 from sim.run.runner import run_scenario
-from sim.run.setup import prepare
+from sim.run.setup import current_field, prepare
 from sim.world.python_physics import AUVPhysics
 from tests.conftest import (
     SCENARIOS,

@@ -35,7 +35,8 @@ from hypothesis import HealthCheck, event, given, settings
 from sim.cli import main
 from sim.dynamics.params import VehicleParams
 from sim.errors import InputError
-from sim.run.scenario import MAX_PHYSICS_STEPS, parse_scenario
+from sim.run.scenario import parse_scenario
+from sim.run.sections.run import MAX_PHYSICS_STEPS
 from sim.tomlfile import dotted, read_toml
 from tests.conftest import SCENARIOS, has_key, tree_nodes
 

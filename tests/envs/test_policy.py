@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import sim.envs  # noqa: F401  (registers the env)
+from sim.dynamics.kinematics import rotations_ned
 from sim.envs import ENV_ID, STATE_NAMES, scenario_policy
-from sim.run.parts.water import rotations_ned
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import load_scenario, with_overrides
 from tests.conftest import SCENARIOS, VARYING_CURRENT

@@ -11,7 +11,7 @@ import pytest
 
 from sim.envs.reward import MAX_WEIGHT, TERMS, reward_weights, tank_reward
 from sim.errors import InputError
-from sim.run.scenario import RewardSection
+from sim.run.sections.reward import RewardSection
 from tests.conftest import short_tank_test
 
 

@@ -18,7 +18,7 @@ from sim.outputs.sweep_plots import (
     convergence_figure,
     plot_unit,
 )
-from sim.run.scenario import PaperCheck
+from sim.run.sections.paper_checks import PaperCheck
 from tests.conftest import SCENARIOS
 
 

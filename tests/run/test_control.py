@@ -27,9 +27,8 @@ from sim.run.control import (
     load_pid_config,
 )
 from sim.run.instruments import instrument_model, load_sensors, lq_measurement_std
-from sim.run.parts.faults import fault_schedule_for
 from sim.run.scenario import load_scenario
-from sim.run.setup import load_vehicle_for
+from sim.run.setup import fault_schedule_for, load_vehicle_for
 from sim.run.user_controller import UserController
 from tests.conftest import MODELS, SCENARIOS, run_refused, scenario_with, short_tank_test
 

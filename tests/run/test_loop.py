@@ -50,6 +50,28 @@ def test_driven_by_hand_it_is_the_runner_bit_for_bit():
     assert mine.columns == BASE_COLUMNS
 
 
+def test_one_constructor_assembles_every_result():
+    """`Loop.result_of` assembles a vehicle's result (the loop's `finish` and the
+    environment's episode both use it): its setup's scenario, vehicle and basin and the
+    loop's model, physics and columns around the rows given; `finish` is that and what the
+    parts record, with the scenario as given last."""
+    turned = short_tank_test(1.0, initial={"psi_deg": 30.0})
+    loop = Loop([short_tank_test(1.0), turned])
+    while not loop.done:
+        loop.act(loop.control.controller(*loop.observe()))
+    rows = np.zeros((2, len(loop.columns)))
+    bare = loop.result_of(1, rows, steps=7, wall_time_s=0.5, status="ok", message="")
+    s = loop.setups[1]
+    assert (bare.scenario, bare.vehicle, bare.tank) == (s.scenario, s.vehicle, s.tank)
+    assert bare.geometry is loop.geometry and bare.physics == loop.physics_kind == "plugin"
+    assert bare.columns == loop.columns and bare.table is rows and bare.steps == 7
+    assert bare.clearance is None and bare.events == [] and bare.mujoco_warnings == []
+    [_, result] = loop.finish()
+    assert result.vehicle is s.vehicle and result.scenario is turned
+    assert result.steps == 100 and result.table.shape == (11, len(loop.columns))
+    assert result.clearance is not None and result.clearance.scenario == turned.name
+
+
 def test_the_measurement_is_the_state_the_sample_logs():
     """With ideal instruments each sample's measurement is the trajectory's row, to the
     sensors' rounding; and the propellers do what `act` was given."""

@@ -22,7 +22,7 @@ from sim.run.paper_checks import (
     saturation_mask,
 )
 from sim.run.runner import run_scenario
-from sim.run.scenario import PaperCheck
+from sim.run.sections.paper_checks import PaperCheck
 from tests.conftest import SCENARIOS, short_tank_test
 
 

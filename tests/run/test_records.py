@@ -20,7 +20,8 @@ from sim.run.records import (
     SurfaceRecord,
     WaypointStatus,
 )
-from sim.run.scenario import FaultEntry, load_scenario
+from sim.run.scenario import load_scenario
+from sim.run.sections.faults import FaultEntry
 from tests.conftest import SCENARIOS
 
 ENTRIES = (

@@ -30,24 +30,19 @@ from sim.dynamics.params import VehicleParams
 from sim.dynamics.surface import SurfaceParams
 from sim.errors import InputError, shown_path
 from sim.run.control import load_controller_config
-from sim.run.scenario import (
-    ChecksSection,
-    CommandEntry,
-    ControllerSection,
-    GuidanceSection,
-    InitialSection,
-    OpenLoopSection,
-    OpenLoopStep,
-    PaperCheck,
-    RunSection,
-    Scenario,
-    SensorsSection,
-    SurfaceSection,
-    TankSection,
-    VehicleSection,
-    Waypoint,
-    parse_scenario,
-)
+from sim.run.scenario import Scenario, parse_scenario
+from sim.run.sections.checks import ChecksSection
+from sim.run.sections.commands import CommandEntry
+from sim.run.sections.controller import ControllerEntry, ControllerSection
+from sim.run.sections.guidance import GuidanceSection, Waypoint
+from sim.run.sections.initial import InitialSection
+from sim.run.sections.open_loop import OpenLoopSection, OpenLoopStep
+from sim.run.sections.paper_checks import PaperCheck
+from sim.run.sections.run import RunSection
+from sim.run.sections.sensors import SensorsSection
+from sim.run.sections.surface import SurfaceSection
+from sim.run.sections.tank import TankSection
+from sim.run.sections.vehicle import VehicleSection
 from sim.run.setup import load_surface_for, load_vehicle_for, prepare
 from sim.tomlfile import dotted, read_toml
 from tests.conftest import SCENARIOS, TEST_SCENARIOS, has_key, tree_nodes
@@ -196,6 +191,8 @@ def _parsed(sc: Scenario, path: tuple) -> Any:
 
 
 def _same(parsed: Any, written: Any) -> bool:
+    if isinstance(parsed, ControllerEntry):  # a string parsed into its parts: its text
+        parsed = str(parsed)
     if isinstance(written, list):
         return (
             isinstance(parsed, list | tuple)

@@ -1,6 +1,6 @@
 """What a run needs before its loop (sim/run/setup.py): the vehicle with the scenario's
 overrides and roll bias, the initial state, the checks of the initial pose, the physics
-switches, and `prepare`."""
+switches, the current's field (built once a run), and `prepare`."""
 
 from __future__ import annotations
 
@@ -13,22 +13,34 @@ import pytest
 from sim.dynamics.current import Profile
 from sim.dynamics.vehicle import load_vehicle, roll_trim_y_G
 from sim.errors import InputError
+from sim.run import setup as run_setup
+from sim.run.loop import Loop
 from sim.run.scenario import parse_scenario
 from sim.run.setup import (
     build_plugin_model,
+    current_field,
     initial_state,
     load_vehicle_for,
     margins_of,
     prepare,
+    profile_of,
     setup,
     terms_for,
 )
 from sim.tomlfile import read_toml
 from sim.world.plugin import has_hydrodynamics
 from sim.world.vehicle_model import hull_capsule
-from tests.conftest import SCENARIOS, VEHICLE_TOML, scenario_with
+from tests.conftest import (
+    SCENARIOS,
+    VARYING_CURRENT,
+    VEHICLE_TOML,
+    scenario_with,
+    short_tank_test,
+)
 
 CRUISE = read_toml(SCENARIOS / "open_loop_cruise.toml")
+MANOEUVRE_PATH = SCENARIOS / "open_loop_manoeuvre.toml"
+LINEAR = {"kind": "linear", "shear_per_m": -0.3, "z_ref_m": 1.5}
 
 
 def scenario(**sections):
@@ -190,3 +202,51 @@ def test_the_plugin_model_of_a_batch_has_the_force_law_and_any_inertia(vehicle):
     assert model.opt.timestep == sc.run.dt_s
     body = model.body("dusauv").id
     assert model.body_simple[body] == 0  # each simulation of a batch may have its own inertia
+
+
+# --- the current's field ------------------------------------------------------------------------
+def test_the_field_of_a_section_in_either_form():
+    polar = current_field(
+        scenario_with(
+            MANOEUVRE_PATH, current={"speed_mps": 0.3, "direction_deg": 90.0, "down_mps": 0.01}
+        )
+    )
+    np.testing.assert_allclose(polar.velocity_ned, (0.0, 0.3, 0.01), atol=1e-15)
+    assert polar.profile == Profile() and polar.variation is None
+    parts = current_field(
+        scenario_with(
+            MANOEUVRE_PATH, current={"north_mps": 0.1, "east_mps": -0.2, "profile": LINEAR}
+        )
+    )
+    assert parts.velocity_ned == (0.1, -0.2, 0.0)
+    assert parts.profile == Profile("linear", shear_per_m=-0.3, z_ref_m=1.5)
+    varying = current_field(scenario_with(MANOEUVRE_PATH, current=VARYING_CURRENT))
+    v = varying.variation
+    assert (v.speed_std_mps, v.speed_tau_s, v.direction_tau_s, v.seed) == (0.05, 20.0, 30.0, 3)
+    assert v.direction_std_rad == pytest.approx(math.radians(15.0))
+    assert current_field(scenario_with(MANOEUVRE_PATH)) is None
+    assert profile_of(None) == Profile() and profile_of(parts) is parts.profile
+
+
+@pytest.mark.parametrize("physics", ["plugin", "python"])
+def test_a_run_builds_each_vehicles_current_field_once(monkeypatch, physics):
+    """A batch of two vehicles, one in a sheared current: the field of each `[current]` is
+    made once (in `setup`), and the physics' profile and the water part's field are that
+    one field's, not fields made again from the scenario."""
+    made = []
+
+    def counted(section):
+        made.append(section)
+        return field_of(section)
+
+    field_of = run_setup.field_of
+    monkeypatch.setattr(run_setup, "field_of", counted)
+    current = {"north_mps": 0.2, "profile": LINEAR}
+    run = {"physics": physics}
+    loop = Loop([short_tank_test(1.0, current=current, run=run), short_tank_test(1.0, run=run)])
+    assert len(made) == 1
+    built = loop.setups[0].field
+    assert built is not None and built.profile == Profile("linear", shear_per_m=-0.3, z_ref_m=1.5)
+    water = loop.part("water")
+    assert water is not None and water.fields == [built, None]
+    assert loop.setups[0].current is built.profile and loop.setups[1].current == Profile()

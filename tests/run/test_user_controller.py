@@ -5,6 +5,7 @@ happens when it fails."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import signal
 import textwrap
@@ -22,7 +23,14 @@ from sim.outputs.files import read_trajectory
 from sim.run.control import RUN_COLUMNS
 from sim.run.loop import Loop
 from sim.run.scenario import load_scenario, parse_scenario
-from sim.run.user_controller import DETAIL_CHARS, ControllerError
+from sim.run.sections.controller import ControllerEntry
+from sim.run.user_controller import (
+    DETAIL_CHARS,
+    ControllerError,
+    entry_digest,
+    entry_source,
+    load_entry,
+)
 from sim.tomlfile import read_toml
 from tests.conftest import SCENARIOS, VARYING_CURRENT, scenario_with, short_tank_test
 
@@ -235,7 +243,7 @@ def test_a_module_entry_runs_a_package_controller(tmp_path, monkeypatch):
         ("def make(spec):\n    raise ValueError('bad gains')\n", "replay.py:make", "bad gains"),
         ("def make(spec):\n    return 42\n", "replay.py:make", "returned int, not a controller"),
         ("", "gone.py:make", "gone.py: no such file"),
-        ("", "replay.py", "is not 'FILE.py:NAME'"),
+        ("", "replay.py", "must be 'FILE.py:NAME'"),
         # Known at the first sample, before any physics: still bad input.
         (
             "import numpy as np\ndef make(spec):\n    return lambda m, c: np.zeros(4)\n",
@@ -312,6 +320,29 @@ def test_check_and_sweep_run_a_user_controller(tmp_path, capsys):
     before = sweep_plan(spec).spec_hash()
     (tmp_path / "replay.py").write_text(REPLAY + "\n# changed\n", encoding="utf-8")
     assert sweep_plan(spec).spec_hash() != before
+
+
+def test_the_loader_and_the_sweep_identity_read_the_schemas_parsed_entry(tmp_path):
+    """`entry` is parsed once, by the schema: the loader (`load_entry`) and the sweep's
+    identity (`entry_source`, `entry_digest`) take its parts from the typed value, not from
+    the scenario's text (which here still names a.py)."""
+    (tmp_path / "a.py").write_text("make = 'a'\n", encoding="utf-8")
+    (tmp_path / "b.py").write_text("make = lambda spec: 'b'\n", encoding="utf-8")
+    data = read_toml(TANK)
+    data["controller"] = {"type": "python", "entry": "a.py:make"}
+    sc = parse_scenario(data, tmp_path / "s.toml")
+    assert entry_source(sc) == tmp_path / "a.py"
+    c = sc.controller.model_copy(update={"entry": ControllerEntry("b.py", "make")})
+    moved = sc.model_copy(update={"controller": c})
+    assert moved.raw["controller"]["entry"] == "a.py:make"
+    assert entry_source(moved) == tmp_path / "b.py"
+    assert entry_digest(moved) == hashlib.sha256((tmp_path / "b.py").read_bytes()).hexdigest()
+    with pytest.raises(
+        InputError, match=r"controller\.entry: b\.py:make: make\(spec\) returned str"
+    ):
+        load_entry(moved, ControllerSpec(1, 0.1, np.zeros(1), np.ones(1)))
+    c = c.model_copy(update={"entry": ControllerEntry("json", "dumps")})
+    assert entry_source(sc.model_copy(update={"controller": c})) == Path(json.__file__)
 
 
 def test_python_keys_and_lq_keys_do_not_mix(tmp_path):

@@ -282,6 +282,28 @@ def test_the_plants_keep_one_clock_and_rewind_it():
         np.testing.assert_allclose(again.t, 0.01 * np.arange(1, 21), atol=1e-12)
 
 
+def test_a_held_vehicle_takes_the_clock_of_one_that_mujoco_did_not_reset():
+    """Three vehicles: 0 held still (an autoreset), 1 pushed by a NaN wrench (MuJoCo resets
+    its state, clock too, and it is stopped), 2 stepping as usual. Vehicle 0 takes vehicle
+    2's clock, not the reset one's: stepped again with 2, its steps are dated from 0.4 s."""
+    path = SCENARIOS / "open_loop_manoeuvre.toml"
+    setups = [
+        setup(scenario_with(path, run={"duration_s": 2.0}, initial={"y_m": 2.0 * i}))
+        for i in range(3)
+    ]
+    n = np.full((3, 4), 5.2)
+    pushed = np.zeros((3, 6))
+    pushed[1, 0] = np.nan
+    for physics in ("plugin", "python"):
+        plant, _ = build_plant(physics, setups)
+        _advance(plant, n)
+        stopped = _advance(plant, n, active=np.array([False, True, True]), wrench=pushed)
+        assert stopped.done.tolist()[::2] == [0, 20] and stopped.failure[1], physics
+        again = _advance(plant, n, active=np.array([True, False, True]), wrench=np.zeros((3, 6)))
+        np.testing.assert_allclose(again.t, 0.4 + 0.01 * np.arange(1, 21), atol=1e-12)
+        assert again.done.tolist() == [20, 0, 20], physics
+
+
 def test_a_vehicle_that_blows_up_is_stopped_at_its_step_with_the_reason():
     """A 1e7 N push in surge: the speed passes 100 m/s within the sample. The step that took
     it there ends the vehicle's record; the other vehicle goes on."""

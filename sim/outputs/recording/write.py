@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sim.dynamics.hydro import ForceLaw, thruster_loads
+from sim.dynamics.kinematics import rotations_ned
 from sim.errors import InputError, one_line
 from sim.outputs.atomic import atomic_target
 from sim.outputs.recording.layout import (
@@ -85,8 +86,8 @@ from sim.outputs.recording.layout import (
 )
 from sim.outputs.recording.read import is_recording_file
 from sim.run.paper_checks import saturation_mask
-from sim.run.parts.water import current_field, rotations_ned
 from sim.run.result import RunResult
+from sim.run.setup import current_field
 from sim.world.tank import is_basin
 from sim.world.vehicle_model import VehicleGeometry
 

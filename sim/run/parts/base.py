@@ -11,10 +11,17 @@ Per control sample k (time t), for all N vehicles of a batch:
     after_physics(k, steps)        the sample's physics steps, recorded
 
 and once the loop ends, `finish(i, result) -> result` for each vehicle i: the part's records,
-events and columns added to vehicle i's `RunResult`. `restart(which, seeds)` starts the
-vehicles `which` again from their scenario's beginning (a step-by-step environment's reset):
-what the part keeps of them goes back to its start. Every stage is optional; the base does
-nothing, so a part implements only the stages it has.
+events and columns added to vehicle i's `RunResult`.
+
+A part's module has `build(context) -> Part | None`: the part of a batch built from what the
+`Context` holds (the scenarios, their setups, the plant, the controller, and what the parts
+built before it offer), or None where none of the batch's scenarios has the feature. The loop
+builds them in the order of sim/run/registry.py and names none of them.
+
+`restart(which, seeds)` starts the vehicles `which` again from their scenario's beginning
+(a step-by-step environment's reset): what the part keeps of them goes back to its start.
+Every stage is optional; the base does nothing, so a part implements only the stages it has
+(and the loop calls only those).
 
 Time: `k` is the loop's sample (its clock: sample k is at k control periods), `t` each
 vehicle's time in its own run (s): one float while every run started with the loop (the
@@ -24,11 +31,59 @@ scenario's times (commands, faults, margins' windows) against `t`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
 import numpy as np
 
 from controllers.protocol import Command, Measurement
+from sim.dynamics.faults import FaultSchedule
 from sim.run.result import RunResult
-from sim.world.plant import Steps
+from sim.run.scenario import Scenario
+from sim.run.setup import Setup
+from sim.world.plant import Plant, Steps
+from sim.world.tank import Tank
+
+# What one part offers the parts after it (`Context.offers`), by name: the instruments'
+# models of each vehicle, and a function of vehicle i giving what its instruments hold at the
+# end of the run (its calibration draw and DVL bias: what the navigation reports of them).
+INSTRUMENT_MODELS = "instrument_models"
+INSTRUMENT_RESIDUALS = "instrument_residuals"
+
+
+@dataclass
+class Context:
+    """What the parts of a batch are built from (each part's module's `build(context)`).
+
+    `scenarios` are the batch's as simulated (`[vehicle.perturbations]` folded in), `setups`
+    theirs (sim/run/setup.py), `plant` the batch's physics and `model` its compiled MJCF,
+    `tank` the basin they share, `control_dt_s` the control period, `log` whether the loop
+    keeps every sample's row (the runner) or only the one at hand (an environment),
+    `closed_loop` whether a controller closes the loop (commands and instruments), `faults`
+    the batch's thruster faults (None without), `control` the batch's controller
+    (sim/run/control.py::Control: its columns, logged values, events, filters' records and
+    fault designs), `loop_time()` the loop's time now (s, on its clock). `offers` holds what
+    the parts built so far offer the later ones, by the names sim/run/registry.py declares
+    (the instruments' models, say): data, never a part."""
+
+    scenarios: list[Scenario]
+    setups: list[Setup]
+    plant: Plant
+    model: mujoco.MjModel
+    tank: Tank
+    control_dt_s: float
+    log: bool
+    closed_loop: bool
+    faults: FaultSchedule | None
+    control: Any
+    loop_time: Callable[[], float]
+    offers: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return len(self.scenarios)
 
 
 class Clock:

@@ -5,10 +5,12 @@ vehicle's clearance report and its contact events."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from sim.dynamics.surface import Capsule
-from sim.run.parts.base import Part
+from sim.run.parts.base import Context, Part
 from sim.run.result import RunResult
 from sim.run.scenario import Scenario
 from sim.run.setup import margins_of
@@ -16,6 +18,7 @@ from sim.world import frames
 from sim.world.clearance import ClearanceTracker
 from sim.world.plant import Plant, Steps
 from sim.world.tank import Tank
+from sim.world.vehicle_model import hull_capsule
 
 # How many vehicle-samples of physics steps the clearance tracker takes at a time: enough
 # that numpy's per-call cost vanishes, few enough to stay small in memory (about 10 MB).
@@ -39,11 +42,14 @@ class ClearancePart(Part):
         plant: Plant,
         *,
         keep_series: bool | None = None,
+        loop_time: Callable[[], float] | None = None,
     ) -> None:
-        """`keep_series` (default: for a single run) keeps every step's clearances."""
+        """`keep_series` (default: for a single run) keeps every step's clearances;
+        `loop_time()` the loop's time, at which vehicles started again (`restart`) start."""
         n = len(scenarios)
         self.scenarios = scenarios
         self.plant = plant
+        self._loop_time = loop_time
         self.tracker = ClearanceTracker(
             tank,
             capsule,
@@ -92,6 +98,12 @@ class ClearancePart(Part):
         if near:
             self.flush()
 
+    def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
+        """The vehicles `which` start again now, at the loop's time (`restart_at`)."""
+        if self._loop_time is None:
+            raise ValueError("a clearance part restarts vehicles at the loop's time: loop_time")
+        self.restart_at(which, self._loop_time())
+
     def restart_at(self, which: np.ndarray, t0: float) -> None:
         """The vehicles `which` start again at the steps' time t0 (s), placed at their
         initial poses: their clearances and contacts count from those on, as a fresh run's
@@ -115,3 +127,16 @@ class ClearancePart(Part):
         )
         result.events = [*self.tracker.events[i], *result.events]
         return result
+
+
+def build(context: Context) -> ClearancePart:
+    """Every batch's clearances, of its hull's capsule in its basin; the per-step series kept
+    for a single run that logs its rows."""
+    return ClearancePart(
+        context.scenarios,
+        context.tank,
+        hull_capsule(context.model),
+        context.plant,
+        keep_series=None if context.log else False,
+        loop_time=context.loop_time,
+    )

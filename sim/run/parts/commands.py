@@ -15,9 +15,9 @@ import numpy as np
 from controllers.protocol import COMMANDED, Command, Measurement
 from sim.dynamics.kinematics import wrap_angle
 from sim.run.commands import CommandSchedule
+from sim.run.grouping import groups
 from sim.run.guidance import LOSGuidance
-from sim.run.parts.base import Part
-from sim.run.parts.sensing import groups
+from sim.run.parts.base import Context, Part
 from sim.run.result import RunResult
 from sim.run.scenario import Scenario
 
@@ -84,3 +84,8 @@ class CommandsPart(Part):
             result.events = [*result.events, *g.events]
             result.guidance = g.report()
         return result
+
+
+def build(context: Context) -> CommandsPart | None:
+    """The commands of a batch a controller drives (an open-loop schedule is told nothing)."""
+    return CommandsPart(context.scenarios) if context.closed_loop else None

@@ -11,44 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.dynamics.faults import (
-    Fault,
-    FaultSchedule,
-    apply_faults,
-    fault_events,
-    schedule_from_faults,
-)
-from sim.dynamics.vehicle import Vehicle
-from sim.errors import InputError
-from sim.run.parts.base import Part
+from sim.dynamics.faults import FaultSchedule, apply_faults, fault_events
+from sim.run.parts.base import Context, Part
 from sim.run.records import FaultsRecord
 from sim.run.result import RunResult
 from sim.run.scenario import Scenario
 from sim.world.plant import Plant
-
-
-def fault_schedule_for(scenarios: list[Scenario], vehicles: list[Vehicle]) -> FaultSchedule | None:
-    """The `[[faults]]` of every vehicle as one schedule (None when no vehicle has any); a
-    speed outside a vehicle's propeller range is an `InputError` naming the key."""
-    if not any(sc.faults for sc in scenarios):
-        return None
-    ranges = {(v.params.thrust.n_min, v.params.thrust.n_max) for v in vehicles}
-    if len(ranges) > 1:
-        raise ValueError("a batch with [[faults]] must share the propeller range")
-    n_min, n_max = ranges.pop()
-    per_vehicle = []
-    for sc in scenarios:
-        rng = f"the propeller range [{n_min:g}, {n_max:g}] rev/s"
-        for i, f in enumerate(sc.faults):
-            key = f"faults[{i}]"
-            if f.n_rps is not None and not n_min <= f.n_rps <= n_max:
-                raise InputError(sc.path, f"{key}.n_rps", f"{f.n_rps} is outside {rng}")
-            for name in ("n_min_rps", "n_max_rps"):
-                value = getattr(f, name)
-                if value is not None and not n_min <= value <= n_max:
-                    raise InputError(sc.path, f"{key}.{name}", f"{value} is outside {rng}")
-        per_vehicle.append([Fault(**f.model_dump()) for f in sc.faults])
-    return schedule_from_faults(per_vehicle, n_min=n_min, n_max=n_max)
 
 
 class FaultPart(Part):
@@ -96,3 +64,12 @@ class FaultPart(Part):
                 designs=None if self.designs is None else tuple(self.designs),
             )
         return result
+
+
+def build(context: Context) -> FaultPart | None:
+    """The faults' part of a batch with any `[[faults]]` (the schedule the run's setup made,
+    sim/run/setup.py::fault_schedule_for, which the controller is built for too)."""
+    if context.faults is None:
+        return None
+    designs = context.control.designs
+    return FaultPart(context.scenarios, context.faults, context.plant, designs=designs)

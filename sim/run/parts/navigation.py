@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -42,6 +43,7 @@ from controllers.navigation import (
     transpose,
 )
 from controllers.protocol import MEASURED, Measurement
+from sim.dynamics.kinematics import euler_rates, rotations_ned
 from sim.run.acoustics import (
     AcousticModel,
     LoadedAcoustics,
@@ -50,13 +52,13 @@ from sim.run.acoustics import (
     fix_due,
     load_acoustics,
 )
+from sim.run.grouping import groups
 from sim.run.instruments import CHANNELS, InstrumentModel, reading_std
-from sim.run.parts.base import Part
-from sim.run.parts.sensing import SensingPart, groups
-from sim.run.parts.water import rotations_ned
+from sim.run.parts.base import INSTRUMENT_MODELS, INSTRUMENT_RESIDUALS, Context, Part
 from sim.run.records import NavigationRecord
 from sim.run.result import RunResult
-from sim.run.scenario import NavigationSection, Scenario
+from sim.run.scenario import Scenario
+from sim.run.sections.navigation import NavigationSection
 from sim.world import frames
 from sim.world.plant import Plant
 
@@ -113,36 +115,40 @@ def _sites(nav: NavigationSection) -> list[list[float]]:
     return [[nav.usbl.x_m, nav.usbl.y_m, nav.usbl.z_m]]
 
 
-def euler_rates(att: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    """(N, 3) [phi, theta, psi]_dot of eq. (3) for attitudes (N, 3) and body rates (N, 3)."""
-    phi, theta = att[:, 0], att[:, 1]
-    p, q, r = rates[:, 0], rates[:, 1], rates[:, 2]
-    sf, cf, ct = np.sin(phi), np.cos(phi), np.cos(theta)
-    return np.stack(
-        [p + (q * sf + r * cf) * np.tan(theta), q * cf - r * sf, (q * sf + r * cf) / ct], 1
-    )
+# What navigation reports of a vehicle's instruments at the end (`NavigationRecord`'s
+# residuals): its calibration residuals [k, delta, b] (None without any) and its DVL's bias
+# (x, y), as the instruments hold them then (sim/run/parts/sensing.py::SensingPart.residuals).
+Residuals = Callable[[int], tuple[np.ndarray | None, np.ndarray]]
 
 
 class NavigationPart(Part):
-    """The navigation of N vehicles, all of them with `[navigation]`; `sensing` is the loop's
-    instruments (their models and calibration draws), `plant` gives the true pose for the
-    acoustic fixes."""
+    """The navigation of N vehicles, all of them with `[navigation]`. What it reads of the
+    instruments is given by the loop, not their part: `instruments[i]`, vehicle i's instrument
+    model (the white noise entering the increment, the calibration's priors), and
+    `residuals(i)`, what it reports of vehicle i's instruments at the end. `plant` gives the
+    true pose for the acoustic fixes."""
 
     columns = NAV_COLUMNS
 
-    def __init__(self, scenarios: list[Scenario], sensing: SensingPart, plant: Plant) -> None:
+    def __init__(
+        self,
+        scenarios: list[Scenario],
+        instruments: Sequence[InstrumentModel],
+        residuals: Residuals,
+        plant: Plant,
+    ) -> None:
         navs = [sc.navigation for sc in scenarios]
         if any(n is None for n in navs):
             raise ValueError("a batch's vehicles must all have [navigation] or none")
         self.scenarios = scenarios
         self.navs: list[NavigationSection] = [n for n in navs if n is not None]
-        self.sensing = sensing
+        self.residuals = residuals
         self.plant = plant
         self.n = N = len(scenarios)
         self.dt = scenarios[0].run.control_dt_s
         self.ideal = np.array([n.type == "ideal" for n in self.navs])
         self.dr = np.array([n.dead_reckoning for n in self.navs])
-        models = [self._instrument_model(i) for i in range(N)]
+        models = list(instruments)
         std = np.array([reading_std(m) for m in models])
         period = np.array([m.period_s for m in models])
         # What enters the increment: each white noise held over its update period.
@@ -183,10 +189,6 @@ class NavigationPart(Part):
                 self.acoustic[key] = acoustic_model(self.loaded[i], _sites(nav), dt_s=self.dt)
         self._groups = [(keys[idx[0]], idx) for idx in groups(keys) if keys[idx[0]]]
         self._start([int(sc.run.seed) for sc in scenarios], np.arange(N))
-
-    def _instrument_model(self, i: int) -> InstrumentModel:
-        g = next(g for g in self.sensing.instruments if i in g.idx)
-        return g.model
 
     def _start(self, seeds: list[int], which: np.ndarray) -> None:
         """The vehicles `which` at their start: the estimate at the truth plus a draw of the
@@ -381,12 +383,8 @@ class NavigationPart(Part):
         """Vehicle i's `NavigationRecord`: how it navigated and how far off it was."""
         nav = self.navs[i]
         loaded = self.loaded[i]
-        g = next(g for g in self.sensing.instruments if i in g.idx)
-        calibration = None
-        if g.state.calibration is not None:
-            row = int(np.flatnonzero(g.idx == i)[0])
-            calibration = tuple(float(v) for v in g.state.calibration[row])
-        dvl_bias = g.state.bias[int(np.flatnonzero(g.idx == i)[0]), _CH["dvl_u"] : _CH["dvl_w"]]
+        drawn, dvl_bias = self.residuals(i)
+        calibration = None if drawn is None else tuple(float(v) for v in drawn)
         result.navigation = NavigationRecord.from_run(
             result,
             section=nav,
@@ -407,3 +405,19 @@ class NavigationPart(Part):
             gates={"range": float(self.gate1[i]), "usbl": float(self.gate2[i])},
         )
         return result
+
+
+def build(context: Context) -> NavigationPart | None:
+    """With `[navigation]` the vehicles steer on their estimate, which replaces the position
+    fix after the instruments and before the commands: built on what the instruments offer
+    (none in an open-loop run, which reads no instruments)."""
+    if not any(sc.navigation is not None for sc in context.scenarios):
+        return None
+    if INSTRUMENT_MODELS not in context.offers:
+        return None
+    return NavigationPart(
+        context.scenarios,
+        context.offers[INSTRUMENT_MODELS],
+        context.offers[INSTRUMENT_RESIDUALS],
+        context.plant,
+    )

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.protocol import MEASURED, Measurement
+from sim.run.grouping import groups
 from sim.run.instruments import (
     CHANNELS,
     InstrumentModel,
@@ -35,7 +36,7 @@ from sim.run.instruments import (
     load_sensors_file,
     navigation_only_keys,
 )
-from sim.run.parts.base import Part
+from sim.run.parts.base import INSTRUMENT_MODELS, INSTRUMENT_RESIDUALS, Context, Part
 from sim.run.records import KalmanRecord, SensingRecord
 from sim.run.result import RunResult
 from sim.run.scenario import Scenario
@@ -49,6 +50,8 @@ _CHANNEL_ROWS = [
 ]
 _WATER_ROWS = [MEASURED.index(n) for n in ("u_r", "v_r", "w_r")]
 _DVL = slice(CHANNELS.index("dvl_u"), CHANNELS.index("dvl_w") + 1)
+# The DVL's bias components the navigation's residuals report (its horizontal plane).
+_DVL_XY = slice(CHANNELS.index("dvl_u"), CHANNELS.index("dvl_w"))
 # The readings logged as MEAS_COLUMNS.
 _LOGGED_ROWS = [MEASURED.index(n) for n in ("u", "q", "r", "z", "theta", "psi")]
 
@@ -87,14 +90,6 @@ def instrument_models(
     return loaded, models
 
 
-def groups(keys: list[str]) -> list[np.ndarray]:
-    """Indices of the vehicles that share each key, in first-seen order."""
-    seen: dict[str, list[int]] = {}
-    for i, key in enumerate(keys):
-        seen.setdefault(key, []).append(i)
-    return [np.array(v) for v in seen.values()]
-
-
 class SensingPart(Part):
     """The instruments of N vehicles. `kalman[i]`: vehicle i's filter (its record), or None;
     the vehicles of a batch agree on whether their instruments are exact."""
@@ -106,11 +101,15 @@ class SensingPart(Part):
             for ls, sc in zip(loaded, scenarios, strict=True)
         ]
         self.instruments = []
+        # Each vehicle's instrument model: its group's (what the navigation is given).
+        self.models: list[InstrumentModel] = [models[0]] * len(scenarios)
         for idx in groups(keys):
             seeds = [scenarios[i].run.seed for i in idx]
             model = models[idx[0]]
             state = instruments_init(model, seeds)
             self.instruments.append(_Instruments(idx, model, state, loaded[idx[0]]))
+            for i in idx:
+                self.models[i] = model
         exact = {m.exact for m in models}
         if len(exact) > 1:
             raise ValueError("a batch's vehicles must agree on ideal instruments or not")
@@ -141,6 +140,15 @@ class SensingPart(Part):
     def log(self) -> np.ndarray:
         """(N, 6) the readings of the LQ's states [u, q, r, z, theta, psi]."""
         return self._meas.values[_LOGGED_ROWS].T
+
+    def residuals(self, i: int) -> tuple[np.ndarray | None, np.ndarray]:
+        """Vehicle i's calibration residuals [k, delta, b] (None without any) and its DVL's
+        bias along x and y (m/s), as its instruments hold them now: what the navigation
+        reports of them (sim/run/parts/navigation.py::Residuals)."""
+        g = next(g for g in self.instruments if i in g.idx)
+        row = int(np.flatnonzero(g.idx == i)[0])
+        calibration = None if g.state.calibration is None else g.state.calibration[row]
+        return calibration, g.state.bias[row, _DVL_XY]
 
     def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
         """The instruments of the vehicles `which` from their beginning, seeded again."""
@@ -173,3 +181,14 @@ class SensingPart(Part):
             hidden=hidden,
         )
         return result
+
+
+def build(context: Context) -> SensingPart | None:
+    """The instruments of a batch a controller drives, with its filters' records; it offers
+    their models and residuals (`INSTRUMENT_MODELS`, `INSTRUMENT_RESIDUALS`)."""
+    if not context.closed_loop:
+        return None
+    part = SensingPart(context.scenarios, context.control.kalman or [None] * context.n)
+    context.offers[INSTRUMENT_MODELS] = part.models
+    context.offers[INSTRUMENT_RESIDUALS] = part.residuals
+    return part

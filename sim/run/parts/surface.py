@@ -9,10 +9,11 @@ import numpy as np
 
 from sim.dynamics.kinematics import rotation_ned
 from sim.dynamics.surface import SurfaceModel
-from sim.run.parts.base import Part
+from sim.run.parts.base import Context, Part
 from sim.run.records import SurfaceRecord
 from sim.run.result import SURFACE_COLUMNS, RunResult
 from sim.run.setup import Setup
+from sim.world.vehicle_model import surface_model
 
 
 class SurfacePart(Part):
@@ -41,3 +42,12 @@ class SurfacePart(Part):
             provenance=loaded.provenance,
         )
         return result
+
+
+def build(context: Context) -> SurfacePart:
+    """Each vehicle's surface hook on the batch's model (None where every effect is off)."""
+    models = [
+        surface_model(context.model, s.vehicle.params, s.terms, s.free_surface)
+        for s in context.setups
+    ]
+    return SurfacePart(context.setups, models)

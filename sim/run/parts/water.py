@@ -1,5 +1,6 @@
 """The current as a part of the loop: each vehicle's water field (scenario `[current]`; the
-field itself is sim/dynamics/current.py), evaluated once per control sample for N vehicles.
+field itself is sim/dynamics/current.py, built from the scenario once, by
+sim/run/setup.py::setup), evaluated once per control sample for N vehicles.
 
 Its stages: `begin` gives the plant the sample's input block (`set_inputs(current=...)`,
 evaluated by both physics paths at every RK4 stage); `sense` makes the truth of the DVL's
@@ -12,68 +13,20 @@ from its own `[current.variation] seed`, as a fresh run of the scenario draws it
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
 
 from controllers.protocol import MEASURED, Measurement
-from sim.dynamics.current import (
-    BaseProcess,
-    CurrentField,
-    Profile,
-    Variation,
-    polar_velocity,
-    sample_inputs,
-)
-from sim.run.parts.base import Part
+from sim.dynamics.current import BaseProcess, CurrentField, sample_inputs
+from sim.dynamics.kinematics import rotations_ned
+from sim.run.parts.base import Context, Part
 from sim.run.result import CURRENT_COLUMNS, RunResult
-from sim.run.scenario import CurrentSection, Scenario
 from sim.world import frames
 from sim.world.plant import Plant
 
 _WATER_ROWS = [MEASURED.index(n) for n in ("u_r", "v_r", "w_r")]
-
-
-def field_of(section: CurrentSection) -> CurrentField:
-    """The current field of a validated `[current]` section."""
-    down = section.down_mps or 0.0
-    if section.speed_mps is not None and section.direction_deg is not None:
-        velocity = polar_velocity(section.speed_mps, math.radians(section.direction_deg), down)
-    else:
-        velocity = (section.north_mps or 0.0, section.east_mps or 0.0, down)
-    p = section.profile
-    if p.kind == "linear":
-        assert p.shear_per_m is not None and p.z_ref_m is not None
-        profile = Profile("linear", shear_per_m=p.shear_per_m, z_ref_m=p.z_ref_m)
-    elif p.kind == "table":
-        assert p.depths_m is not None and p.factors is not None
-        profile = Profile("table", depths_m=tuple(p.depths_m), factors=tuple(p.factors))
-    else:
-        profile = Profile()
-    v = section.variation
-    variation = None
-    if v is not None and (v.speed_std_mps > 0.0 or v.direction_std_deg > 0.0):
-        variation = Variation(
-            speed_std_mps=v.speed_std_mps,
-            speed_tau_s=v.speed_tau_s,
-            direction_std_rad=math.radians(v.direction_std_deg),
-            direction_tau_s=v.direction_tau_s,
-            seed=v.seed,
-        )
-    return CurrentField(velocity_ned=velocity, profile=profile, variation=variation)
-
-
-def current_field(scenario: Scenario) -> CurrentField | None:
-    """The scenario's current field, None in still water (no `[current]`)."""
-    return None if scenario.current is None else field_of(scenario.current)
-
-
-def current_profile(scenario: Scenario) -> Profile | None:
-    """The depth profile the physics is built with (None: no current, uniform)."""
-    f = current_field(scenario)
-    return None if f is None else f.profile
 
 
 class WaterPart(Part):
@@ -107,17 +60,17 @@ class WaterPart(Part):
     @classmethod
     def build(
         cls,
-        scenarios: Sequence[Scenario],
+        fields: Sequence[CurrentField | None],
         sample_s: float,
         plant: Plant,
         *,
         keep_history: bool = True,
     ) -> WaterPart | None:
-        """The batch's currents, or None when no vehicle has a `[current]`."""
-        fields = [current_field(sc) for sc in scenarios]
+        """The batch's currents, each vehicle's field as its setup built it
+        (sim/run/setup.py::Setup.field), or None when no vehicle has a `[current]`."""
         if all(f is None for f in fields):
             return None
-        return cls(fields, sample_s, plant, keep_history=keep_history)
+        return cls(list(fields), sample_s, plant, keep_history=keep_history)
 
     def has(self, i: int) -> bool:
         return self.fields[i] is not None
@@ -226,17 +179,8 @@ class WaterPart(Part):
         )
 
 
-def rotations_ned(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """J1 of eq. (2) for arrays of zyx Euler angles: (n, 3, 3) body-to-NED rotations, as
-    `sim.dynamics.kinematics.rotation_ned` row by row."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
-    return np.stack(
-        [
-            np.stack([cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st], axis=-1),
-            np.stack([sp * ct, cp * cf + sp * st * sf, -cp * sf + sp * st * cf], axis=-1),
-            np.stack([-st, ct * sf, ct * cf], axis=-1),
-        ],
-        axis=-2,
-    )
+def build(context: Context) -> WaterPart | None:
+    """The batch's currents, each vehicle's field as its setup built it; None in still water.
+    A loop that does not log rows keeps only the samples at hand."""
+    fields = [s.field for s in context.setups]
+    return WaterPart.build(fields, context.control_dt_s, context.plant, keep_history=context.log)

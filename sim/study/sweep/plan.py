@@ -33,11 +33,11 @@ from sim.lazy import lazy_import
 from sim.run.loop import Loop
 from sim.run.perturbed import plant_scenario
 from sim.run.scenario import (
-    PaperCheck,
     Scenario,
     load_scenario,
     standalone_content,
 )
+from sim.run.sections.paper_checks import PaperCheck
 from sim.run.setup import load_vehicle_for, margins_of
 from sim.run.user_controller import entry_digest
 from sim.study.sweep.axes import AxisPlan, resolve_axes

@@ -23,6 +23,7 @@ from sim.dynamics.hydro import (
     ForceLaw,
     thruster_loads,
 )
+from sim.dynamics.kinematics import rotations_ned
 from sim.events import Contact, ContactEnd, Event
 from sim.outputs.angles import heading_deg
 from sim.outputs.recording import read_recording, record_run
@@ -45,7 +46,6 @@ from sim.outputs.recording.write import (
     event_labels,
     saturation_intervals,
 )
-from sim.run.parts.water import rotations_ned
 from sim.run.result import CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario

@@ -10,6 +10,7 @@ import pytest
 from controllers.protocol import Command, Measurement
 from sim.run.loop import Loop
 from sim.run.parts.base import Clock, Part
+from sim.run.registry import PARTS, PartSpec
 from sim.run.runner import run_scenario
 from tests.conftest import SCENARIOS, scenario_with
 
@@ -52,10 +53,13 @@ def _drive(loop: Loop):
 
 
 def test_a_part_with_one_stage_plugs_into_the_loop():
+    """Registered after the others (sim/run/registry.py), it acts on what they made of the
+    commands; the loop calls its one stage and no other."""
     sc = scenario_with(CRUISE, run={"duration_s": 3.0})
-    loop = Loop([sc])
     part = Halve()
-    loop.parts.append(part)
+    loop = Loop([sc], parts=(*PARTS, PartSpec("halve", lambda context: part)))
+    assert loop.part("halve") is part
+    assert part in loop._stages["actuate"] and part not in loop._stages["sense"]
     halved = _drive(loop)
     assert part.calls == list(range(31))  # every sample, the last one's too
     np.testing.assert_array_equal(halved.table[:, 13:17], 1.3)  # 2.6 rev/s halved

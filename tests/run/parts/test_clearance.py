@@ -79,17 +79,19 @@ def test_flushing_only_near_a_face_keeps_contacts_and_margins_current():
     for _ in range(sc.run.samples):
         for loop in (near, every):
             loop.act(loop.control.controller(*loop.observe()))
-        near.clearance.flush_if_near()
-        every.clearance.flush()
-        waited = max(waited, len(near.clearance._pending))
-        a, b = near.clearance.tracker, every.clearance.tracker
+        near.part("clearance").flush_if_near()
+        every.part("clearance").flush()
+        waited = max(waited, len(near.part("clearance")._pending))
+        a, b = near.part("clearance").tracker, every.part("clearance").tracker
         assert a.in_contact.tolist() == b.in_contact.tolist()
         assert a.margin_broken.tolist() == b.margin_broken.tolist()
         assert len(a.events[0]) == len(b.events[0])
     assert waited > 100  # most of the way the steps waited
-    assert any(e.kind == "contact" for e in near.clearance.tracker.events[0])  # seen as it came
-    near.clearance.flush()
-    a, b = near.clearance.tracker, every.clearance.tracker
+    assert any(
+        e.kind == "contact" for e in near.part("clearance").tracker.events[0]
+    )  # seen as it came
+    near.part("clearance").flush()
+    a, b = near.part("clearance").tracker, every.part("clearance").tracker
     ra, rb = (x.report(0, scenario="s", path="s", tank=near.tank, dt_s=0.01) for x in (a, b))
     assert ra.as_dict() == rb.as_dict()
     assert [e.as_json() for e in a.events[0]] == [e.as_json() for e in b.events[0]]

@@ -12,7 +12,8 @@ import pytest
 from sim.dynamics.faults import apply_faults, fault_events
 from sim.dynamics.vehicle import Vehicle
 from sim.errors import InputError, shown_path
-from sim.run.parts.faults import FaultPart, fault_schedule_for
+from sim.run.parts.faults import FaultPart
+from sim.run.setup import fault_schedule_for
 from tests.conftest import SCENARIOS, run_refused, short_tank_test
 
 TANK = (SCENARIOS / "tank_test.toml").read_text()

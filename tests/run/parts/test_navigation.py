@@ -168,7 +168,7 @@ def test_guidance_steers_on_the_estimate_the_physics_on_the_truth():
     """The measurement's x, y are the estimate after the navigation's sense, the truth before;
     the trajectory's x, y stay the truth."""
     loop = Loop([_nav(5.0, fixes="none")])
-    nav = loop.navigation
+    nav = loop.part("navigation")
     seen = []
     while not loop.done:
         m, c = loop.observe()
@@ -190,7 +190,7 @@ def test_restart_starts_the_navigation_again():
     first = []
     while fresh.k <= 10:
         m, c = fresh.observe()
-        first.append(fresh.navigation.state.x[0].copy())
+        first.append(fresh.part("navigation").state.x[0].copy())
         fresh.act(fresh.control.controller(m, c))
     loop = Loop([sc], log=False)
     for _ in range(7):
@@ -200,7 +200,7 @@ def test_restart_starts_the_navigation_again():
     again = []
     for _ in range(11):
         m, c = loop.observe()
-        again.append(loop.navigation.state.x[0].copy())
+        again.append(loop.part("navigation").state.x[0].copy())
         loop.act(loop.control.controller(m, c))
     np.testing.assert_allclose(np.array(again), np.array(first), atol=1e-9)
 

@@ -12,7 +12,8 @@ import pytest
 from controllers.protocol import COMMANDED, MEASURED, Measurement
 from controllers.servo import UT_COLUMNS
 from sim.cli import main
-from sim.run.parts.sensing import MEAS_COLUMNS, SensingPart, groups
+from sim.run.instruments import CHANNELS
+from sim.run.parts.sensing import MEAS_COLUMNS, SensingPart
 from sim.run.result import BASE_COLUMNS
 from sim.run.runner import run_scenario
 from tests.conftest import SCENARIOS, VARYING_CURRENT, short_tank_test
@@ -64,11 +65,6 @@ def test_cli_exits_2_naming_the_key(tmp_path, capsys, table, key):
 
 
 # --- the part itself --------------------------------------------------------------------------
-def test_groups_are_the_vehicles_sharing_a_key_in_first_seen_order():
-    assert [g.tolist() for g in groups(["b", "a", "b", "c", "a"])] == [[0, 2], [1, 4], [3]]
-    assert groups([]) == []
-
-
 def _truth(n: int) -> Measurement:
     m = Measurement.empty(n)
     rng = np.random.default_rng(0)
@@ -109,6 +105,32 @@ def test_noisy_instruments_read_each_vehicle_from_its_own_seed():
     assert record.grade == "paper" and record.estimator == "none" and record.kalman is None
     with pytest.raises(ValueError, match="must agree on ideal instruments or not"):
         SensingPart([paper[0], short_tank_test(3.0)], [None, None])
+
+
+def test_what_the_navigation_is_given_is_each_vehicles_own_instruments():
+    """The instrument models and residuals the loop hands the navigation (not the part): the
+    model of each vehicle's group, and its own calibration draw and DVL bias (x, y), as its
+    instruments hold them after samples have gone by; none of them the same for two seeds."""
+    nav = [
+        short_tank_test(3.0, sensors={"grade": "navigation"}, run={"seed": s}) for s in (1, 2, 1)
+    ]
+    part = SensingPart(nav, [None] * 3)
+    (g,) = part.instruments
+    assert all(m is g.model for m in part.models)
+    m = _truth(3)
+    for k in range(5):
+        part.sense(k, 0.1 * k, m)
+    drawn = [part.residuals(i) for i in range(3)]
+    dvl_xy = [CHANNELS.index("dvl_u"), CHANNELS.index("dvl_v")]
+    for i, (calibration, bias) in enumerate(drawn):
+        np.testing.assert_array_equal(calibration, g.state.calibration[i])
+        np.testing.assert_array_equal(bias, g.state.bias[i, dvl_xy])
+        assert np.all(bias != 0.0)
+    np.testing.assert_array_equal(drawn[0][1], drawn[2][1])
+    assert not np.array_equal(drawn[0][0], drawn[1][0])
+    assert not np.array_equal(drawn[0][1], drawn[1][1])
+    ideal = SensingPart([short_tank_test(3.0)], [None])
+    assert ideal.residuals(0)[0] is None
 
 
 def test_what_only_navigation_reads_is_left_out_of_a_run_that_reads_none_of_it():

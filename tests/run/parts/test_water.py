@@ -14,14 +14,13 @@ import numpy as np
 import pytest
 
 from controllers.protocol import MEASURED
-from sim.dynamics.current import Profile
-from sim.dynamics.kinematics import rotation_ned
+from sim.dynamics.kinematics import rotation_ned, rotations_ned
 from sim.outputs.files import read_trajectory, write_outputs
-from sim.run.parts.water import WaterPart, current_field, current_profile, rotations_ned
+from sim.run.parts.water import WaterPart
 from sim.run.result import COLUMN_UNITS, CURRENT_COLUMNS, STATE_COLUMNS
 from sim.run.runner import run_batch, run_scenario
 from sim.run.scenario import parse_scenario
-from sim.run.setup import setup
+from sim.run.setup import current_field, setup
 from tests.conftest import (
     SCENARIOS,
     VARYING_CURRENT,
@@ -35,6 +34,11 @@ MANOEUVRE_PATH = SCENARIOS / "open_loop_manoeuvre.toml"
 
 
 LINEAR = {"kind": "linear", "shear_per_m": -0.3, "z_ref_m": 1.5}
+
+
+def fields(*scenarios):
+    """The scenarios' current fields, as their setups build them."""
+    return [current_field(sc) for sc in scenarios]
 
 
 def states(result) -> np.ndarray:
@@ -145,30 +149,7 @@ def test_relative_velocity_columns(tmp_path):
     assert not set(CURRENT_COLUMNS) & set(still.columns)
 
 
-# --- the field of a [current] section, and its inputs -----------------------------------------
-def test_the_field_of_a_section_in_either_form():
-    polar = current_field(
-        scenario_with(
-            MANOEUVRE_PATH, current={"speed_mps": 0.3, "direction_deg": 90.0, "down_mps": 0.01}
-        )
-    )
-    np.testing.assert_allclose(polar.velocity_ned, (0.0, 0.3, 0.01), atol=1e-15)
-    assert polar.profile == Profile() and polar.variation is None
-    parts = current_field(
-        scenario_with(
-            MANOEUVRE_PATH, current={"north_mps": 0.1, "east_mps": -0.2, "profile": LINEAR}
-        )
-    )
-    assert parts.velocity_ned == (0.1, -0.2, 0.0)
-    assert parts.profile == Profile("linear", shear_per_m=-0.3, z_ref_m=1.5)
-    varying = current_field(scenario_with(MANOEUVRE_PATH, current=VARYING_CURRENT))
-    v = varying.variation
-    assert (v.speed_std_mps, v.speed_tau_s, v.direction_tau_s, v.seed) == (0.05, 20.0, 30.0, 3)
-    assert v.direction_std_rad == pytest.approx(math.radians(15.0))
-    assert current_field(scenario_with(MANOEUVRE_PATH)) is None
-    assert current_profile(scenario_with(MANOEUVRE_PATH)) is None
-
-
+# --- the inputs of a [current] ------------------------------------------------------------------
 class _Plant:
     def __init__(self) -> None:
         self.given = []
@@ -183,9 +164,9 @@ def test_the_part_gives_the_plant_each_samples_inputs():
     (still water, as the plugin reads them) and t_k."""
     with_current = scenario_with(MANOEUVRE_PATH, current={"north_mps": 0.3})
     still = scenario_with(MANOEUVRE_PATH)
-    assert WaterPart.build([still, still], 0.1, _Plant()) is None
+    assert WaterPart.build(fields(still, still), 0.1, _Plant()) is None
     plant = _Plant()
-    part = WaterPart.build([with_current, still], 0.1, plant)
+    part = WaterPart.build(fields(with_current, still), 0.1, plant)
     assert part.has(0) and not part.has(1)
     for k in (0, 1, 7):
         part.begin(k, 0.1 * k)
@@ -200,15 +181,6 @@ def test_the_part_gives_the_plant_each_samples_inputs():
         [[0.0, -0.3, 0.0], [0.0, 0.0, 0.0]],
         atol=1e-15,
     )
-
-
-def test_rotations_of_arrays_are_j1_row_by_row():
-    rng = np.random.default_rng(0)
-    phi, theta, psi = rng.uniform(-1.0, 1.0, (3, 30))
-    R = rotations_ned(phi, theta, psi)
-    assert R.shape == (30, 3, 3)
-    for k in range(30):
-        np.testing.assert_allclose(R[k], rotation_ned(phi[k], theta[k], psi[k]), atol=1e-15)
 
 
 # --- a varying current, one sample at a time ----------------------------------------------------
@@ -237,7 +209,7 @@ def test_a_varying_currents_inputs_are_its_definition_sample_by_sample():
     current's (the variation moved b by centimetres a second)."""
     h = 0.1
     plant = _Plant()
-    part = WaterPart.build([scenario_with(MANOEUVRE_PATH, current=VARYING_CURRENT)], h, plant)
+    part = WaterPart.build(fields(scenario_with(MANOEUVRE_PATH, current=VARYING_CURRENT)), h, plant)
     b = documented_knots(VARYING_CURRENT, h, 42)
     for k in range(41):
         part.begin(k, k * h)
@@ -288,8 +260,8 @@ def test_a_restarted_vehicles_water_starts_again_from_its_own_seed():
             part.begin(k, 0.1 * k)
         return np.array([g["current"] for g in part.plant.given[-len(samples) :]])
 
-    fresh = blocks(WaterPart.build(scenarios, 0.1, _Plant()), range(20))
-    part = WaterPart.build(scenarios, 0.1, _Plant())
+    fresh = blocks(WaterPart.build(fields(*scenarios), 0.1, _Plant()), range(20))
+    part = WaterPart.build(fields(*scenarios), 0.1, _Plant())
     blocks(part, range(6))
     part.restart(np.array([1]), np.array([99]))
     after = blocks(part, range(6, 20))

@@ -1,0 +1,59 @@
+"""What the sections of the scenario's schema share (sim/run/scenario.py composes them): the
+strict table, the number types with the limits they hold, and the checks of times and depths
+that several sections' cross-checks make."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from sim.errors import InputError
+from sim.tomlfile import within
+from sim.world.tank import MAX_EXTENT_M, Tank
+
+# Times on the control grid are compared with this slack (s): TOML decimals are not exact.
+TIME_SLACK_S = 1e-9
+
+# TOML has real types: a number is not accepted as a string, nor a bool as a number.
+Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False, strict=True)]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False, strict=True)]
+Quad = tuple[Finite, Finite, Finite, Finite]
+# A position (m): no farther from the origin than a basin may reach (sim.world.tank).
+Position = Annotated[
+    Finite, within(-MAX_EXTENT_M, MAX_EXTENT_M, "m (MAX_EXTENT_M, the farthest a basin reaches)")
+]
+# Initial velocities no faster than the runner's divergence bounds (sim/world/vehicle_model.py: a
+# state beyond them is taken as a diverged integration), so a run does not fail at once.
+MAX_SPEED_MPS = 100.0
+MAX_RATE_RADPS = 100.0
+_DIVERGED = "(faster is a diverged state to the runner)"
+Velocity = Annotated[Finite, within(-MAX_SPEED_MPS, MAX_SPEED_MPS, f"m/s {_DIVERGED}")]
+Rate = Annotated[Finite, within(-MAX_RATE_RADPS, MAX_RATE_RADPS, f"rad/s {_DIVERGED}")]
+
+
+class Table(BaseModel):
+    """A table of the scenario file: unknown keys are errors, values are frozen once parsed."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+def check_on_grid(t: float, dt: float, path: Path, key: str, grid: str) -> None:
+    """`t` (the value of `key`) a whole multiple of the period `dt` (the key `grid`)."""
+    k = t / dt
+    if abs(k - round(k)) > TIME_SLACK_S / dt:
+        raise InputError(path, key, f"{t} is not a whole multiple of {grid} = {dt}")
+
+
+def check_in_water(depth: float, tank: Tank, path: Path, key: str) -> None:
+    """A depth command (the value of `key`) below the surface and above the basin's floor."""
+    if tank.is_basin and depth >= tank.floor_z_m:
+        raise InputError(
+            path, key, f"{depth} m is at or below the basin floor (Z = {tank.floor_z_m:g} m)"
+        )
+    if depth <= tank.surface_z_m:
+        raise InputError(
+            path, key, f"{depth} m is above the water surface (Z = {tank.surface_z_m:g} m)"
+        )
