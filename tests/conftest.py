@@ -34,6 +34,19 @@ VEHICLE_TOML = MODELS / "dusauv.toml"
 VEHICLE_XML = MODELS / "dusauv.xml"
 
 
+# A controller whose factory changes the current directory (user code may do anything):
+# the outputs of a run or a sweep must not move with it (tests/cli/test_run.py, test_sweep.py).
+WANDERS = """
+import os
+import numpy as np
+
+def make(spec):
+    os.makedirs("elsewhere", exist_ok=True)
+    os.chdir("elsewhere")
+    return lambda m, c: np.full((spec.n_vehicles, 4), 3.0)
+"""
+
+
 def scenario_with(path: Path, *, current: dict | None = None, **changes: Any) -> Scenario:
     """The scenario file at `path` with some of its tables changed: a dict updates the table
     of that name (made if missing), anything else replaces it; `current`, when given,

@@ -19,7 +19,7 @@ from sim.errors import InputError
 from sim.outputs.files import read_trajectory
 from sim.outputs.kinds import RRD_NAME
 from sim.outputs.recording import read_recording
-from tests.conftest import SCENARIOS, scenario_with
+from tests.conftest import SCENARIOS, WANDERS, scenario_with
 
 REQUIRED = "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,n1,n2,n3,n4".split(",")
 
@@ -339,18 +339,6 @@ def test_progress_bar_is_silent_off_a_terminal(monkeypatch):
     lines = tty.getvalue().split("\r")[1:]
     assert lines[0] == "[" + "#" * 15 + " " * 15 + "]   22.5 / 45.0 s"
     assert lines[1] == "[" + "#" * 30 + "]   45.0 / 45.0 s\n"
-
-
-# A controller whose factory changes the current directory (user code may do anything).
-WANDERS = """
-import os
-import numpy as np
-
-def make(spec):
-    os.makedirs("elsewhere", exist_ok=True)
-    os.chdir("elsewhere")
-    return lambda m, c: np.full((spec.n_vehicles, 4), 3.0)
-"""
 
 
 def test_a_relative_out_is_where_it_was_checked_whatever_the_controller_does(

@@ -22,7 +22,7 @@ from sim.cli import main
 from sim.cli.sweep import CHECKING_SHOWN_FROM, EXIT_STOPPED_SHORT, checking_printer, status_counts
 from sim.outputs import sweep_files
 from sim.outputs.sweep_files import CHUNKS_DIR, RESULTS_NAME, SUMMARY_NAME, WORK_DIR
-from tests.conftest import ROOT, SCENARIOS, SWEEP_MC
+from tests.conftest import ROOT, SCENARIOS, SWEEP_MC, WANDERS
 
 
 def test_ctrl_c_on_the_command_line_keeps_the_finished_chunks(sweep_dir, sweep_reference):
@@ -270,25 +270,13 @@ def test_the_check_of_a_large_sweep_shows_its_progress_on_a_terminal(monkeypatch
     assert f"a sweep of {shown} runs or more shows" in (ROOT / "docs" / "sweeps.md").read_text()
 
 
-# A controller whose factory changes the current directory (user code may do anything).
-_WANDERS = """
-import os
-import numpy as np
-
-def make(spec):
-    os.makedirs("elsewhere", exist_ok=True)
-    os.chdir("elsewhere")
-    return lambda m, c: np.full((spec.n_vehicles, 4), 3.0)
-"""
-
-
 def test_a_relative_out_is_where_it_was_checked_whatever_the_controller_does(
     tmp_path, monkeypatch, capsys
 ):
     """With one worker the runs' user code is in this process: its os.chdir moves neither the
     sweep's files nor what they say of them (summary.json names them as the user typed
     --out)."""
-    (tmp_path / "wander.py").write_text(_WANDERS, encoding="utf-8")
+    (tmp_path / "wander.py").write_text(WANDERS, encoding="utf-8")
     base = _USER_BASE.replace("ctl.py:make", "wander.py:make")
     (tmp_path / "base.toml").write_text(base, encoding="utf-8")
     (tmp_path / "sweep.toml").write_text(_USER_SWEEP, encoding="utf-8")
