@@ -23,6 +23,7 @@ from sim.run.parts import (
     clearance,
     commands,
     controller,
+    disturbances,
     faults,
     navigation,
     sensing,
@@ -48,6 +49,7 @@ _INSTRUMENTS = (INSTRUMENT_MODELS, INSTRUMENT_RESIDUALS)
 PARTS: tuple[PartSpec, ...] = (
     PartSpec("clearance", clearance.build),
     PartSpec("water", water.build),
+    PartSpec("disturbances", disturbances.build),
     PartSpec("sensing", sensing.build, offers=_INSTRUMENTS),
     PartSpec("navigation", navigation.build, needs=_INSTRUMENTS),
     PartSpec("commands", commands.build),

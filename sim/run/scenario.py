@@ -41,6 +41,8 @@ from sim.run.sections.controller import ControllerSection
 from sim.run.sections.controller import check as check_controller
 from sim.run.sections.current import CurrentSection
 from sim.run.sections.current import check as check_current
+from sim.run.sections.disturbances import DisturbanceEntry
+from sim.run.sections.disturbances import check as check_disturbances
 from sim.run.sections.faults import FaultEntry
 from sim.run.sections.faults import check as check_faults
 from sim.run.sections.guidance import GuidanceSection
@@ -102,6 +104,7 @@ class Scenario(Table):
     navigation: NavigationSection | None = None
     paper_checks: list[PaperCheck] = []
     faults: list[FaultEntry] = []
+    disturbances: list[DisturbanceEntry] = []
     run: RunSection
     # Set by the parser, not by the file: where it came from and the merged content.
     path: str = ""
@@ -135,6 +138,7 @@ _SECTION_CHECKS = (
     check_guidance,
     check_navigation,
     check_faults,
+    check_disturbances,
     check_current,
     check_checks,
     check_paper_checks,

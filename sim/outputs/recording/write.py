@@ -87,6 +87,7 @@ from sim.outputs.recording.layout import (
 from sim.outputs.recording.read import is_recording_file
 from sim.run.paper_checks import saturation_mask
 from sim.run.result import RunResult
+from sim.run.sections.disturbances import DIST_COLUMNS
 from sim.run.setup import current_field
 from sim.world.tank import is_basin
 from sim.world.vehicle_model import VehicleGeometry
@@ -363,6 +364,7 @@ def _log_run(
     _log_trail(rec, TRAIL, t, pos, TRAIL_RGBA, TRAIL_RADIUS_FRACTION * geometry.hull.radius)
     _log_thrusters(rec, result, geometry, times)
     _log_current(rec, result, geometry, times)
+    _log_disturbance(rec, result, geometry, times)
     _log_series(rec, result, times)
     _log_navigation(rec, result, geometry, times)
     _log_events(rec, events, geometry, event_label_spacing(result, geometry))
@@ -591,6 +593,47 @@ def _log_current(
         CURRENT,
         indexes=times,
         columns=rr.Arrows3D.columns(vectors=c * scale, origins=np.zeros_like(c)),
+    )
+
+
+# `[[disturbances]]`' applied force: an arrow whose tip is at the body origin (the push on the
+# hull), in the earth frame, at the thrusters' arrows' scale (one hull diameter at the bollard
+# pull), so the two compare.
+DISTURBANCE = "/world/disturbance"
+DISTURBANCE_RGBA = (200, 0, 200, 255)
+
+
+def disturbance_force(result: RunResult) -> np.ndarray | None:
+    """(rows, 3) the applied disturbance force, NED (N), from the trajectory's columns; None
+    without `[[disturbances]]`."""
+    if DIST_COLUMNS[0] not in result.columns:
+        return None
+    return np.column_stack([result.column(c) for c in DIST_COLUMNS[:3]])
+
+
+def _log_disturbance(
+    rec: rr.RecordingStream,
+    result: RunResult,
+    geometry: VehicleGeometry,
+    times: list[rr.TimeColumn],
+) -> None:
+    """The disturbance force as an arrow pushing on the hull, one per sample; its entity
+    follows the vehicle's position (not its attitude: the columns are in the earth frame)."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    force = disturbance_force(result)
+    if force is None:
+        return
+    vectors = force * arrow_metres_per_newton(result, geometry)
+    pos = np.stack([result.column(k) for k in ("x", "y", "z")], axis=1)
+    rec.send_columns(DISTURBANCE, indexes=times, columns=rr.Transform3D.columns(translation=pos))
+    style = {"colors": [DISTURBANCE_RGBA], "radii": [ARROW_RADIUS_FRACTION * geometry.hull.radius]}
+    rec.log(DISTURBANCE, rr.Arrows3D.from_fields(labels=["disturbance"], **style), static=True)
+    rec.send_columns(
+        DISTURBANCE,
+        indexes=times,
+        columns=rr.Arrows3D.columns(vectors=vectors, origins=-vectors),
     )
 
 

@@ -605,3 +605,25 @@ def test_events_near_each_other_share_a_label():
         ([2.0], ["saturation"]),
     ]
     np.testing.assert_allclose(labels[1].anchor, [9.0, 0.0, 0.0])
+
+
+def test_the_recording_draws_a_disturbance_as_an_arrow_pushing_on_the_hull(tmp_path):
+    """/world/disturbance follows the vehicle; one arrow a sample, the applied force (NED)
+    at the thrusters' scale with its tip at the body origin, zero outside the window."""
+    push = [{"t_s": 1.0, "duration_s": 2.0, "force_N": [0.0, 20.0, 0.0]}]
+    result = run_scenario(scenario_with(MANOEUVRE, run={"duration_s": 4.0}, disturbances=push))
+    record_run(result, tmp_path / "pushed.rrd")
+    entity = read_recording(tmp_path / "pushed.rrd")["/world/disturbance"]
+    vectors = np.array([r[0] for r in entity.rows("Arrows3D:vectors") if r is not None])
+    origins = np.array([r[0] for r in entity.rows("Arrows3D:origins") if r is not None])
+    assert vectors.shape == (result.table.shape[0], 3)
+    force = np.column_stack([result.column(c) for c in ("dist_X_N", "dist_Y_N", "dist_Z_N")])
+    scale = arrow_metres_per_newton(result, result.geometry)
+    np.testing.assert_allclose(vectors, force * scale, atol=1e-6)
+    np.testing.assert_allclose(origins, -vectors, atol=1e-6)
+    t = result.column("t")
+    on = np.linalg.norm(vectors, axis=1) > 0
+    assert on.sum() == 20 and np.isclose(t[on].min(), 1.0) and np.isclose(t[on].max(), 2.9)
+    # Without [[disturbances]] there is no such entity.
+    record_run(run_scenario(scenario_with(MANOEUVRE, run={"duration_s": 1.0})), tmp_path / "a.rrd")
+    assert "/world/disturbance" not in read_recording(tmp_path / "a.rrd").entities
