@@ -24,8 +24,32 @@ from functools import cached_property
 
 import numpy as np
 
+from sim.dynamics.fossen_actuators import Fin, Propeller, fin_force, propeller_force
+from sim.dynamics.fossen_hull import NO_HULL, HullTerms, hull_force
 from sim.dynamics.hydro import Water
 from sim.dynamics.matrices import skew
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """How the equation of motion is written, where formulations differ (docs/vehicles.md):
+
+    `rigid_body_velocity`: "absolute", M_RB nu_dot + C_RB(nu) nu (Fossen 2021, eq. 10.6), or
+    "relative", M_RB nu_r_dot + C_RB(nu_r) nu_r (eq. 10.7, the same for an irrotational current
+    by Property 10.1 when nu_c is exact; PVS's `remus100.py`).
+    `current_frame`: "body", nu_c = R^T c with rate R^T c_dot - omega x nu_c (exact); or
+    "heading", nu_c = R_z(psi)^T c with c's vertical part dropped and rate R_z(psi)^T c_dot -
+    r e_z x nu_c (PVS's `remus100.py`: roll and pitch ignored).
+    `zeroed_added_mass_coriolis`: entries (row, column) of C_A(nu_r) set to 0 (PVS zeroes the
+    Munk moments and the pitching quadratic terms, which destabilise a model without quadratic
+    rotational damping)."""
+
+    rigid_body_velocity: str = "absolute"
+    current_frame: str = "body"
+    zeroed_added_mass_coriolis: tuple[tuple[int, int], ...] = ()
+
+
+STANDARD = Formulation()
 
 
 @dataclass(frozen=True)
@@ -54,16 +78,39 @@ class FossenModel:
     D_quadratic: np.ndarray
     thruster_positions_m: np.ndarray
     thruster_axes: np.ndarray
+    # The slender hull's terms, the fins and propellers (sim/dynamics/fossen_hull.py,
+    # fossen_actuators.py) and the formulation: none, and Fossen's standard form, unless the
+    # vehicle file has them. `rho` (kg/m^3) is the water the fins and propellers act in.
+    hull: HullTerms = NO_HULL
+    fins: tuple[Fin, ...] = ()
+    propellers: tuple[Propeller, ...] = ()
+    formulation: Formulation = STANDARD
+    rho: float = 1000.0
 
     @property
     def thrusters(self) -> int:
-        """K, the number of thrusters."""
+        """K_T, the number of thrusters (the first actuators)."""
         return int(self.thruster_axes.shape[0])
+
+    @property
+    def actuators(self) -> int:
+        """K, the actuators: the thrusters, then the fins, then the propellers."""
+        return self.thrusters + len(self.fins) + len(self.propellers)
+
+    @property
+    def told_thrust(self) -> bool:
+        """Whether every actuator is a thruster told a thrust (f in N: tau = T f)."""
+        return not self.fins and not self.propellers
 
     @cached_property
     def rigid_body(self) -> np.ndarray:
         """M_RB (6, 6), `rigid_body_mass_matrix` of this model, computed once."""
         return rigid_body_mass_matrix(self)
+
+    @cached_property
+    def mass(self) -> np.ndarray:
+        """M = M_RB + M_A (6, 6), `mass_matrix` of this model, computed once."""
+        return mass_matrix(self)
 
     @cached_property
     def mass_inverse(self) -> np.ndarray:
@@ -258,6 +305,84 @@ def constant_current(R: np.ndarray, nu: np.ndarray, v_c_ned: np.ndarray) -> Wate
     return Water(velocity=v_c_b, acceleration=-_cross(omega, v_c_b))
 
 
+def heading_current(
+    R: np.ndarray, nu: np.ndarray, v_c_ned: np.ndarray, v_c_rate_ned: np.ndarray | None = None
+) -> Water:
+    """The water at the vehicle as `Formulation.current_frame = "heading"` has it: the current's
+    horizontal part turned by the heading psi alone, v_c_b = R_z(psi)^T [c_N, c_E, 0] (roll and
+    pitch ignored, its vertical part dropped), and its rate R_z(psi)^T c_dot - r e_z x v_c_b
+    with the yaw rate r standing for psi_dot (PVS's `remus100.py`). psi = atan2(R[1, 0],
+    R[0, 0]) of the body-to-NED rotation R (..., 3, 3)."""
+    R = np.asarray(R, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    psi = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    c, s = np.cos(psi), np.sin(psi)
+    cn, ce = float(v_c_ned[0]), float(v_c_ned[1])
+    u_c = c * cn + s * ce
+    v_c = -s * cn + c * ce
+    r = nu[..., 5]
+    du, dv = r * v_c, -r * u_c
+    if v_c_rate_ned is not None:
+        rn, re = float(v_c_rate_ned[0]), float(v_c_rate_ned[1])
+        du = du + c * rn + s * re
+        dv = dv - s * rn + c * re
+    zero = np.zeros_like(u_c)
+    return Water(
+        velocity=np.stack([u_c, v_c, zero], axis=-1),
+        acceleration=np.stack([du, dv, zero], axis=-1),
+    )
+
+
+def water_of(
+    model: FossenModel,
+    R: np.ndarray,
+    nu: np.ndarray,
+    v_c_ned: np.ndarray,
+    v_c_rate_ned: np.ndarray | None = None,
+) -> Water:
+    """The water at the vehicle for a uniform current c (NED, m/s) changing at `v_c_rate_ned`
+    (m/s^2, None: constant), in the model's `Formulation.current_frame`."""
+    if model.formulation.current_frame == "heading":
+        return heading_current(R, nu, v_c_ned, v_c_rate_ned)
+    water = constant_current(R, nu, v_c_ned)
+    if v_c_rate_ned is None:
+        return water
+    R = np.asarray(R, dtype=float)
+    turned = np.einsum("...ji,...j->...i", R, np.asarray(v_c_rate_ned, dtype=float))
+    return Water(velocity=water.velocity, acceleration=np.asarray(water.acceleration) + turned)
+
+
+def actuator_force(model: FossenModel, f: np.ndarray, nu: np.ndarray, nu_r: np.ndarray):
+    """tau (..., 6) in N and N m of the actuators' states f (..., K) in the model's order: the
+    thrusters' thrusts (N, tau = T f), then the fins' deflections (rad), then the propellers'
+    speeds (rev/s) (sim/dynamics/fossen_actuators.py)."""
+    f = np.asarray(f, dtype=float)
+    K_T = model.thrusters
+    if model.told_thrust:
+        return thrust_force(model, f)
+    out = np.zeros(np.asarray(nu_r).shape)
+    if K_T:
+        out = out + thrust_force(model, f[..., :K_T])
+    F = len(model.fins)
+    if F:
+        out = out + fin_force(model.fins, f[..., K_T : K_T + F], nu_r, model.rho)
+    if model.propellers:
+        out = out + propeller_force(model.propellers, f[..., K_T + F :], nu, nu_r, model.rho)
+    return out
+
+
+def _added_mass_coriolis(model: FossenModel, nu_r: np.ndarray) -> np.ndarray:
+    """C_A(nu_r) nu_r (..., 6), with the formulation's zeroed entries of C_A."""
+    M_A = np.asarray(model.M_A, dtype=float)
+    zeroed = model.formulation.zeroed_added_mass_coriolis
+    if not zeroed:
+        return coriolis_term(M_A, nu_r)
+    C = coriolis_from_mass(M_A, nu_r)
+    for i, j in zeroed:
+        C[..., i, j] = 0.0
+    return np.einsum("...ij,...j->...i", C, nu_r)
+
+
 def generalized_force(
     model: FossenModel,
     R: np.ndarray,
@@ -270,23 +395,28 @@ def generalized_force(
     wrench: np.ndarray | None = None,
 ) -> np.ndarray:
     """F (..., 6) in N and N m with M nu_dot = F, M = M_RB + M_A: the equation of motion
-    M_RB nu_dot + M_A nu_r_dot + C_RB(nu) nu + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = T f
+    M_RB nu_dot + M_A nu_r_dot + C_RB(nu) nu + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau
     (Fossen 2021, Ch. 10, ocean currents: the relative-velocity form for an irrotational
     current) rearranged with nu_r_dot = nu_dot - nu_c_dot:
 
-        F = T f - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta) + M_A nu_c_dot.
+        F = tau - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - tau_hull - g(eta) + M_A nu_c_dot,
+
+    or, with `Formulation.rigid_body_velocity = "relative"`, C_RB(nu_r) nu_r and M nu_c_dot in
+    their place. tau is the actuators' (`actuator_force`), tau_hull the slender hull's terms
+    (sim/dynamics/fossen_hull.py; switched with the damping).
 
     R: body-to-NED rotation (..., 3, 3); nu: [u, v, w, p, q, r] (..., 6) in m/s and rad/s;
-    f: thrusts (..., K) in N (None: none). The water: `v_c_ned` a constant NED current (3,)
-    m/s, or `water` the body-frame current at the vehicle and its rate (a `Water`, e.g. from
-    sim/dynamics/current.py); neither: still water. nu_c = [v_c_b; 0], nu_c_dot =
-    [v_c_b_dot; 0]. `terms` switches terms off; `wrench` (..., 6) is an extra body-frame
-    force and moment about the origin (N, N m), added as is."""
+    f: the actuators' states (..., K) (None: none). The water: `v_c_ned` a constant NED
+    current (3,) m/s (in the model's current frame), or `water` the body-frame current at the
+    vehicle and its rate (a `Water`, e.g. from `water_of`); neither: still water. nu_c =
+    [v_c_b; 0], nu_c_dot = [v_c_b_dot; 0]. `terms` switches terms off; `wrench` (..., 6) is
+    an extra body-frame force and moment about the origin (N, N m), added as is."""
     nu = np.asarray(nu, dtype=float)
     if v_c_ned is not None and water is not None:
         raise ValueError("give the current as v_c_ned or as water, not both")
     if v_c_ned is not None:
-        water = constant_current(R, nu, v_c_ned)
+        water = water_of(model, R, nu, v_c_ned)
+    relative = model.formulation.rigid_body_velocity == "relative"
     M_A = np.asarray(model.M_A, dtype=float)
     F = np.zeros(np.broadcast_shapes(nu.shape, (*np.shape(R)[:-2], 6)))
     if water is None:
@@ -297,16 +427,20 @@ def generalized_force(
         v_c_b_dot = np.asarray(water.acceleration, dtype=float)
         nu_c_dot = np.concatenate([v_c_b_dot, np.zeros_like(v_c_b_dot)], axis=-1)
         nu_r = nu - nu_c
-        # M_A nu_r_dot = M_A nu_dot - M_A nu_c_dot: the water's rate moves to the right.
-        F = F + np.einsum("ij,...j->...i", M_A, nu_c_dot)
+        # M_A nu_r_dot = M_A nu_dot - M_A nu_c_dot: the water's rate moves to the right (all
+        # of M's where the rigid body is written in nu_r too).
+        inertia = model.mass if relative else M_A
+        F = F + np.einsum("ij,...j->...i", inertia, nu_c_dot)
     if terms.thrust and f is not None:
-        F = F + thrust_force(model, f)
+        F = F + actuator_force(model, f, nu, nu_r)
     if terms.coriolis:
-        F = F - coriolis_term(model.rigid_body, nu)
+        F = F - coriolis_term(model.rigid_body, nu_r if relative else nu)
     if terms.added_mass_coriolis:
-        F = F - coriolis_term(M_A, nu_r)
+        F = F - _added_mass_coriolis(model, nu_r)
     if terms.damping:
         F = F + damping_force(model, nu_r)
+        if model.hull.any:
+            F = F + hull_force(model.hull, nu_r)
     if terms.restoring:
         F = F - restoring_force(model, R)
     if wrench is not None:

@@ -32,6 +32,16 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from sim.dynamics.fossen import FossenModel, mass_matrix, rigid_body_mass_matrix
+from sim.dynamics.fossen_actuators import Fin, Propeller
+from sim.dynamics.fossen_sections import (
+    SECTIONS as SLENDER_SECTIONS,
+)
+from sim.dynamics.fossen_sections import (
+    read_fins,
+    read_formulation,
+    read_hull,
+    read_propellers,
+)
 from sim.dynamics.thruster_curve import ThrustCurve
 from sim.errors import InputError, one_line
 from sim.tomlfile import (
@@ -74,10 +84,10 @@ _SECTIONS = (
     "constants",
     "rigid_body",
     *DERIVATIVE_SECTIONS,
-    "thruster_models",
-    "thrusters",
 )
-_OPTIONAL_SECTIONS = ("spread",)
+# A vehicle has thrusters, or fins and propellers (sim/dynamics/fossen_sections.py), or both.
+_THRUSTER_SECTIONS = ("thruster_models", "thrusters")
+_OPTIONAL_SECTIONS = ("spread", *_THRUSTER_SECTIONS, *SLENDER_SECTIONS)
 # The sections a [spread] source may replace values of (not the thrusters: their geometry is
 # one layout, and docs/vehicles.md lists the others').
 SPREADABLE = ("constants", "rigid_body", *DERIVATIVE_SECTIONS)
@@ -207,14 +217,69 @@ class FossenVehicle:
     @property
     def thrust_range_N(self) -> tuple[float, float]:
         """The widest range of thrusts any of its thrusters takes (N): what a command of the
-        vehicle may be (each thruster still saturates at its own curve's)."""
-        lo = min(t.curve.min_thrust_N for t in self.thrusters)
-        hi = max(t.curve.max_thrust_N for t in self.thrusters)
-        return lo, hi
+        vehicle may be (each thruster still saturates at its own curve's). For a vehicle with
+        fins or propellers, the widest of its actuators' ranges, each in its unit."""
+        limits = self.actuator_limits
+        return float(limits[:, 0].min()), float(limits[:, 1].max())
 
     @property
     def thruster_names(self) -> tuple[str, ...]:
         return tuple(t.name for t in self.thrusters)
+
+    @property
+    def fins(self) -> tuple[Fin, ...]:
+        return self.model.fins
+
+    @property
+    def propellers(self) -> tuple[Propeller, ...]:
+        return self.model.propellers
+
+    @property
+    def told_thrust(self) -> bool:
+        """Whether every actuator is a thruster told a thrust (N)."""
+        return self.model.told_thrust
+
+    @property
+    def actuator_names(self) -> tuple[str, ...]:
+        """Every actuator in the model's order: the thrusters, the fins, the propellers."""
+        return (*self.thruster_names, *(a.name for a in (*self.fins, *self.propellers)))
+
+    @property
+    def actuator_columns(self) -> tuple[str, ...]:
+        """What its actuators do, one trajectory column each: T1..TK (N) for thrusters told a
+        thrust, else each actuator by name: T_<thruster> (N), delta_<fin> (rad),
+        n_<propeller> (rev/s)."""
+        if self.told_thrust:
+            return tuple(f"T{k + 1}" for k in range(len(self.thrusters)))
+        return (
+            *(f"T_{t.name}" for t in self.thrusters),
+            *(f"delta_{f.name}" for f in self.fins),
+            *(f"n_{p.name}" for p in self.propellers),
+        )
+
+    @property
+    def actuator_sites(self) -> tuple[str, ...]:
+        return tuple(a.site for a in (*self.thrusters, *self.fins, *self.propellers))
+
+    @property
+    def actuator_units(self) -> tuple[str, ...]:
+        """Each actuator's unit: N (a thrust), rad (a fin's deflection), rev/s (a propeller)."""
+        return (*("N" for _ in self.thrusters), *(a.unit for a in (*self.fins, *self.propellers)))
+
+    @property
+    def actuator_limits(self) -> np.ndarray:
+        """(K, 2) each actuator's range in its unit: a thruster's thrusts, a fin's angle
+        limit, a propeller's speeds."""
+        rows = [t.thrust_limits_N for t in self.thrusters]
+        rows += [a.limits for a in (*self.fins, *self.propellers)]
+        return np.array(rows, dtype=float).reshape(-1, 2)
+
+    @property
+    def actuator_time_constants(self) -> np.ndarray:
+        """(K,) each actuator's lag (s): a thruster's, a fin's or a propeller's servo."""
+        return np.array(
+            [a.time_constant_s for a in (*self.thrusters, *self.fins, *self.propellers)]
+        )
 
     @property
     def M_RB(self) -> np.ndarray:
@@ -276,8 +341,27 @@ def load_fossen_vehicle(
     D_linear = _derivative_matrix(values["linear_damping"], path, "linear_damping")
     D_quadratic = _derivative_matrix(values["quadratic_damping"], path, "quadratic_damping")
 
-    curves = _thruster_models(raw["thruster_models"], path, provenance)
-    thrusters = _thrusters(raw["thrusters"], path, provenance, curves)
+    fins = read_fins(raw, path, provenance)
+    propellers = read_propellers(raw, path, provenance)
+    if fins or propellers:
+        present = [k for k in _THRUSTER_SECTIONS if k in raw]
+        if len(present) == 1:
+            raise InputError(path, present[0], "thrusters and thruster_models go together")
+    else:
+        for key in _THRUSTER_SECTIONS:
+            if key not in raw:
+                raise InputError(path, key, "missing key (a vehicle needs actuators)")
+    if "thrusters" in raw:
+        curves = _thruster_models(raw["thruster_models"], path, provenance)
+        thrusters = _thrusters(raw["thrusters"], path, provenance, curves)
+    else:
+        thrusters = ()
+    names = [a.name for a in (*thrusters, *fins, *propellers)]
+    sites = [a.site for a in (*thrusters, *fins, *propellers)]
+    for label, seen in (("name", names), ("site", sites)):
+        twice = sorted({x for x in seen if seen.count(x) > 1})
+        if twice:
+            raise InputError(path, "fins", f"actuator {label} {twice[0]!r} is used twice")
 
     model = FossenModel(
         mass_kg=body.m,
@@ -289,15 +373,29 @@ def load_fossen_vehicle(
         M_A=M_A,
         D_linear=D_linear,
         D_quadratic=D_quadratic,
-        thruster_positions_m=np.array([t.position_m for t in thrusters]),
-        thruster_axes=np.array([t.axis for t in thrusters]),
+        thruster_positions_m=np.array([t.position_m for t in thrusters]).reshape(-1, 3),
+        thruster_axes=np.array([t.axis for t in thrusters]).reshape(-1, 3),
+        fins=fins,
+        propellers=propellers,
+        formulation=read_formulation(raw, path),
+        rho=constants.rho,
     )
     _check_mass_matrix(rigid_body_mass_matrix(model), M_A, values["added_mass"], path)
     # Symmetric within SYMMETRY_TOLERANCE: its symmetric part exactly, so that every path
     # (numpy's solve, the C form's Cholesky factor) solves the same M.
     model = replace(model, M_A=0.5 * (M_A + M_A.T))
+    hull = read_hull(
+        raw,
+        path,
+        provenance,
+        rho=constants.rho,
+        M=mass_matrix(model),
+        weight_N=model.weight_N,
+        metacentric_m=float(body.z_G - body.z_B),
+    )
+    model = replace(model, hull=hull)
     mjcf_path = path.parent / raw["mjcf"]
-    _check_mjcf(mjcf_path, path, body_in_file, thrusters)
+    _check_mjcf(mjcf_path, path, body_in_file, thrusters, (*fins, *propellers))
     return FossenVehicle(
         name=raw["name"],
         path=path,
@@ -544,7 +642,11 @@ def _vehicle_body(root: ET.Element, mjcf: Path) -> ET.Element:
 
 
 def _check_mjcf(
-    mjcf: Path, path: Path, body: RigidBody, thrusters: tuple[FossenThruster, ...]
+    mjcf: Path,
+    path: Path,
+    body: RigidBody,
+    thrusters: tuple[FossenThruster, ...],
+    others: tuple[Fin | Propeller, ...] = (),
 ) -> None:
     """The MJCF's vehicle body has the TOML's mass, centre of gravity and inertia, and a site
     per thruster at its position with its axis (MuJoCo's FLU frame)."""
@@ -561,10 +663,16 @@ def _check_mjcf(
     try:
         _check_inertial(inertial, mjcf, path, body)
         sites = {s.get("name"): s for s in vehicle.iter("site")}
-        for i, t in enumerate(thrusters):
+        fins = [a for a in others if isinstance(a, Fin)]
+        entries = [(f"thrusters[{i}]", t) for i, t in enumerate(thrusters)]
+        entries += [(f"fins[{i}]", a) for i, a in enumerate(fins)]
+        entries += [
+            (f"propellers[{i}]", a) for i, a in enumerate(a for a in others if a not in fins)
+        ]
+        for where, t in entries:
             site = sites.get(t.site)
             if site is None:
-                raise InputError(path, f"thrusters[{i}].site", f"no site {t.site!r} in {mjcf.name}")
+                raise InputError(path, f"{where}.site", f"no site {t.site!r} in {mjcf.name}")
             pos, zaxis = _vector(site.get("pos"), 3), _vector(site.get("zaxis"), 3)
             if pos is None or zaxis is None:
                 raise InputError(
@@ -573,12 +681,12 @@ def _check_mjcf(
             if not _close(pos, FLIP * t.position_m):
                 raise InputError(
                     path,
-                    f"thrusters[{i}].position",
+                    f"{where}.position",
                     f"disagrees with site {t.site!r} in {mjcf.name}",
                 )
             if not _close(zaxis / np.linalg.norm(zaxis), FLIP * t.axis):
                 raise InputError(
-                    path, f"thrusters[{i}].axis", f"disagrees with site {t.site!r} in {mjcf.name}"
+                    path, f"{where}.axis", f"disagrees with site {t.site!r} in {mjcf.name}"
                 )
     except ValueError as exc:
         if isinstance(exc, InputError):
