@@ -6,24 +6,29 @@ path's counterpart of `FossenPlant` (sim/world/fossen_plant.py), with its interf
 The model is compiled once (`batch_model`); each simulation's vehicle is its own model
 fields, so the vehicles of a batch may differ in every coefficient (a sweep over the sources
 of the damping: load_fossen_vehicle(path, spread=...)) but not in structure (the MJCF, the
-thrusters' sites and the law's switches):
+actuators' sites, the numbers of thrusters, fins, propellers and cross-flow stations, and the
+law's switches):
 
 - the law: the numeric `auvsim_fossen.block` (sim/world/fossen_native.py::pack of the
   vehicle's FossenModel with the model's own switches), a row of `numeric_data` each;
-- the lags: the numeric `auvsim_fossen.time_constants_s`, in the same row;
-- the thrust ranges: `actuator_ctrlrange`;
+- the lags and servos: the numeric `auvsim_fossen.time_constants_s`, in the same row;
+- the thrust ranges: `actuator_ctrlrange` (the thrusters'; a fin's or a propeller's command is
+  not limited, its servo limits its position: the limits are the block's);
 - the body's mass and inertia: `body_mass`, `body_ipos`, `body_iquat`, `body_inertia` from the
   mass, centre of gravity and inertia M_RB is made of (MuJoCo's own dynamics are replaced by
   the plugin's, so these change only rounding and what MuJoCo reports of the body);
 - gravity: `opt.gravity`, the vehicle's g (its weight over its mass), which the accelerometer
   reads.
 
-The inputs are those of `FossenPlant`: thrusts in N (`set_commands`, `set_thrusts`,
-`thrusts`), a body-frame wrench and a constant current in the plugin's userdata block, and
-a thrust factor per thruster. DECISION (as in FossenPlant): the factor multiplies the thrust
-a thruster is told, before the lag, so a degraded thruster gives that fraction of its
-(saturated) command with its usual lag; the plugin needs no change for it. A lost thruster is
-not a factor 0 but a command of 0, which the loop gives (sim/dynamics/faults.py).
+The inputs are those of `FossenPlant`: the actuators' commands, each in its unit (a
+thruster's thrust in N, saturated at its range; a fin's angle in rad and a propeller's speed
+in rev/s, not clipped: `set_commands`, `set_thrusts`, `thrusts`), a body-frame wrench and a
+uniform current b + rate (t - t0) in the plugin's userdata block (the per-sample block of
+sim/dynamics/current.py, its rate honoured), and a factor per actuator. DECISION (as in
+FossenPlant): the factor multiplies the command an actuator is told, before the lag or the
+servo, so a degraded thruster gives that fraction of its (saturated) command with its usual
+lag; the plugin needs no change for it. A lost thruster is not a factor 0 but a command of 0,
+which the loop gives (sim/dynamics/faults.py).
 """
 
 from __future__ import annotations
@@ -38,14 +43,19 @@ from sim.dynamics.fossen import ALL_TERMS, FossenModel, FossenTerms
 from sim.dynamics.fossen_data import FossenVehicle
 from sim.world import fossen_plugin as fp
 from sim.world import frames
-from sim.world.fossen_native import BLOCK_FIELDS, TERM_ORDER, NativeFossen, block_size, pack
+from sim.world.fossen_native import (
+    TERM_ORDER,
+    NativeFossen,
+    actuator_geometry,
+    actuator_limits,
+    block_counts,
+    offset,
+    pack,
+)
 from sim.world.fossen_plant import checked_current, checked_factors
 from sim.world.plant import Steps, advance_batch, batch_threads, per_simulation_inertia
 from sim.world.vehicle_model import vehicle_body
 
-# Where b (NED, m/s) sits in the current's per-sample input block
-# (sim.dynamics.current.sample_inputs).
-_B = slice(0, 3)
 # The free joint's sizes: a batch plant's records are the vehicle's joint, all of qpos, qvel.
 _NQ, _NV = 7, 6
 _IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
@@ -71,11 +81,7 @@ def batch_model(
 
 def model_terms(model: mujoco.MjModel) -> FossenTerms:
     """The law's switches in the compiled model's block (the terms it was built with)."""
-    start = 0
-    for name, size in BLOCK_FIELDS:
-        if name == "terms":
-            break
-        start += size
+    start = offset("terms")
     values = model.numeric(fp.BLOCK).data[start : start + len(TERM_ORDER)]
     return FossenTerms(**{n: bool(v) for n, v in zip(TERM_ORDER, values, strict=True)})
 
@@ -103,13 +109,39 @@ def _simple_allows(ipos: np.ndarray, iquat: np.ndarray) -> bool:
     return not np.any(ipos) and np.array_equal(iquat, _IDENTITY_QUAT)
 
 
+def actuator_positions(
+    start: np.ndarray,
+    command: np.ndarray,
+    limits: np.ndarray,
+    tau_s: np.ndarray,
+    elapsed_s: np.ndarray,
+    servo: np.ndarray,
+) -> np.ndarray:
+    """(N, K) what each actuator of N vehicles acts with `elapsed_s` (N,) into a step from
+    `start` under `command` (N, K), with limits (N, K, 2) and time constants (N, K): a servo's
+    (`servo` (K,)) the clamped exact response (fossen_actuators.py::servo_positions), a
+    thruster's the exact lag of its command: sim/world/fossen_physics.py::
+    servo_positions_mixed over the batch, as the plugin evaluates it."""
+    elapsed = np.asarray(elapsed_s, dtype=float)[:, None]
+    lagged = tau_s > 0.0
+    decay = np.exp(-elapsed / np.where(lagged, tau_s, 1.0))
+    thrust = np.where(lagged, command + (start - command) * decay, command)
+    if not servo.any():
+        return thrust
+    lo, hi = limits[..., 0], limits[..., 1]
+    p0 = np.clip(start, lo, hi)
+    servos = np.clip(np.where(lagged, command + (p0 - command) * decay, command), lo, hi)
+    return np.where(servo, servos, thrust)
+
+
 class FossenBatchPlant:
     """N `fossen`-family vehicles on one model with the `auvsim.fossen` plugin (`batch_model`,
     or sim/world/fossen_plugin.py::build_fossen_model), stepped by `mujoco.batch.Batch`:
     each sample is one `rollout` call. `vehicles[i]` is simulation i's vehicle: its
-    coefficients, lags, thrust ranges, inertia and g are its own model fields (the module
-    docstring); they share the model's MJCF, thruster geometry and switches. `nthread` 0:
-    `plant.py::batch_threads`."""
+    coefficients, lags and servos, thrust ranges, inertia and g are its own model fields (the
+    module docstring); they share the model's MJCF, actuator geometry, counts and switches.
+    The K actuators are the vehicle's in its order (thrusters, fins, propellers): `nthruster`
+    counts them all. `nthread` 0: `plant.py::batch_threads`."""
 
     def __init__(
         self, model: mujoco.MjModel, vehicles: list[FossenVehicle], *, nthread: int = 0
@@ -133,7 +165,12 @@ class FossenBatchPlant:
         block = model.numeric(fp.BLOCK)
         tau = model.numeric(fp.TIME_CONSTANTS)
         block_adr, tau_adr = int(block.adr[0]), int(tau.adr[0])
-        geometry = block.data[block_size(K) - 6 * K :]  # the thrusters, which the sites fix
+        # The structure every vehicle shares: the counts and the actuators' geometry (the
+        # sites fix it).
+        structure = (block_counts(block.data), actuator_geometry(block.data))
+        K_T = structure[0][0]
+        # Fins and propellers: servos whose positions clamp (their commands do not).
+        self._servo = np.arange(K) >= K_T
         body = vehicle_body(model)
         simple = bool(model.body_simple[body])
 
@@ -154,13 +191,18 @@ class FossenBatchPlant:
             for name in ("body_mass", "body_ipos", "body_iquat", "body_inertia")
         }
         ctrlrange, gravity = b.expand("actuator_ctrlrange"), b.expand("opt.gravity")
+        # (N, K, 2) each command's range: a thruster's thrust range (N); a fin's or a
+        # propeller's (-inf, inf), its command not limited (as FossenPlant.thrust_limits).
         self.thrust_limits = np.empty((N, K, 2))
+        # (N, K, 2) the range each actuator's state is clamped to where it acts: a fin's angle
+        # limit, a propeller's speeds (the block's; a thruster's row is its thrust range).
+        self._limits = np.empty((N, K, 2))
         self._tau = np.empty((N, K))
         # A vehicle given more than once (a batch of one vehicle's starts) is made once.
         made: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, tuple]] = {}
         for i, v in enumerate(vehicles):
             if id(v) not in made:
-                made[id(v)] = self._vehicle_fields(v, i, K, terms, geometry, simple)
+                made[id(v)] = self._vehicle_fields(v, i, K, terms, structure, simple)
             law, lags, limits, (mass, ipos, iquat, inertia) = made[id(v)]
             numeric[i, block_adr : block_adr + law.size] = law
             numeric[i, tau_adr : tau_adr + K] = lags
@@ -168,14 +210,17 @@ class FossenBatchPlant:
             fields["body_ipos"][i, body] = ipos
             fields["body_iquat"][i, body] = iquat
             fields["body_inertia"][i, body] = inertia
-            ctrlrange[i, self._act_ids] = limits
+            thrusters = self._act_ids[~self._servo]
+            ctrlrange[i, thrusters] = limits[~self._servo]
             gravity[i] = (0.0, 0.0, -v.model.weight_N / v.model.mass_kg)
-            self.thrust_limits[i] = limits
+            self._limits[i] = limits
+            self.thrust_limits[i] = np.where(self._servo[:, None], [-np.inf, np.inf], limits)
             self._tau[i] = lags
         b.set_const()
+        # Where a command saturates: a thruster's range; a servo's command is not clipped.
         self._lo = self.thrust_limits[..., 0].copy()
         self._hi = self.thrust_limits[..., 1].copy()
-        # The commands as told (saturated) and each thruster's factor on them.
+        # The commands as told (saturated) and each actuator's factor on them.
         self._command = np.zeros((N, K))
         self._factor = np.ones((N, K))
         self._warnings = b.warning[..., 1].copy()
@@ -189,23 +234,31 @@ class FossenBatchPlant:
         i: int,
         K: int,
         terms: FossenTerms,
-        geometry: np.ndarray,
+        structure: tuple[tuple[int, ...], tuple[np.ndarray, np.ndarray]],
         simple: bool,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
-        """Vehicle i's law block, lags (K,), thrust ranges (K, 2) and body fields, checked
+        """Vehicle i's law block, lags and servos (K,), ranges (K, 2) and body fields, checked
         against the model's structure: ValueError for what the plugin would refuse mid-step."""
-        if v.model.thrusters != K:
-            raise ValueError(f"vehicle {i} has {v.model.thrusters} thrusters; the model has {K}")
+        if v.model.actuators != K:
+            raise ValueError(f"vehicle {i} has {v.model.actuators} actuators; the model has {K}")
         law = pack(v.model, terms)
-        if not np.array_equal(law[-6 * K :], geometry):
+        counts, (positions, axes) = structure
+        if block_counts(law) != counts:
             raise ValueError(
-                f"vehicle {i}'s thruster positions or axes are not the model's (its sites)"
+                f"vehicle {i} has {block_counts(law)} thrusters, fins, propellers and "
+                f"cross-flow stations; the model's have {counts}"
+            )
+        mine = actuator_geometry(law)
+        if not (np.array_equal(mine[0], positions) and np.array_equal(mine[1], axes)):
+            raise ValueError(
+                f"vehicle {i}'s actuator positions or axes are not the model's (its sites)"
             )
         NativeFossen(v.model, terms)  # the C law takes it (M symmetric positive definite)
-        lags = np.array([t.time_constant_s for t in v.thrusters], dtype=float)
-        limits = np.array(
-            [(t.curve.min_thrust_N, t.curve.max_thrust_N) for t in v.thrusters], dtype=float
-        )
+        lags = np.asarray(v.actuator_time_constants, dtype=float)
+        # A thruster's control range; a fin's or a propeller's limits where its servo acts.
+        limits = actuator_limits(law)
+        for k, t in enumerate(v.thrusters):
+            limits[k] = (t.curve.min_thrust_N, t.curve.max_thrust_N)
         inertia = body_fields(v.model)
         if simple and not _simple_allows(inertia[1], inertia[2]):
             raise ValueError(
@@ -216,9 +269,10 @@ class FossenBatchPlant:
 
     # --- commands and inputs ---------------------------------------------------------------
     def _told(self, ids: np.ndarray | None = None) -> None:
-        """Each thruster of the vehicles `ids` (None: all) told its command times its factor,
-        clipped to its range as FossenPhysics.set_thrust does (a no-op: the factor is in
-        [0, 1] and the range holds 0, but the same arithmetic as FossenPlant's)."""
+        """Each actuator of the vehicles `ids` (None: all) told its command times its factor,
+        a thruster's clipped to its range as FossenPhysics.set_thrust does (a no-op: the
+        factor is in [0, 1] and the range holds 0, but the same arithmetic as FossenPlant's);
+        a servo's not clipped (its range is infinite here)."""
         rows = slice(None) if ids is None else ids
         f = self._factor[rows] * self._command[rows]
         told = np.minimum(np.maximum(f, self._lo[rows]), self._hi[rows])
@@ -228,17 +282,19 @@ class FossenBatchPlant:
             self._ctrl[np.ix_(ids, self._act_ids)] = told
 
     def set_commands(self, f_cmd: np.ndarray) -> None:
-        """Command the thrusts (N, K), N, held over the next steps; each saturates at its
-        thruster's range, then its thrust factor scales it. The thrust acting follows with the
-        thruster's lag."""
+        """Command the actuators (N, K), each in its unit, held over the next steps: a
+        thruster's thrust (N) saturates at its range, a fin's angle (rad) and a propeller's
+        speed (rev/s) are not clipped; then each factor scales its command. What acts follows
+        with the thruster's lag, or the servo's clamped response."""
         f = self._per_thruster(f_cmd, "f_cmd")
         self._command[:] = np.minimum(np.maximum(f, self._lo), self._hi)
         self._told()
 
     def set_thrusts(self, thrust_N: np.ndarray, which: np.ndarray) -> None:
-        """Set the thrusts (N, K) of the vehicles `which` (N,, bool): their commands and their
-        lags' states (the thrust acting now: what each thruster is told, its factor applied,
-        so that it holds), then a forward pass (FossenPlant.set_thrusts)."""
+        """Set the actuators (N, K) of the vehicles `which` (N,, bool), each in its unit:
+        their commands and their lags' and servos' states (what acts now: what each actuator
+        is told, its factor applied, so that it holds; a servo beyond its limits acts at its
+        limit), then a forward pass (FossenPlant.set_thrusts)."""
         f = self._per_thruster(thrust_N, "thrust_N")
         ids = np.flatnonzero(self._mask(which))
         self._command[ids] = np.minimum(np.maximum(f, self._lo), self._hi)[ids]
@@ -253,19 +309,18 @@ class FossenBatchPlant:
         self.set_thrusts(thrust_N, which)
 
     def thrusts(self) -> np.ndarray:
-        """(N, K) the thrust each thruster gives now (N), after saturation, its factor and the
-        lag: the lag's exact response to the held command from its state at the clock's time
-        (fossen_plugin.thrust, over the batch)."""
+        """(N, K) what each actuator acts with now, each in its unit, at the clock's time
+        (fossen_plugin.thrust, over the batch): a thruster's thrust (N), after saturation, its
+        factor and the lag's exact response to the held command from its state; a fin's angle
+        (rad) or a propeller's speed (rev/s), its servo's clamped exact response."""
         f0 = self._plugin_state[:, self._f0]
         t0 = self._plugin_state[:, self._t0]
         cmd = np.minimum(np.maximum(self._ctrl[:, self._act_ids], self._lo), self._hi)
-        lagged = self._tau > 0.0
-        elapsed = (self._time - t0)[:, None]
-        decay = np.exp(-elapsed / np.where(lagged, self._tau, 1.0))
-        return np.where(lagged, cmd + (f0 - cmd) * decay, cmd)
+        return actuator_positions(f0, cmd, self._limits, self._tau, self._time - t0, self._servo)
 
     def propeller_speeds(self) -> np.ndarray:
-        """`thrusts()`: what the loop logs of the actuators (N here, not rev/s)."""
+        """`thrusts()`: what the loop logs of the actuators (each in its unit: N for a
+        thruster, rad for a fin, rev/s for a propeller)."""
         return self.thrusts()
 
     def set_inputs(
@@ -280,10 +335,10 @@ class FossenBatchPlant:
 
         `wrench` (N, 6): a body-frame wrench about the body origin, FRD (N, N m), that sees
         the added mass. `thrust_factor` (N, K), each finite and in [0, 1]: the fraction of its
-        command each thruster is told (the module docstring). `current` (N, 7): the current's
-        per-sample block (b (NED, m/s), its rate, the sample's start time); b is held as the
-        vehicle's constant current at every depth; a non-zero rate raises ValueError (a
-        current varying in time is not supported)."""
+        command each actuator is told (the module docstring). `current` (N, 7): the current's
+        per-sample block (b (NED, m/s), its rate (m/s^2), the sample's start time t0 (s)): the
+        vehicle's uniform current c(t) = b + rate (t - t0) at every depth, in the model's
+        current frame (FossenPhysics' current_ned, current_rate_ned, current_t0)."""
         N = self.nsim
         factor = None if thrust_factor is None else checked_factors(thrust_factor, N, self.K)
         if wrench is not None:
@@ -295,7 +350,7 @@ class FossenBatchPlant:
         if wrench is not None:
             self._userdata[:, self._wrench] = wrench
         if current is not None:
-            self._userdata[:, self._current] = current[:, _B]
+            self._userdata[:, self._current] = current
         if factor is not None:
             self._factor[:] = factor
             self._told()

@@ -24,7 +24,8 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from sim.dynamics.fossen import ALL_TERMS, FossenTerms, accelerations
+from sim.dynamics.fossen import ALL_TERMS, FossenTerms, accelerations, water_of
+from sim.dynamics.fossen_actuators import servo_positions
 from sim.dynamics.fossen_data import FossenVehicle
 from sim.errors import InputError, one_line
 from sim.world import frames
@@ -34,21 +35,50 @@ from sim.world.vehicle_model import load_spec, vehicle_body
 
 def thrust_actuators(spec: mujoco.MjSpec, vehicle: FossenVehicle) -> None:
     """Each thruster's actuator (the one on its site) controls its thrust (N), limited to its
-    curve's range; it has no activation (the lag is `FossenPhysics`' own)."""
+    curve's range; a fin's or a propeller's carries its command (rad, rev/s) unlimited, since
+    the servo limits its position where it acts, not the command; none has an activation (the
+    lags are `FossenPhysics`' own)."""
     on_site = {a.target: a for a in spec.actuators}
+    for site in vehicle.actuator_sites:
+        if on_site.get(site) is None:
+            raise InputError(vehicle.mjcf_path, f"site.{site}", "no actuator on this site")
     for t in vehicle.thrusters:
-        act = on_site.get(t.site)
-        if act is None:
-            raise InputError(vehicle.mjcf_path, f"site.{t.site}", "no actuator on this site")
+        act = on_site[t.site]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.ctrlrange = [t.curve.min_thrust_N, t.curve.max_thrust_N]
+        act.dyntype = mujoco.mjtDyn.mjDYN_NONE
+    for a in (*vehicle.fins, *vehicle.propellers):
+        act = on_site[a.site]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         act.dyntype = mujoco.mjtDyn.mjDYN_NONE
 
 
 def thruster_actuators(model: mujoco.MjModel, vehicle: FossenVehicle) -> np.ndarray:
-    """(K,) the id of each thruster's actuator, in the vehicle's order: the one on its site."""
+    """(K,) the id of each actuator, in the vehicle's order (thrusters, fins, propellers):
+    the one on its site."""
     site_of = {int(model.actuator_trnid[i, 0]): i for i in range(model.nu)}
-    return np.array([site_of[model.site(t.site).id] for t in vehicle.thrusters])
+    return np.array([site_of[model.site(s).id] for s in vehicle.actuator_sites], dtype=int)
+
+
+def servo_positions_mixed(
+    start: np.ndarray,
+    command: np.ndarray,
+    limits: np.ndarray,
+    tau_s: np.ndarray,
+    elapsed_s: float,
+    servo: np.ndarray,
+) -> np.ndarray:
+    """The actuators' states `elapsed_s` into a step: a servo's (fins, propellers: `servo`)
+    the clamped exact response (sim/dynamics/fossen_actuators.py::servo_positions), a
+    thruster's the exact lag of its (saturated) command."""
+    out = servo_positions(start, command, limits, tau_s, elapsed_s)
+    lagged = (tau_s > 0.0) & ~servo
+    if lagged.any():
+        decay = np.exp(-elapsed_s / np.where(lagged, tau_s, 1.0))
+        out = np.where(servo, out, np.where(lagged, command + (start - command) * decay, command))
+    else:
+        out = np.where(servo, out, command)
+    return out
 
 
 class FossenPhysics:
@@ -76,10 +106,18 @@ class FossenPhysics:
         self.qpos_adr = int(model.jnt_qposadr[joint])
         self.dof_adr = int(model.jnt_dofadr[joint])
         self.actuator_ids = thruster_actuators(model, vehicle)
-        self._tau = np.array([t.time_constant_s for t in vehicle.thrusters])
-        # The thrust acting at the start of the step (the lag's state) and that start's time.
-        self._f0 = np.zeros(len(vehicle.thrusters))
+        self._tau = vehicle.actuator_time_constants
+        # Fins and propellers: servos whose positions clamp at their limits (their commands
+        # do not); thrusters: their command saturates, the thrust lags it.
+        self._servo = np.zeros(self._tau.size, dtype=bool)
+        self._servo[len(vehicle.thrusters) :] = True
+        self._limits = vehicle.actuator_limits
+        # The state acting at the start of the step (the lag's) and that start's time.
+        self._f0 = np.zeros(self._tau.size)
         self._t0 = 0.0
+        # The current's rate (NED, m/s^2) from the time `_current_t0` (s): b + rate (t - t0).
+        self.current_rate_ned: np.ndarray | None = None
+        self.current_t0 = 0.0
         self.external_wrench: np.ndarray | None = None
         self.inject = True
         self._res = np.zeros(model.nv)
@@ -166,13 +204,15 @@ class FossenPhysics:
         return self._thrust(self.data)
 
     def set_thrust(self, thrust_N: np.ndarray) -> None:
-        """Tell each thruster the thrust to give (N, (K,)); beyond its curve's range it
-        saturates (the actuators' control range)."""
+        """Tell each actuator what to do ((K,), each in its unit): a thruster the thrust to give
+        (N; beyond its curve's range it saturates, the actuators' control range), a fin its
+        angle (rad), a propeller its speed (rev/s), whose servos clamp where they act."""
         f = np.asarray(thrust_N, dtype=float)
         if f.shape != self.actuator_ids.shape:
             raise ValueError(f"`thrust_N` must have shape {self.actuator_ids.shape}; got {f.shape}")
         lo, hi = self.model.actuator_ctrlrange[self.actuator_ids].T
-        self.data.ctrl[self.actuator_ids] = np.clip(f, lo, hi)
+        limited = self.model.actuator_ctrllimited[self.actuator_ids].astype(bool)
+        self.data.ctrl[self.actuator_ids] = np.where(limited, np.clip(f, lo, hi), f)
 
     def set_command(self, command: np.ndarray) -> None:
         """Normalised commands (K,) through each thruster's curve (dead band, forward and
@@ -226,6 +266,10 @@ class FossenPhysics:
         """The thrust acting at time t within the step from `_t0`: the lag's exact response to
         the command held over it (the command itself where tau = 0)."""
         f_cmd = self.data.ctrl[self.actuator_ids]
+        if self._servo.any():
+            return servo_positions_mixed(
+                self._f0, f_cmd, self._limits, self._tau, t - self._t0, self._servo
+            )
         lagged = self._tau > 0.0
         if not lagged.any():
             return f_cmd.copy()
@@ -238,12 +282,18 @@ class FossenPhysics:
         qvel = d.qvel[a : a + 6]
         nu = frames.nu_from_qvel(qvel, R_mj)
         R_ned = frames.rotation_ned_from_mj(R_mj)
+        water = None
+        if self.current_ned is not None:
+            c, rate = self.current_ned, self.current_rate_ned
+            if rate is not None:
+                c = c + rate * (float(d.time) - self.current_t0)
+            water = water_of(self.law, R_ned, nu, c, rate)
         nu_dot = accelerations(
             self.law,
             R_ned,
             nu,
             self._thrust(d),
-            v_c_ned=self.current_ned,
+            water=water,
             terms=self.terms,
             wrench=self.external_wrench,
         )

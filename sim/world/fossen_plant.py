@@ -8,10 +8,13 @@ What differs from DUSAUV's plants, and why:
   `set_commands(f)` takes (N, K) thrusts, `thrusts()` is the counterpart of
   `propeller_speeds()` (the thrust acting now, after saturation and the lag) and
   `set_thrusts(f, which)` that of `set_propellers(n, which)` (commands and lag states).
-- The water is the constant, uniform NED current `FossenPhysics` holds: `set_inputs(current=)`
-  takes the plant's per-sample block (sim.dynamics.current.sample_inputs) and uses its b,
-  refusing a block whose rate is not zero (a current varying in time). A depth profile is not
-  applied (the plant is not given one): the current is b at every depth.
+- The water is the uniform NED current `FossenPhysics` holds: `set_inputs(current=)` takes
+  the plant's per-sample block (sim.dynamics.current.sample_inputs), b + rate (t - t0) over the
+  sample. A depth profile is not applied (the plant is not given one): the current is the
+  same at every depth.
+- A vehicle with fins and propellers (the REMUS 100) is told their angles (rad) and speeds
+  (rev/s) in its actuators' order; those commands are not limited, their servos clamp the
+  positions where they act (sim/dynamics/fossen_actuators.py).
 - A thrust factor per thruster (a degraded thruster, sim/dynamics/faults.py). DECISION (the
   same in sim/world/fossen_batch.py::FossenBatchPlant): the factor multiplies the thrust a
   thruster is told, before the lag, so a degraded thruster gives that fraction of its
@@ -33,6 +36,7 @@ from sim.world.plant import PhysicsPlant
 # (sim.dynamics.current.sample_inputs).
 _B = slice(0, 3)
 _RATE = slice(3, 6)
+_T0 = 6
 
 
 def checked_factors(thrust_factor: np.ndarray, N: int, K: int) -> np.ndarray:
@@ -47,16 +51,12 @@ def checked_factors(thrust_factor: np.ndarray, N: int, K: int) -> np.ndarray:
 
 
 def checked_current(current: np.ndarray, N: int) -> np.ndarray:
-    """(N, 7) per-sample current blocks of a constant current (ValueError for another shape
-    or a non-zero rate: a current varying in time is not supported by the fossen plants)."""
+    """(N, 7) per-sample current blocks, each finite (ValueError for another shape)."""
     current = np.asarray(current, dtype=float)
     if current.shape != (N, INPUT_SIZE):
         raise ValueError(f"`current` must have shape {(N, INPUT_SIZE)}; got {current.shape}")
-    if np.any(current[:, _RATE]):
-        raise ValueError(
-            "a fossen plant's current is constant (a varying one is not supported yet): "
-            "its rate must be 0"
-        )
+    if not np.all(np.isfinite(current)):
+        raise ValueError("a current block must be finite")
     return current
 
 
@@ -77,9 +77,17 @@ class FossenPlant(PhysicsPlant):
             raise ValueError(f"a batch's vehicles must share the time step; got {steps}")
         super().__init__(physics)
         self.nthruster = counts.pop()
-        # (N, K, 2) each thruster's thrust range (N): its actuator's control range.
+        # (N, K, 2) each thruster's thrust range (N): its actuator's control range; a fin's
+        # or a propeller's command is not limited (its servo clamps where it acts).
         self.thrust_limits = np.array(
-            [ph.model.actuator_ctrlrange[ph.actuator_ids] for ph in physics]
+            [
+                np.where(
+                    ph.model.actuator_ctrllimited[ph.actuator_ids, None].astype(bool),
+                    ph.model.actuator_ctrlrange[ph.actuator_ids],
+                    [-np.inf, np.inf],
+                )
+                for ph in physics
+            ]
         )
         # What each thruster is told to give, saturated (each physics' control as it is), and
         # its factor on it (1: whole).
@@ -134,9 +142,8 @@ class FossenPlant(PhysicsPlant):
         `thrust_factor` (N, K), each finite and in [0, 1]: the fraction of its (saturated)
         command each thruster is told, before the lag (the module docstring); it scales the
         commands held now and those to come. `current` (N, 7): the current's per-sample block
-        (b (NED, m/s), its rate, the sample's start time); b is held as the vehicle's constant
-        current (all zero: still water), at every depth; a non-zero rate raises ValueError
-        (not supported yet). Every input is checked before any is applied."""
+        (b (NED, m/s), its rate, the sample's start time): the current b + rate (t - t0) at
+        every depth (all zero: still water). Every input is checked before any is applied."""
         N = self.nsim
         factor = (
             None if thrust_factor is None else checked_factors(thrust_factor, N, self.nthruster)
@@ -151,8 +158,11 @@ class FossenPlant(PhysicsPlant):
             if wrench is not None:
                 ph.external_wrench = wrench[i].copy() if np.any(wrench[i]) else None
             if current is not None:
-                b = current[i, _B]
-                ph.current_ned = b.copy() if np.any(b) else None
+                b, rate = current[i, _B], current[i, _RATE]
+                varying = bool(np.any(rate))
+                ph.current_ned = b.copy() if np.any(b) or varying else None
+                ph.current_rate_ned = rate.copy() if varying else None
+                ph.current_t0 = float(current[i, _T0])
             if factor is not None:
                 ph.set_thrust(factor[i] * self._command[i])
         if factor is not None:

@@ -8,18 +8,23 @@ the vehicle as FossenPhysics does with no Python callback. `add_fossen` writes i
 configuration into an `MjSpec`:
 
 - the numeric `auvsim_fossen.block`: the law's block (sim/world/fossen_native.py::pack of the
-  vehicle's FossenModel and the FossenTerms switches). The plugin reads it at every call and
-  rebuilds its law when the values change;
-- the numeric `auvsim_fossen.time_constants_s` (K): each thruster's first-order lag;
-- the plugin instance, with attributes `body`, `actuators` (the thrusters' actuators in the
-  vehicle's order) and `userdata` (the first slot of the input block `USERDATA`);
+  vehicle's FossenModel and the FossenTerms switches: its formulation, hull terms, thrusters,
+  fins and propellers). The plugin reads it at every call and rebuilds its law when the
+  values change;
+- the numeric `auvsim_fossen.time_constants_s` (K): each actuator's first-order lag (a
+  thruster's) or servo (a fin's, a propeller's);
+- the plugin instance, with attributes `body`, `actuators` (the actuators in the vehicle's
+  order: thrusters, fins, propellers) and `userdata` (the first slot of the input block
+  `USERDATA`);
 - `nuserdata` large enough for that block.
 
-The inputs: each thruster actuator's `ctrl` is the thrust it is told to give (N, within its
-control range; `set_thrust`, `set_command`), the userdata block holds a body-frame wrench that
-sees the added mass (`set_wrench`) and a constant NED current (`set_current`). The lag's state
-is the plugin state: the thrust acting at a time (`lag_state`, `set_thrust_state`,
-`set_time`), moved to each step's end by the plugin itself.
+The inputs: each actuator's `ctrl` is its command, each in its unit (`set_thrust`): a
+thruster's the thrust it is told to give (N, within its control range; `set_command` through
+its curve), a fin's its angle (rad), a propeller's its speed (rev/s), not clipped (their
+servos clamp their positions). The userdata block holds a body-frame wrench that sees the
+added mass (`set_wrench`) and a uniform NED current b + rate (t - t0) (`set_current`). The
+actuators' state is the plugin state: what each acts with at a time (`lag_state`,
+`set_thrust_state`, `set_time`), moved to each step's end by the plugin itself.
 """
 
 from __future__ import annotations
@@ -33,11 +38,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from sim.dynamics.current import INPUT_SIZE
 from sim.dynamics.fossen import ALL_TERMS, FossenTerms
 from sim.dynamics.fossen_data import FossenVehicle
 from sim.errors import InputError, one_line
-from sim.world.fossen_native import pack
-from sim.world.fossen_physics import thrust_actuators
+from sim.world.fossen_native import actuator_limits, pack
+from sim.world.fossen_physics import servo_positions_mixed, thrust_actuators
 from sim.world.plugin import load_library
 from sim.world.vehicle_model import load_spec, spec_vehicle_body
 
@@ -60,9 +66,12 @@ USERDATA_SLOTS: tuple[tuple[str, int, str], ...] = (
     ),
     (
         "current",
-        3,
-        "a constant, irrotational current (NED, m/s; FossenPhysics.current_ned); zeros (the "
-        "reset value) are still water",
+        INPUT_SIZE,
+        "a uniform, irrotational current c(t) = b + rate (t - t0), the per-sample block of "
+        "sim/dynamics/current.py::sample_inputs: b (NED, m/s; FossenPhysics.current_ned), its "
+        "rate (NED, m/s^2; FossenPhysics.current_rate_ned) and t0 (s; "
+        "FossenPhysics.current_t0), in the law's current frame; zeros (the reset value) are "
+        "still water",
     ),
 )
 _ENDS = tuple(itertools.accumulate(size for _, size, _ in USERDATA_SLOTS))
@@ -75,22 +84,22 @@ USERDATA_HEADER = Path(__file__).resolve().parent / "native" / "fossen_userdata.
 
 # --- the configuration --------------------------------------------------------------------
 def thruster_actuator_names(spec: mujoco.MjSpec, vehicle: FossenVehicle) -> tuple[str, ...]:
-    """The actuator on each thruster's site, in the vehicle's order (InputError if a site has
-    none)."""
+    """The actuator on each actuator site (thrusters, fins, propellers), in the vehicle's
+    order (InputError if a site has none)."""
     on_site = {a.target: a.name for a in spec.actuators}
-    missing = [t.site for t in vehicle.thrusters if t.site not in on_site]
+    missing = [s for s in vehicle.actuator_sites if s not in on_site]
     if missing:
         raise InputError(vehicle.mjcf_path, f"site.{missing[0]}", "no actuator on this site")
-    return tuple(on_site[t.site] for t in vehicle.thrusters)
+    return tuple(on_site[s] for s in vehicle.actuator_sites)
 
 
 def add_fossen(
     spec: mujoco.MjSpec, vehicle: FossenVehicle, *, terms: FossenTerms = ALL_TERMS
 ) -> None:
-    """Write the plugin's configuration for `vehicle` into `spec` (whose thrust actuators are
-    set up: sim/world/fossen_physics.py::thrust_actuators): the law's block with the switches
-    `terms`, the lags' time constants, the instance and `nuserdata`. The input block goes
-    after any userdata the spec already reserves."""
+    """Write the plugin's configuration for `vehicle` into `spec` (whose actuators are set
+    up: sim/world/fossen_physics.py::thrust_actuators): the law's block with the switches
+    `terms`, the lags' and servos' time constants, the instance and `nuserdata`. The input
+    block goes after any userdata the spec already reserves."""
     if any(n.name in (BLOCK, TIME_CONSTANTS) for n in spec.numerics) or any(
         p.plugin_name == PLUGIN for p in spec.plugins
     ):
@@ -100,7 +109,7 @@ def add_fossen(
     actuators = thruster_actuator_names(spec, vehicle)
     load_library()
     spec.add_numeric(name=BLOCK, data=pack(vehicle.model, terms).tolist())
-    spec.add_numeric(name=TIME_CONSTANTS, data=[t.time_constant_s for t in vehicle.thrusters])
+    spec.add_numeric(name=TIME_CONSTANTS, data=vehicle.actuator_time_constants.tolist())
     offset = int(spec.nuserdata)
     spec.nuserdata = offset + USERDATA_SIZE
     spec.activate_plugin(PLUGIN)
@@ -143,9 +152,9 @@ def has_fossen(model: mujoco.MjModel) -> bool:
 
 @dataclass(frozen=True)
 class Layout:
-    """Where a configured model keeps the plugin's inputs and state: the thrusters' actuator
-    ids (K,) in the vehicle's order, the userdata slots (absolute slices of mjData.userdata)
-    and the plugin state's slice of mjData.plugin_state (K thrusts, then their time)."""
+    """Where a configured model keeps the plugin's inputs and state: the actuators' ids (K,)
+    in the vehicle's order, the userdata slots (absolute slices of mjData.userdata) and the
+    plugin state's slice of mjData.plugin_state (K actuators' states, then their time)."""
 
     actuators: np.ndarray
     userdata: dict[str, slice]
@@ -188,12 +197,15 @@ def _vector(values: np.ndarray, size: int, name: str) -> np.ndarray:
 
 
 def set_thrust(model: mujoco.MjModel, data: mujoco.MjData, thrust_N: np.ndarray) -> None:
-    """Tell each thruster the thrust to give (N, (K,)), saturated at its actuator's control
-    range, held over the next steps (FossenPhysics.set_thrust)."""
+    """Tell each actuator what to do ((K,), each in its unit), held over the next steps
+    (FossenPhysics.set_thrust): a thruster the thrust to give (N), saturated at its
+    actuator's control range; a fin its angle (rad), a propeller its speed (rev/s), not
+    clipped (a control-limited one is, as MuJoCo clips it)."""
     ids = layout(model).actuators
     f = _vector(thrust_N, ids.size, "thrust_N")
     lo, hi = model.actuator_ctrlrange[ids].T
-    data.ctrl[ids] = np.clip(f, lo, hi)
+    limited = model.actuator_ctrllimited[ids].astype(bool)
+    data.ctrl[ids] = np.where(limited, np.clip(f, lo, hi), f)
 
 
 def set_command(
@@ -212,22 +224,35 @@ def set_wrench(model: mujoco.MjModel, data: mujoco.MjData, wrench: np.ndarray) -
     data.userdata[layout(model).userdata["wrench"]] = _vector(wrench, 6, "wrench")
 
 
-def set_current(model: mujoco.MjModel, data: mujoco.MjData, v_c_ned: np.ndarray) -> None:
-    """The constant, irrotational current (3,), NED, m/s (FossenPhysics.current_ned); zeros
-    are still water."""
-    data.userdata[layout(model).userdata["current"]] = _vector(v_c_ned, 3, "v_c_ned")
+def set_current(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    v_c_ned: np.ndarray,
+    rate_ned: np.ndarray | None = None,
+    t0_s: float = 0.0,
+) -> None:
+    """The uniform, irrotational current c(t) = b + rate (t - t0): b (3,), NED, m/s
+    (FossenPhysics.current_ned), its rate (3,), m/s^2 (None: constant;
+    FossenPhysics.current_rate_ned) from the time t0 (s; FossenPhysics.current_t0), in the
+    law's current frame; zeros are still water."""
+    b = _vector(v_c_ned, 3, "v_c_ned")
+    rate = np.zeros(3) if rate_ned is None else _vector(rate_ned, 3, "rate_ned")
+    t0 = _vector(np.array([t0_s], dtype=float), 1, "t0_s")
+    data.userdata[layout(model).userdata["current"]] = np.concatenate([b, rate, t0])
 
 
 def lag_state(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, float]:
-    """The lag's state: the thrust acting (K,), N, and the time (s) it acts at. After each
-    step it is the thrust at the step's end and that end's time."""
+    """The actuators' state: what each acts with (K,) (a thrust in N, a servo's position), and
+    the time (s) it acts at. After each step it is the state at the step's end and that end's
+    time."""
     state = data.plugin_state[layout(model).state]
     return state[:-1].copy(), float(state[-1])
 
 
 def set_thrust_state(model: mujoco.MjModel, data: mujoco.MjData, thrust_N: np.ndarray) -> None:
-    """Command the thrusts (N, (K,), saturated) and make them the thrust acting now, at the
-    physics clock's time (FossenPhysics.set_thrust_state)."""
+    """Command the actuators ((K,), each in its unit: `set_thrust`) and make those commands
+    the state acting now, at the physics clock's time (FossenPhysics.set_thrust_state; a
+    servo beyond its limits acts at its limit)."""
     set_thrust(model, data, thrust_N)
     lay = layout(model)
     state = data.plugin_state[lay.state]
@@ -243,15 +268,22 @@ def set_time(model: mujoco.MjModel, data: mujoco.MjData, t_s: float) -> None:
 
 
 def thrust(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """(K,) the thrust each thruster gives at the physics clock's time (N): the lag's exact
-    response to the held command from its state, as the plugin evaluates it at a stage
-    (FossenPhysics.thrust)."""
+    """(K,) what each actuator acts with at the physics clock's time, as the plugin evaluates
+    it at a stage (FossenPhysics.thrust): a thruster's thrust (N), the lag's exact response to
+    its held command from its state; a fin's angle (rad) or a propeller's speed (rev/s), its
+    servo's clamped exact response."""
     lay = layout(model)
     f0, t0 = lag_state(model, data)
-    lo, hi = model.actuator_ctrlrange[lay.actuators].T
-    cmd = np.clip(data.ctrl[lay.actuators], lo, hi)
+    ids = lay.actuators
+    lo, hi = model.actuator_ctrlrange[ids].T
+    limited = model.actuator_ctrllimited[ids].astype(bool)
+    cmd = np.where(limited, np.clip(data.ctrl[ids], lo, hi), data.ctrl[ids])
     tau = model.numeric(TIME_CONSTANTS).data
+    limits = actuator_limits(model.numeric(BLOCK).data)
+    servo = np.isfinite(limits[:, 0])
     lagged = tau > 0.0
+    if servo.any():
+        return servo_positions_mixed(f0, cmd, limits, tau, data.time - t0, servo)
     decay = np.exp(-(data.time - t0) / np.where(lagged, tau, 1.0))
     return np.where(lagged, cmd + (f0 - cmd) * decay, cmd)
 

@@ -11,6 +11,7 @@ comparison prints what it measured:
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 
 import mujoco
@@ -292,8 +293,8 @@ def test_a_vehicle_that_blows_up_stops_at_the_step_the_python_plant_stops_it():
 
 
 def test_bad_inputs_are_refused_and_change_nothing():
-    """Misshaped commands and inputs, factors outside [0, 1] or not finite, a varying
-    current, a bad vehicle mask: ValueError, the plant unchanged. No vehicle, or one whose
+    """Misshaped commands and inputs, factors outside [0, 1] or not finite, a current that is
+    not finite, a bad vehicle mask: ValueError, the plant unchanged. No vehicle, or one whose
     centre of gravity needs a non-`simple` body on a model compiled without it, is refused
     when the plant is made."""
     plant = _batch()
@@ -314,8 +315,8 @@ def test_bad_inputs_are_refused_and_change_nothing():
     with pytest.raises(ValueError, match="current"):
         plant.set_inputs(current=np.zeros((3, 3)))
     block = _current_blocks(CURRENTS)
-    block[2, 4] = 0.01  # b changing in time
-    with pytest.raises(ValueError, match="rate must be 0"):
+    block[2, 4] = np.nan  # a rate that is no number
+    with pytest.raises(ValueError, match="must be finite"):
         plant.set_inputs(current=block)
     with pytest.raises(ValueError, match="vehicle mask"):
         plant.advance(SUBSTEPS, np.array([1, 0, 1]))
@@ -327,3 +328,157 @@ def test_bad_inputs_are_refused_and_change_nothing():
     FossenBatchPlant(simple, [_vehicle(None)])  # its own inertia fits
     with pytest.raises(ValueError, match="vehicle 1's centre of gravity"):
         FossenBatchPlant(simple, _vehicles())
+
+
+# --- the REMUS 100: fins and a propeller, commanded in their units, in a changing current ---
+REMUS = ROOT / "models" / "remus100"
+REMUS_DT_S = 0.02  # the REMUS MJCF's time step
+REMUS_SAMPLES = 30  # of SUBSTEPS steps: 300 steps, 6 s
+REMUS_STARTS = [
+    (np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]), np.array([1.5, 0.0, 0.0, 0.0, 0.0, 0.0])),
+    (np.array([3.0, -2.0, 8.0, 0.05, -0.1, 1.0]), np.array([1.0, 0.1, -0.05, 0.02, 0.01, 0.1])),
+    (np.array([-5.0, 4.0, 2.0, -0.03, 0.08, -2.5]), np.array([0.3, -0.1, 0.1, 0.0, -0.05, 0.0])),
+]
+# b (NED, m/s) at t = 0 and its rate (m/s^2): PVS's case-9 current, one turning and
+# strengthening, one slowing from the north-east.
+REMUS_B = np.array([[-0.49240388, 0.08682409, 0.0], [0.2, -0.3, 0.0], [0.6, 0.6, 0.1]])
+REMUS_RATES = np.array([[0.0, 0.0, 0.0], [0.01, 0.02, 0.0], [-0.02, -0.01, 0.0]])
+
+
+@cache
+def _remus(version: int = 0) -> FossenVehicle:
+    """The REMUS as loaded (0) and with other coefficients (1, 2): its hull's drag, its fins'
+    lift slopes, its propeller's thrust coefficient, its low-speed damping, its mass."""
+    v = load_fossen_vehicle(REMUS)
+    if version == 0:
+        return v
+    m = v.model
+    h = m.hull
+    if version == 1:
+        model = replace(
+            m,
+            hull=replace(h, lift_drag=replace(h.lift_drag, CD_0=1.3 * h.lift_drag.CD_0)),
+            fins=tuple(replace(f, lift_slope=0.8 * f.lift_slope) for f in m.fins),
+        )
+    else:
+        low = h.low_speed_damping
+        model = replace(
+            m,
+            mass_kg=1.05 * m.mass_kg,
+            weight_N=1.05 * m.weight_N,
+            hull=replace(h, low_speed_damping=replace(low, diagonal=1.5 * low.diagonal)),
+            propellers=tuple(replace(p, KT_0=0.9 * p.KT_0) for p in m.propellers),
+        )
+    return replace(v, model=model)
+
+
+def _remus_joint_starts() -> tuple[np.ndarray, np.ndarray]:
+    qpos = np.array([frames.qpos_from_eta(eta) for eta, _ in REMUS_STARTS])
+    R_mj = frames.rotation_mj_from_quat(qpos[:, 3:])
+    qvel = np.array(
+        [frames.qvel_from_nu(nu, R) for (_, nu), R in zip(REMUS_STARTS, R_mj, strict=True)]
+    )
+    return qpos, qvel
+
+
+def _remus_commands(samples: int, seed: int) -> np.ndarray:
+    """(samples, 3, 3) commands: the fins' angles up to twice their limits either way (rad),
+    the propeller's speed from 0.3 to 1.5 times its limit (rev/s)."""
+    rng = np.random.default_rng(seed)
+    limits = _remus().actuator_limits[:, 1]
+    out = rng.uniform(-2.0, 2.0, size=(samples, 3, 3)) * limits
+    out[..., 2] = rng.uniform(0.3, 1.5, size=(samples, 3)) * limits[2]
+    return out
+
+
+def test_three_remus_on_one_batch_equal_three_fossen_physics():
+    """Three REMUS (their own coefficients) in three currents changing in time, under random
+    commands beyond the fins' and the propeller's limits, for 300 steps at the MJCF's 0.02 s:
+    every step's free-joint state and the servos' positions equal those of three
+    FossenPhysics (the Python path) given the same per-sample current blocks and commands."""
+    vehicles = [_remus(i) for i in range(3)]
+    model = batch_model(vehicles[0])
+    assert model.opt.timestep == REMUS_DT_S
+    batch = FossenBatchPlant(model, vehicles)
+    batch.set_joint_state(*_remus_joint_starts())
+    physics = [FossenPhysics.from_vehicle(v) for v in vehicles]
+    f0 = np.array([[0.1, -0.05, 15.0], [0.3, 0.0, 20.0], [-0.2, 0.2, 0.0]])
+    for ph, (eta, nu), f in zip(physics, REMUS_STARTS, f0, strict=True):
+        ph.set_state(eta, nu, thrust_N=f)
+    batch.set_thrusts(f0, _everyone())
+    commands = _remus_commands(REMUS_SAMPLES, seed=3)
+    qpos, qvel = np.empty((SUBSTEPS, 7)), np.empty((SUBSTEPS, 6))
+    worst = {"qpos": 0.0, "qvel": 0.0, "servo": 0.0}
+    limits = _remus().actuator_limits
+    at_limit = 0
+    for s, cmd in enumerate(commands):
+        t_s = s * SUBSTEPS * REMUS_DT_S
+        b = REMUS_B + REMUS_RATES * t_s
+        blocks = np.column_stack([b, REMUS_RATES, np.full(3, t_s)])
+        batch.set_inputs(current=blocks)
+        batch.set_commands(cmd)
+        np.testing.assert_array_equal(batch.batch.bind("ctrl")[:, fp.layout(model).actuators], cmd)
+        got = batch.advance(SUBSTEPS, _everyone())
+        assert got.done.tolist() == [SUBSTEPS] * 3
+        servos = batch.thrusts()
+        for i, ph in enumerate(physics):
+            ph.current_ned, ph.current_rate_ned, ph.current_t0 = b[i], REMUS_RATES[i], t_s
+            ph.set_thrust(cmd[i])
+            ph.step(SUBSTEPS, qpos=qpos, qvel=qvel)
+            worst["qpos"] = max(worst["qpos"], np.abs(got.qpos[i] - qpos).max())
+            worst["qvel"] = max(worst["qvel"], np.abs(got.qvel[i] - qvel).max())
+            worst["servo"] = max(worst["servo"], np.abs(servos[i] - ph.thrust()).max())
+        np.testing.assert_allclose(got.t, physics[0].time - REMUS_DT_S * np.arange(SUBSTEPS)[::-1])
+        at_limit += int(np.sum(np.abs(servos) == limits[:, 1]))
+    print(f"measured FossenBatchPlant vs FossenPhysics, 3 REMUS, 300 steps: {worst}")
+    assert max(worst.values()) < TOLERANCE
+    assert at_limit > 10  # the servos saturated, and their positions are the limits exactly
+    np.testing.assert_array_equal(batch.propeller_speeds(), batch.thrusts())
+    end, _ = batch.joint_state()
+    assert np.linalg.norm(end[:, :3] - _remus_joint_starts()[0][:, :3], axis=1).min() > 2.0
+    # The coefficients and currents acted: vehicle 0's commands on all three differ.
+    assert np.abs(end[1, :3] - end[0, :3]).max() > 0.1
+
+
+def test_the_remus_servos_are_set_and_reported_in_their_units():
+    """set_thrusts makes commands and servo states: a state beyond a limit is reported at
+    the limit, the command stays as told (its range, thrust_limits, is unbounded, as
+    FossenPlant's); after a held command the servos follow it exactly, clamped."""
+    vehicles = [_remus(0)] * 3
+    plant = FossenBatchPlant(batch_model(vehicles[0]), vehicles)
+    plant.set_joint_state(*_remus_joint_starts())
+    limits = _remus().actuator_limits
+    assert np.all(plant.thrust_limits == [-np.inf, np.inf])
+    told = np.array([[0.5, -0.1, 30.0], [0.0, 0.0, 0.0], [-1.0, 0.2618, -40.0]])
+    plant.set_thrusts(told, np.array([True, False, True]))
+    # At the limit, to rounding: the servo's response at no time elapsed, c + (p0 - c) 1.
+    held = np.clip(told * [[1], [0], [1]], limits[:, 0], limits[:, 1])
+    np.testing.assert_allclose(plant.thrusts(), held, rtol=1e-15, atol=0)
+    assert np.all(np.abs(plant.thrusts()) <= limits[:, 1])
+    ctrl = plant.batch.bind("ctrl")[:, fp.layout(plant.model).actuators]
+    np.testing.assert_array_equal(ctrl[[0, 2]], told[[0, 2]])
+    cmd = np.tile([0.1, -0.1, 10.0], (3, 1))
+    plant.set_commands(cmd)
+    plant.advance(SUBSTEPS, _everyone())
+    tau = _remus().actuator_time_constants
+    p0 = np.clip(told * [[1], [0], [1]], limits[:, 0], limits[:, 1])
+    expected = np.clip(cmd + (p0 - cmd) * np.exp(-SUBSTEPS * REMUS_DT_S / tau), *limits.T)
+    np.testing.assert_allclose(plant.thrusts(), expected, rtol=1e-12, atol=1e-14)
+
+
+def test_a_vehicle_of_another_structure_is_refused_on_a_remus_model():
+    """The actuators, the counts of fins, propellers and cross-flow stations, the actuators'
+    geometry are the model's: ValueError when the plant is made."""
+    model = batch_model(_remus())
+    with pytest.raises(ValueError, match="vehicle 1 has 8 actuators; the model has 3"):
+        FossenBatchPlant(model, [_remus(), _vehicle(None)])
+    v = _remus()
+    cf = v.model.hull.cross_flow
+    fewer = replace(cf, stations_m=cf.stations_m[:-1])
+    other = replace(v, model=replace(v.model, hull=replace(v.model.hull, cross_flow=fewer)))
+    with pytest.raises(ValueError, match=r"vehicle 1 has \(0, 2, 1, 20\) thrusters, fins"):
+        FossenBatchPlant(model, [v, other])
+    fin = replace(v.model.fins[0], position_m=np.array([-0.7, 0.0, 0.0]))
+    moved = replace(v, model=replace(v.model, fins=(fin, v.model.fins[1])))
+    with pytest.raises(ValueError, match="vehicle 0's actuator positions or axes"):
+        FossenBatchPlant(model, [moved])

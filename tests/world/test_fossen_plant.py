@@ -418,13 +418,13 @@ def test_a_thrust_factor_scales_what_a_thruster_is_told_before_the_lag():
 
 
 def test_what_it_does_not_take_yet_is_refused():
-    """A varying current, a thrust factor outside [0, 1] or not finite and misshaped inputs
-    raise, naming what, and change nothing; a model shared by two vehicles (one control
-    callback each) is refused."""
+    """A current that is not finite, a thrust factor outside [0, 1] or not finite and
+    misshaped inputs raise, naming what, and change nothing; a model shared by two vehicles
+    (one control callback each) is refused."""
     plant = FossenPlant(_heavies())
     block = _current_blocks((None, CURRENT_NED, None))
-    block[1, 3] = 0.01  # b changing in time
-    with pytest.raises(ValueError, match="rate must be 0"):
+    block[1, 3] = np.nan
+    with pytest.raises(ValueError, match="must be finite"):
         plant.set_inputs(current=block)
     plant.set_commands(np.full((3, K), 10.0))
     for bad in (1.5, -0.1, np.nan, np.inf):

@@ -288,6 +288,13 @@ def _set_numeric(name, index, value):
     return edit
 
 
+def _set_numeric_size(name, size):
+    def edit(spec):
+        spec.numeric(name).data = list(spec.numeric(name).data)[:size]
+
+    return edit
+
+
 def _config(key, value):
     def edit(spec):
         instance = next(p for p in spec.plugins if p.plugin_name == fp.PLUGIN)
@@ -347,7 +354,7 @@ BAD = {
     "actuator with a lag": (_lag_filter, "actuator 'thruster_1' must have no dynamics"),
     "moved site": (_moved_site, "thruster 2's position or axis is not that of site 'thruster_3'"),
     "unknown body": (_config("body", "nope"), "no body named 'nope'"),
-    "userdata": (_config("userdata", "40"), "must fit in nuserdata = 9"),
+    "userdata": (_config("userdata", "40"), "must fit in nuserdata = 13"),
 }
 
 
@@ -389,5 +396,205 @@ def test_the_c_header_is_the_python_userdata_table():
     """sim/world/native/fossen_userdata.h is generated from `USERDATA_SLOTS` (`python -m
     sim.world.fossen_plugin`) and current."""
     assert fp.USERDATA_HEADER.read_text(encoding="utf-8") == fp.userdata_header()
-    assert fp.USERDATA == {"wrench": slice(0, 6), "current": slice(6, 9)}
-    assert fp.USERDATA_SIZE == 9
+    assert fp.USERDATA == {"wrench": slice(0, 6), "current": slice(6, 13)}
+    assert fp.USERDATA_SIZE == 13
+
+
+# --- the REMUS 100: fins and a propeller as servos, the hull terms, a changing current -----
+REMUS = ROOT / "models" / "remus100"
+REMUS_DT_S = 0.02  # the REMUS MJCF's time step
+# PVS main.py's case 9 current, 0.5 m/s from 170 deg (NED), strengthening and turning.
+REMUS_CURRENT = 0.5 * np.array([np.cos(np.radians(170.0)), np.sin(np.radians(170.0)), 0.0])
+REMUS_RATE = np.array([0.004, -0.006, 0.0])  # m/s^2
+REMUS_ETA0 = np.array([0.0, 0.0, 5.0, 0.05, -0.03, 0.3])
+REMUS_NU0 = np.array([1.5, 0.05, -0.02, 0.01, 0.02, 0.03])
+REMUS_F0 = np.array([0.1, -0.05, 15.0])  # rudder, stern planes (rad), propeller (rev/s)
+
+
+@pytest.fixture(scope="module")
+def remus():
+    return load_fossen_vehicle(REMUS)
+
+
+def _remus_pair(vehicle, rate=REMUS_RATE):
+    """FossenPhysics and the plugin's model and data of the REMUS, in the same state with the
+    same current (b, its rate from t0 = 0) and servo states."""
+    ph = FossenPhysics.from_vehicle(vehicle, current_ned=REMUS_CURRENT)
+    ph.current_rate_ned, ph.current_t0 = rate, 0.0
+    ph.set_state(REMUS_ETA0, REMUS_NU0, thrust_N=REMUS_F0)
+    m = fp.build_fossen_model(vehicle)
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = ph.data.qpos, ph.data.qvel
+    fp.set_current(m, d, REMUS_CURRENT, rate, 0.0)
+    fp.set_thrust_state(m, d, REMUS_F0)
+    mujoco.mj_forward(m, d)
+    return ph, m, d
+
+
+def test_the_remus_steps_as_fossen_physics_with_its_servos_saturating(remus):
+    """Ten seconds at the MJCF's 0.02 s in PVS's case-9 current, changing: a new command every
+    0.5 s, the fins' up to twice their limits and the propeller's up to 1.5 times its speed
+    limit. The commands reach the actuators unclipped, the servos clamp where they act, and
+    position, attitude, velocities and the servos' states agree with FossenPhysics at every
+    step."""
+    ph, m, d = _remus_pair(remus)
+    assert m.opt.timestep == REMUS_DT_S
+    ids = fp.layout(m).actuators
+    limits = remus.actuator_limits
+    rng = np.random.default_rng(8)
+    worst = {"qpos": 0.0, "qvel": 0.0, "servo": 0.0}
+    at_limit = 0
+    for _ in range(20):
+        cmd = rng.uniform(-2.0, 2.0, 3) * limits[:, 1]
+        cmd[2] = rng.uniform(0.3, 1.5) * limits[2, 1]
+        ph.set_thrust(cmd)
+        fp.set_thrust(m, d, cmd)
+        np.testing.assert_array_equal(d.ctrl[ids], cmd)  # not clipped
+        for _ in range(25):
+            ph.step()
+            mujoco.mj_step(m, d)
+            state, t0 = fp.lag_state(m, d)
+            assert t0 == d.time == ph.time
+            worst["qpos"] = max(worst["qpos"], np.abs(ph.data.qpos - d.qpos).max())
+            worst["qvel"] = max(worst["qvel"], np.abs(ph.data.qvel - d.qvel).max())
+            worst["servo"] = max(worst["servo"], np.abs(state - ph.thrust()).max())
+            assert np.all(np.abs(state) <= limits[:, 1])
+            at_limit += int(np.sum(np.abs(state) == limits[:, 1]))
+        np.testing.assert_array_equal(fp.thrust(m, d), ph.thrust())
+    print(f"measured REMUS plugin vs FossenPhysics over 10 s (500 steps): {worst}")
+    assert max(worst.values()) < TOLERANCE
+    assert at_limit > 50  # the servos sat at their limits, exactly
+    moved = ph.state()
+    assert np.linalg.norm(moved[:2] - REMUS_ETA0[:2]) > 5.0  # it went somewhere
+    assert np.abs(moved[3:6] - REMUS_ETA0[3:]).max() > 0.3  # and turned
+
+
+def test_the_remus_accelerations_agree_at_random_states_within_a_step(remus):
+    """At 20 random states, servo states and commands (beyond the limits too), currents and
+    wrenches, part-way into a step (the servos' exact response to the held commands), the
+    plugin's qacc is FossenPhysics'."""
+    ph, m, d = _remus_pair(remus)
+    rng = np.random.default_rng(12)
+    limits = remus.actuator_limits[:, 1]
+    worst = 0.0
+    for _ in range(20):
+        eta = np.concatenate([rng.normal(0.0, 5.0, 3), rng.normal(0.0, [0.2, 0.3, 2.0])])
+        nu = rng.normal(0.0, [1.0, 0.2, 0.2, 0.1, 0.2, 0.2])
+        f0, cmd = rng.uniform(-1.5, 1.5, (2, 3)) * limits
+        b, rate = rng.normal(0.0, 0.4, 3), rng.normal(0.0, 0.01, 3)
+        wrench = rng.normal(0.0, 5.0, 6)
+        t0, t = rng.uniform(0.0, 100.0), rng.uniform(0.0, 0.05)
+        ph.current_ned, ph.current_rate_ned, ph.current_t0 = b, rate, t0
+        ph.external_wrench = wrench
+        ph.set_time(t0)
+        ph.set_state(eta, nu, thrust_N=f0)
+        ph.set_thrust(cmd)
+        ph.data.time = t0 + t
+        ph.forward()
+        d.time = t0
+        fp.set_thrust_state(m, d, f0)
+        fp.set_thrust(m, d, cmd)
+        fp.set_current(m, d, b, rate, t0)
+        fp.set_wrench(m, d, wrench)
+        d.qpos[:], d.qvel[:] = ph.data.qpos, ph.data.qvel
+        d.time = t0 + t
+        mujoco.mj_forward(m, d)
+        np.testing.assert_array_equal(fp.thrust(m, d), ph.thrust())
+        scale = np.abs(ph.data.qacc).max()
+        assert scale > 0.1
+        worst = max(worst, float(np.abs(d.qacc - ph.data.qacc).max() / scale))
+    print(f"measured REMUS plugin vs FossenPhysics qacc, 20 states: max rel {worst:.3g}")
+    assert worst < TOLERANCE
+
+
+def test_the_servos_are_exact_first_order_and_clamp_at_their_limits(remus):
+    """From rest, held commands: the stern planes' 0.1 rad and the propeller's 20 rev/s are
+    reached as c (1 - exp(-k dt / tau)) to rounding; the rudder told 1 rad (four times its
+    limit) follows the same curve until it meets its 15 deg limit, then holds it exactly."""
+    m = fp.build_fossen_model(remus)
+    d = mujoco.MjData(m)
+    tau, limit = remus.actuator_time_constants, remus.actuator_limits[:, 1]
+    cmd = np.array([1.0, 0.1, 20.0])
+    fp.set_thrust(m, d, cmd)
+    reached = None
+    for k in range(1, 40):
+        mujoco.mj_step(m, d)
+        state, _ = fp.lag_state(m, d)
+        free = cmd * -np.expm1(-k * REMUS_DT_S / tau)
+        np.testing.assert_allclose(state[1:], free[1:], rtol=1e-12, atol=1e-14)
+        if free[0] < limit[0]:
+            np.testing.assert_allclose(state[0], free[0], rtol=1e-12)
+        else:
+            assert state[0] == limit[0]
+            reached = reached or k
+    # The free response reaches the limit where c (1 - exp(-t / tau)) = limit.
+    expected = np.ceil(-tau[0] * np.log(1.0 - limit[0] / cmd[0]) / REMUS_DT_S)
+    assert reached == expected
+
+
+def test_the_current_changes_in_time_and_is_turned_by_the_heading(remus):
+    """The current block b + rate (t - t0): given at another t0 with b moved along its rate it
+    is the same current (same accelerations to rounding); its rate acts (the water's
+    acceleration); its vertical part is dropped in the REMUS's heading frame (the same bits)."""
+    _, m, d = _remus_pair(remus)
+    d.time = 3.0
+    mujoco.mj_forward(m, d)
+    first = d.qacc.copy()
+    fp.set_current(m, d, REMUS_CURRENT + REMUS_RATE * 2.0, REMUS_RATE, 2.0)
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(d.qacc, first, rtol=0, atol=1e-14)
+    fp.set_current(m, d, REMUS_CURRENT + REMUS_RATE * 3.0)  # that current, held
+    mujoco.mj_forward(m, d)
+    assert np.abs(d.qacc - first).max() > 1e-3
+    held = d.qacc.copy()
+    fp.set_current(m, d, REMUS_CURRENT + REMUS_RATE * 3.0 + np.array([0.0, 0.0, 0.3]))
+    mujoco.mj_forward(m, d)
+    np.testing.assert_array_equal(d.qacc, held)
+
+
+def _remus_configured(vehicle) -> mujoco.MjSpec:
+    spec = load_spec(vehicle.mjcf_path)
+    thrust_actuators(spec, vehicle)
+    fp.add_fossen(spec, vehicle)
+    return spec
+
+
+def _moved_fin_site(spec):
+    spec.site("stern_planes").pos = [-0.7, 0.0, 0.0]
+
+
+REMUS_BAD = {
+    "moved fin site": (
+        _moved_fin_site,
+        "fin 1's position or axis is not that of site 'stern_planes'",
+    ),
+    "fin count": (
+        _set_numeric(fp.BLOCK, _offset("fins"), 3.0),
+        "is the block of 3 fins and 1 propellers; attribute 'actuators' names 3 actuators",
+    ),
+    "station count": (
+        _set_numeric(fp.BLOCK, _offset("stations"), 20.0),
+        "expected 256 (the block of 0 thrusters, 2 fins, 1 propellers and 20 stations",
+    ),
+    "a count that is no whole number": (
+        _set_numeric(fp.BLOCK, _offset("propellers"), 0.5),
+        "must be a whole number >= 0",
+    ),
+    "formulation switch": (
+        _set_numeric(fp.BLOCK, _offset("formulation") + 1, 2.0),
+        "a switch is neither 0 nor 1",
+    ),
+    "short servo constants": (
+        _set_numeric_size(fp.TIME_CONSTANTS, 2),
+        f"'{fp.TIME_CONSTANTS}' has size 2, expected 3 (one per actuator)",
+    ),
+}
+
+
+@pytest.mark.parametrize(("edit", "words"), REMUS_BAD.values(), ids=REMUS_BAD)
+def test_a_bad_remus_configuration_is_refused_at_load_naming_it(remus, edit, words):
+    spec = _remus_configured(remus)
+    spec.compile()  # the good configuration loads
+    edit(spec)
+    with mujoco_messages(), pytest.raises(ValueError, match=re.escape(words)):
+        spec.compile()

@@ -1,17 +1,23 @@
-// Fossen's matrix model, M nu_dot = F: a mirror of sim/dynamics/fossen.py, term by term and
-// with the same names (fossen.h describes the block and the law).
+// Fossen's matrix model, M nu_dot = F: a mirror of sim/dynamics/fossen.py, with the slender
+// hull's terms of sim/dynamics/fossen_hull.py and the fins and propellers of
+// sim/dynamics/fossen_actuators.py, term by term and with the same names (fossen.h describes
+// the block and the law).
 //
 // nu = [u, v, w, p, q, r] (body FRD, m/s and rad/s), R the body-to-NED rotation (row-major),
-// f the K thrusts (N). The arithmetic is written in the order Python evaluates it; where
-// numpy sums a product its own way (einsum, matmul) the two differ by rounding only
-// (tests/world/test_fossen_native.py holds them together). M nu_dot = F is solved by the
-// Cholesky factor of M, computed once by auvsim_fossen_law, where the Python multiplies by
-// M^-1, also computed once: the two solutions differ by rounding times M's condition number.
+// f the actuators' states: the K_T thrusts (N), the F fins' deflections (rad), the P
+// propellers' speeds (rev/s). The arithmetic is written in the order Python evaluates it;
+// where numpy sums its own way (einsum, matmul, sum's pairwise order) the two differ by
+// rounding only (tests/world/test_fossen_native.py holds them together). M nu_dot = F is
+// solved by the Cholesky factor of M, computed once by auvsim_fossen_law, where the Python
+// multiplies by M^-1, also computed once: the two solutions differ by rounding times M's
+// condition number.
 
 #include <math.h>
 #include <stdlib.h>
 
 #include "fossen.h"
+
+_Static_assert(AUVSIM_FOSSEN_THRUSTERS == 199, "fossen_native.py::BLOCK_FIELDS's fixed size");
 
 // a x b, as sim/dynamics/fossen.py::_cross (S(a) b) evaluates it.
 static void cross(Real res[3], const Real a[3], const Real b[3]) {
@@ -34,6 +40,42 @@ static void matvec6(Real y[6], const Real A[36], const Real x[6]) {
     for (int j = 0; j < 6; j++) s += A[6 * i + j] * x[j];
     y[i] = s;
   }
+}
+
+// numpy's einsum over a contiguous last axis of 3 or 6 sums its products in two lanes, the
+// even indices' and the odd ones', each in order, then adds the lanes (numpy 2.x; measured
+// bit for bit): the new terms that Python writes with einsum follow it, so that they agree to
+// the bit where the rest of the arithmetic does. (The BlueROV2 Heavy's terms keep their
+// sequential sums, matvec6, so that its numbers are those they were.)
+static Real einsum_dot(const Real* a, const Real* b, int n) {
+  Real even = 0.0, odd = 0.0;
+  for (int i = 0; i < n; i += 2) even += a[i] * b[i];
+  for (int i = 1; i < n; i += 2) odd += a[i] * b[i];
+  return even + odd;
+}
+
+// numpy's sum of a contiguous array: pairwise, in blocks of at most 128 summed with eight
+// accumulators (numpy's pairwise_sum; the numpy documentation of `sum` names the method).
+static Real numpy_sum(const Real* a, int n) {
+  if (n < 8) {
+    Real res = 0.0;
+    for (int i = 0; i < n; i++) res += a[i];
+    return res;
+  }
+  if (n <= 128) {
+    Real r[8];
+    for (int j = 0; j < 8; j++) r[j] = a[j];
+    int i = 8;
+    for (; i < n - n % 8; i += 8) {
+      for (int j = 0; j < 8; j++) r[j] += a[i + j];
+    }
+    Real res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+    for (; i < n; i++) res += a[i];
+    return res;
+  }
+  int n2 = n / 2;
+  n2 -= n2 % 8;
+  return numpy_sum(a, n2) + numpy_sum(a + n2, n - n2);
 }
 
 // 0.5 (M + M^T): _momenta's symmetric part.
@@ -121,35 +163,145 @@ static void cholesky_solve(Real x[6], const Real L[36], const Real b[6]) {
 
 // --- the block and the law ------------------------------------------------------------------
 
-int auvsim_fossen_block_size(int K) { return AUVSIM_FOSSEN_THRUSTERS + 6 * K; }
+int auvsim_fossen_block_size_of(int K, int F, int P, int S) {
+  return AUVSIM_FOSSEN_THRUSTERS + 6 * K + AUVSIM_FOSSEN_FIN_SIZE * F +
+         AUVSIM_FOSSEN_PROPELLER_SIZE * P + S;
+}
+
+int auvsim_fossen_block_size(int K) { return auvsim_fossen_block_size_of(K, 0, 0, 0); }
 
 size_t auvsim_fossen_law_size(int K) {
   return K < 0 ? 0 : sizeof(FossenLaw) + 6 * (size_t)K * sizeof(Real);
 }
 
-// K of a block of n doubles, or -1 if K is no whole number >= 0 or n is not its size.
-static int block_thrusters(const Real* block, int n) {
-  if (n < AUVSIM_FOSSEN_THRUSTERS) return -1;
-  const Real k = block[AUVSIM_FOSSEN_K];
-  // isfinite first: (int) of a NaN or a huge value is undefined; the bound keeps 6 K an int.
-  if (!isfinite(k) || k < 0.0 || k != floor(k) || k > (Real)(n - AUVSIM_FOSSEN_THRUSTERS)) {
-    return -1;
+// A count of the block at `at`, or -1 if it is no whole number in [0, most].
+static int block_count(const Real* block, int at, int most) {
+  const Real k = block[at];
+  // isfinite first: (int) of a NaN or a huge value is undefined; the bound keeps it an int.
+  if (!isfinite(k) || k < 0.0 || k != floor(k) || k > (Real)most) return -1;
+  return (int)k;
+}
+
+int auvsim_fossen_block_counts(int counts[4], const Real* block, int n) {
+  if (n < AUVSIM_FOSSEN_THRUSTERS) return AUVSIM_FOSSEN_BAD_SIZE;
+  const int room = n - AUVSIM_FOSSEN_THRUSTERS;  // what the variable part may hold at most
+  const int at[4] = {AUVSIM_FOSSEN_K, AUVSIM_FOSSEN_FINS, AUVSIM_FOSSEN_PROPELLERS,
+                     AUVSIM_FOSSEN_STATIONS};
+  for (int i = 0; i < 4; i++) {
+    counts[i] = block_count(block, at[i], room);
+    if (counts[i] < 0) return AUVSIM_FOSSEN_BAD_SIZE;
   }
-  const int K = (int)k;
-  return auvsim_fossen_block_size(K) == n ? K : -1;
+  if (auvsim_fossen_block_size_of(counts[0], counts[1], counts[2], counts[3]) != n) {
+    return AUVSIM_FOSSEN_BAD_SIZE;
+  }
+  if (counts[1] > AUVSIM_FOSSEN_MAX_FINS || counts[2] > AUVSIM_FOSSEN_MAX_PROPELLERS ||
+      counts[3] > AUVSIM_FOSSEN_MAX_STATIONS) {
+    return AUVSIM_FOSSEN_TOO_MANY;
+  }
+  return AUVSIM_FOSSEN_OK;
+}
+
+static int is_switch(Real s) { return s == 0.0 || s == 1.0; }
+
+// The block's switches, each 0 or 1: the terms, and the fixed part's last entries (faded,
+// zeroed, hull, formulation); each propeller's advance flag.
+static int switches_valid(const Real* block, const int counts[4]) {
+  for (int i = 0; i < AUVSIM_FOSSEN_NTERMS; i++) {
+    if (!is_switch(block[AUVSIM_FOSSEN_TERMS + i])) return 0;
+  }
+  for (int i = AUVSIM_FOSSEN_FADED; i < AUVSIM_FOSSEN_THRUSTERS; i++) {
+    if (!is_switch(block[i])) return 0;
+  }
+  const Real* props = block + AUVSIM_FOSSEN_THRUSTERS + 6 * counts[0] +
+                      AUVSIM_FOSSEN_FIN_SIZE * counts[1];
+  for (int j = 0; j < counts[2]; j++) {
+    if (!is_switch(props[AUVSIM_FOSSEN_PROPELLER_SIZE * j + 14])) return 0;
+  }
+  return 1;
+}
+
+static void read_fin(FossenFin* fin, const Real* b) {
+  static const Real ex[3] = {1.0, 0.0, 0.0};
+  for (int i = 0; i < 3; i++) {
+    fin->position_m[i] = b[i];
+    fin->axis[i] = b[3 + i];
+  }
+  fin->area_m2 = b[6];
+  fin->lift_slope = b[7];
+  fin->drag_slope = b[8];
+  fin->limit_rad = b[9];
+  cross(fin->lift_dir, fin->axis, ex);  // np.cross(fin.axis, EX)
+}
+
+static void read_propeller(FossenPropeller* p, const Real* b) {
+  for (int i = 0; i < 3; i++) {
+    p->position_m[i] = b[i];
+    p->axis[i] = b[3 + i];
+  }
+  p->diameter_m = b[6];
+  p->KT_0 = b[7];
+  p->KT_J = b[8];
+  p->KQ_0 = b[9];
+  p->KQ_J = b[10];
+  p->wake_fraction = b[11];
+  p->thrust_deduction = b[12];
+  p->torque_share = b[13];
+  p->ground = b[14] != 0.0;
+  p->speed_min = b[15];
+  p->speed_max = b[16];
+}
+
+// The hull terms and the formulation of the block's fixed part, and the stations S.
+static void read_hull(FossenLaw* law, const Real* block, const Real* stations, int S) {
+  const Real* on = block + AUVSIM_FOSSEN_HULL;
+  const Real* ld = block + AUVSIM_FOSSEN_LIFT_DRAG;
+  FossenLiftDrag* l = &law->lift_drag;
+  l->on = on[0] != 0.0;
+  l->span_m = ld[0], l->area_m2 = ld[1], l->CD_0 = ld[2], l->oswald = ld[3], l->rho = ld[4];
+  // LiftDrag.aspect_ratio and .lift_slope (Fossen 2021, eq. 8.221), as Python computes them.
+  l->aspect_ratio = l->on ? pow(l->span_m, 2.0) / l->area_m2 : 0.0;
+  const Real A = l->aspect_ratio;
+  l->lift_slope = l->on ? AUVSIM_PI * A / (1.0 + sqrt(1.0 + pow(A / 2.0, 2.0))) : 0.0;
+
+  const Real* cf = block + AUVSIM_FOSSEN_CROSS_FLOW;
+  FossenCrossFlow* c = &law->cross_flow;
+  c->on = on[1] != 0.0;
+  c->draft_m = cf[0], c->Cd_2D = cf[1], c->strip_m = cf[2], c->rho = cf[3];
+  c->S = S;
+  for (int i = 0; i < S; i++) c->stations_m[i] = stations[i];
+
+  const Real* lo = block + AUVSIM_FOSSEN_LOW_SPEED;
+  FossenLowSpeedDamping* d = &law->low_speed_damping;
+  d->on = on[2] != 0.0;
+  for (int i = 0; i < 6; i++) {
+    d->diagonal[i] = lo[i];
+    d->faded[i] = block[AUVSIM_FOSSEN_FADED + i] != 0.0;
+  }
+  d->fade_rate_s_per_m = lo[6];
+
+  law->zeroed_any = 0;
+  for (int i = 0; i < 36; i++) {
+    law->zeroed[i] = block[AUVSIM_FOSSEN_ZEROED + i] != 0.0;
+    law->zeroed_any |= law->zeroed[i];
+  }
+  law->relative = block[AUVSIM_FOSSEN_FORMULATION] != 0.0;
+  law->heading = block[AUVSIM_FOSSEN_FORMULATION + 1] != 0.0;
+  law->rho = block[AUVSIM_FOSSEN_RHO];
 }
 
 int auvsim_fossen_law(FossenLaw* law, const Real* block, int n) {
-  const int K = block_thrusters(block, n);
-  if (K < 0) return AUVSIM_FOSSEN_BAD_SIZE;
+  int counts[4];
+  const int sized = auvsim_fossen_block_counts(counts, block, n);
+  if (sized != AUVSIM_FOSSEN_OK) return sized;
+  const int K = counts[0], F = counts[1], P = counts[2], S = counts[3];
   for (int i = 0; i < n; i++) {
     if (!isfinite(block[i])) return AUVSIM_FOSSEN_NOT_FINITE;
   }
+  if (!switches_valid(block, counts)) return AUVSIM_FOSSEN_BAD_SWITCH;
   const Real* s = block + AUVSIM_FOSSEN_TERMS;
-  for (int i = 0; i < AUVSIM_FOSSEN_NTERMS; i++) {
-    if (s[i] != 0.0 && s[i] != 1.0) return AUVSIM_FOSSEN_BAD_SWITCH;
-  }
   law->K = K;
+  law->F = F;
+  law->P = P;
   law->terms.coriolis = s[0] != 0.0;
   law->terms.added_mass_coriolis = s[1] != 0.0;
   law->terms.damping = s[2] != 0.0;
@@ -171,6 +323,13 @@ int auvsim_fossen_law(FossenLaw* law, const Real* block, int n) {
   }
   const Real* positions = block + AUVSIM_FOSSEN_THRUSTERS;
   thrust_configuration(law->T, K, positions, positions + 3 * K);
+  const Real* fins = positions + 6 * K;
+  for (int j = 0; j < F; j++) read_fin(&law->fins[j], fins + AUVSIM_FOSSEN_FIN_SIZE * j);
+  const Real* props = fins + AUVSIM_FOSSEN_FIN_SIZE * F;
+  for (int j = 0; j < P; j++) {
+    read_propeller(&law->propellers[j], props + AUVSIM_FOSSEN_PROPELLER_SIZE * j);
+  }
+  read_hull(law, block, props + AUVSIM_FOSSEN_PROPELLER_SIZE * P, S);
 
   rigid_body_mass_matrix(law->M_RB, law->mass_kg, law->inertia_kg_m2, law->r_G_m);
   symmetric_part(law->M_RB_sym, law->M_RB);
@@ -217,12 +376,101 @@ void auvsim_fossen_coriolis_term(Real out[6], const Real M[36], const Real nu[6]
   coriolis_term_sym(out, Ms, nu);
 }
 
+void auvsim_fossen_added_mass_coriolis(Real out[6], const FossenLaw* law, const Real nu_r[6]) {
+  if (!law->zeroed_any) {
+    coriolis_term_sym(out, law->M_A_sym, nu_r);
+    return;
+  }
+  // coriolis_from_mass: C = [[0, -S(a1)], [-S(a1), -S(a2)]], [a1; a2] = sym(M_A) nu_r, with
+  // the zeroed entries set to 0, times nu_r.
+  Real a[6], S1[9], S2[9], C[36];
+  for (int i = 0; i < 6; i++) a[i] = einsum_dot(law->M_A_sym + 6 * i, nu_r, 6);
+  skew(S1, a);
+  skew(S2, a + 3);
+  for (int k = 0; k < 36; k++) C[k] = 0.0;
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j < 3; j++) {
+      C[6 * i + 3 + j] = -S1[3 * i + j];
+      C[6 * (3 + i) + j] = -S1[3 * i + j];
+      C[6 * (3 + i) + 3 + j] = -S2[3 * i + j];
+    }
+  }
+  for (int k = 0; k < 36; k++) {
+    if (law->zeroed[k]) C[k] = 0.0;
+  }
+  for (int i = 0; i < 6; i++) out[i] = einsum_dot(C + 6 * i, nu_r, 6);  // "...ij,...j->...i"
+}
+
 void auvsim_fossen_damping_force(Real out[6], const FossenLaw* law, const Real nu_r[6]) {
   Real lin[6], quad[6], sq[6];
   for (int j = 0; j < 6; j++) sq[j] = fabs(nu_r[j]) * nu_r[j];
   matvec6(lin, law->D_linear, nu_r);
   matvec6(quad, law->D_quadratic, sq);
   for (int i = 0; i < 6; i++) out[i] = -(lin[i] + quad[i]);
+}
+
+// U_r^2 = u_r^2 + v_r^2 + w_r^2, in Python's order.
+static Real speed_squared(const Real v[3]) { return v[0] * v[0] + v[1] * v[1] + v[2] * v[2]; }
+
+void auvsim_fossen_lift_drag_force(Real out[6], const FossenLaw* law, const Real nu_r[6]) {
+  // The hull as a wing at the angle of attack alpha = atan2(w_r, u_r) (Fossen 2021, §8.4.2).
+  const FossenLiftDrag* p = &law->lift_drag;
+  const Real alpha = atan2(nu_r[2], nu_r[0]);
+  const Real U2 = speed_squared(nu_r);
+  const Real A = p->aspect_ratio;
+  const Real CL = p->lift_slope * alpha;
+  const Real CD = p->CD_0 + CL * CL / (AUVSIM_PI * p->oswald * A);
+  const Real q = 0.5 * p->rho * U2 * p->area_m2;
+  const Real drag = q * CD, lift = q * CL;
+  for (int i = 0; i < 6; i++) out[i] = 0.0;
+  out[0] = cos(alpha) * (-drag) - sin(alpha) * (-lift);
+  out[2] = sin(alpha) * (-drag) + cos(alpha) * (-lift);
+}
+
+void auvsim_fossen_cross_flow_force(Real out[6], const FossenLaw* law, const Real nu_r[6]) {
+  // Strip theory's cross-flow drag in sway and yaw (Fossen 2021, eq. 6.127).
+  const FossenCrossFlow* p = &law->cross_flow;
+  const Real v = nu_r[1], r = nu_r[5];
+  const Real k = -0.5 * p->rho * p->draft_m * p->Cd_2D * p->strip_m;
+  Real ucf[AUVSIM_FOSSEN_MAX_STATIONS], moment[AUVSIM_FOSSEN_MAX_STATIONS];
+  for (int i = 0; i < p->S; i++) {
+    const Real x = p->stations_m[i];
+    const Real rel = v + x * r;
+    ucf[i] = fabs(rel) * rel;
+    moment[i] = x * ucf[i];
+  }
+  for (int i = 0; i < 6; i++) out[i] = 0.0;
+  out[1] = k * numpy_sum(ucf, p->S);
+  out[5] = k * numpy_sum(moment, p->S);
+}
+
+void auvsim_fossen_low_speed_damping_force(Real out[6], const FossenLaw* law,
+                                           const Real nu_r[6]) {
+  // D's faded entries times exp(-fade_rate U_r), U_r the speed through the water.
+  const FossenLowSpeedDamping* p = &law->low_speed_damping;
+  const Real U_r = sqrt(speed_squared(nu_r));
+  const Real fade = exp(-p->fade_rate_s_per_m * U_r);
+  for (int i = 0; i < 6; i++) {
+    const Real d = p->faded[i] ? p->diagonal[i] * fade : p->diagonal[i];
+    out[i] = -d * nu_r[i];
+  }
+}
+
+void auvsim_fossen_hull_force(Real out[6], const FossenLaw* law, const Real nu_r[6]) {
+  Real term[6];
+  for (int i = 0; i < 6; i++) out[i] = 0.0;
+  if (law->lift_drag.on) {
+    auvsim_fossen_lift_drag_force(term, law, nu_r);
+    for (int i = 0; i < 6; i++) out[i] += term[i];
+  }
+  if (law->cross_flow.on) {
+    auvsim_fossen_cross_flow_force(term, law, nu_r);
+    for (int i = 0; i < 6; i++) out[i] += term[i];
+  }
+  if (law->low_speed_damping.on) {
+    auvsim_fossen_low_speed_damping_force(term, law, nu_r);
+    for (int i = 0; i < 6; i++) out[i] += term[i];
+  }
 }
 
 void auvsim_fossen_restoring_force(Real out[6], const FossenLaw* law, const Real R[9]) {
@@ -247,6 +495,128 @@ void auvsim_fossen_thrust_force(Real out[6], const FossenLaw* law, const Real* f
   }
 }
 
+// np.clip(x, lo, hi) of a finite x.
+static Real clip(Real x, Real lo, Real hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+void auvsim_fossen_fin_force(Real out[6], const FossenLaw* law, const Real* delta,
+                             const Real nu_r[6]) {
+  // Lift and drag from the flow in the fin's plane, at the fin (Fossen 2021, §8.4.2):
+  // F = q (CL_delta delta (a x e_x) - CD_delta delta^2 e_x), q = 1/2 rho U_f^2 A.
+  for (int i = 0; i < 6; i++) out[i] = 0.0;
+  const Real* v = nu_r;
+  const Real speed2 = einsum_dot(v, v, 3);
+  for (int j = 0; j < law->F; j++) {
+    const FossenFin* fin = &law->fins[j];
+    const Real d = clip(delta[j], -fin->limit_rad, fin->limit_rad);
+    const Real along = v[0] * fin->axis[0] + v[1] * fin->axis[1] + v[2] * fin->axis[2];
+    const Real q = 0.5 * law->rho * (speed2 - along * along) * fin->area_m2;
+    const Real lift = q * fin->lift_slope * d, drag = q * fin->drag_slope * (d * d);
+    Real F[3], moment[3];
+    for (int i = 0; i < 3; i++) F[i] = lift * fin->lift_dir[i] - drag * (i == 0 ? 1.0 : 0.0);
+    cross(moment, fin->position_m, F);
+    for (int i = 0; i < 3; i++) {
+      out[i] += F[i];
+      out[3 + i] += moment[i];
+    }
+  }
+}
+
+// propeller_thrust_torque: the open-water thrust T (N, per rho) and torque Q (N m, per rho)
+// at speed n (rev/s, clamped to the limits) and advance speed V_a (m/s) (Fossen 2021, §9.1).
+static void propeller_thrust_torque(Real* T, Real* Q, const FossenPropeller* p, Real n,
+                                    Real advance_mps) {
+  n = clip(n, p->speed_min, p->speed_max);
+  const Real D = p->diameter_m;
+  const Real an = fabs(n);
+  const Real j_term = n > 0.0 ? (advance_mps / D) * an : 0.0;
+  *T = pow(D, 4.0) * (p->KT_0 * an * n + p->KT_J * j_term);
+  *Q = pow(D, 5.0) * (p->KQ_0 * an * n + p->KQ_J * j_term);
+}
+
+void auvsim_fossen_propeller_force(Real out[6], const FossenLaw* law, const Real* n,
+                                   const Real nu[6], const Real nu_r[6]) {
+  for (int i = 0; i < 6; i++) out[i] = 0.0;
+  for (int j = 0; j < law->P; j++) {
+    const FossenPropeller* p = &law->propellers[j];
+    const Real* v = p->ground ? nu : nu_r;
+    const Real U = sqrt(einsum_dot(v, v, 3));
+    Real T, Q;
+    propeller_thrust_torque(&T, &Q, p, n[j], (1.0 - p->wake_fraction) * U);
+    const Real thrust = law->rho * (1.0 - p->thrust_deduction) * T;
+    const Real torque = law->rho * p->torque_share * Q;
+    Real F[3], moment[3];
+    for (int i = 0; i < 3; i++) F[i] = thrust * p->axis[i];
+    cross(moment, p->position_m, F);
+    for (int i = 0; i < 3; i++) {
+      out[i] += F[i];
+      out[3 + i] += moment[i] + torque * p->axis[i];
+    }
+  }
+}
+
+void auvsim_fossen_actuator_force(Real out[6], const FossenLaw* law, const Real* f,
+                                  const Real nu[6], const Real nu_r[6]) {
+  if (law->F == 0 && law->P == 0) {  // told_thrust: tau = T f
+    auvsim_fossen_thrust_force(out, law, f);
+    return;
+  }
+  Real term[6];
+  for (int i = 0; i < 6; i++) out[i] = 0.0;
+  if (law->K) {
+    auvsim_fossen_thrust_force(term, law, f);
+    for (int i = 0; i < 6; i++) out[i] += term[i];
+  }
+  if (law->F) {
+    auvsim_fossen_fin_force(term, law, f + law->K, nu_r);
+    for (int i = 0; i < 6; i++) out[i] += term[i];
+  }
+  if (law->P) {
+    auvsim_fossen_propeller_force(term, law, f + law->K + law->F, nu, nu_r);
+    for (int i = 0; i < 6; i++) out[i] += term[i];
+  }
+}
+
+// The limits [lo, hi] of servo actuator k >= K_T (a fin's angle, a propeller's speeds).
+static void servo_limits(Real* lo, Real* hi, const FossenLaw* law, int k) {
+  const int j = k - law->K;
+  if (j < law->F) {
+    *lo = -law->fins[j].limit_rad;
+    *hi = law->fins[j].limit_rad;
+  } else {
+    *lo = law->propellers[j - law->F].speed_min;
+    *hi = law->propellers[j - law->F].speed_max;
+  }
+}
+
+void auvsim_fossen_actuator_states(Real* out, const FossenLaw* law, const Real* start,
+                                   const Real* command, const Real* tau, const Real* decay) {
+  const int K = law->K + law->F + law->P;
+  for (int k = 0; k < K; k++) {
+    const Real c = command[k];
+    if (k < law->K) {  // a thruster: the exact lag of its (saturated) command
+      out[k] = tau[k] > 0.0 ? c + (start[k] - c) * decay[k] : c;
+      continue;
+    }
+    // a servo: clamp(c + (clamp(p0) - c) exp(-t / tau)), the command itself where tau = 0
+    Real lo, hi;
+    servo_limits(&lo, &hi, law, k);
+    const Real p0 = clip(start[k], lo, hi);
+    out[k] = clip(tau[k] > 0.0 ? c + (p0 - c) * decay[k] : c, lo, hi);
+  }
+}
+
+void auvsim_fossen_servo_positions_mixed(Real* out, const FossenLaw* law, const Real* start,
+                                         const Real* command, const Real* tau,
+                                         Real elapsed_s) {
+  // A test's entry point (the plugin keeps its factors): the factors on the heap.
+  const int K = law->K + law->F + law->P;
+  Real* decay = malloc(sizeof(Real) * (size_t)(K > 0 ? K : 1));
+  if (!decay) return;
+  for (int k = 0; k < K; k++) decay[k] = tau[k] > 0.0 ? exp(-elapsed_s / tau[k]) : 0.0;
+  auvsim_fossen_actuator_states(out, law, start, command, tau, decay);
+  free(decay);
+}
+
 void auvsim_fossen_constant_current(Water* out, const Real R[9], const Real nu[6],
                                     const Real v_c_ned[3]) {
   // v_c_b = R^T v_c; its rate along the motion -omega x v_c_b (R_dot = R S(omega)).
@@ -256,6 +626,42 @@ void auvsim_fossen_constant_current(Water* out, const Real R[9], const Real nu[6
   Real oxv[3];
   cross(oxv, nu + 3, out->velocity);
   for (int i = 0; i < 3; i++) out->acceleration[i] = -oxv[i];
+}
+
+void auvsim_fossen_heading_current(Water* out, const Real R[9], const Real nu[6],
+                                   const Real v_c_ned[3], const Real* v_c_rate_ned) {
+  // v_c_b = R_z(psi)^T [c_N, c_E, 0], its rate R_z(psi)^T c_dot - r e_z x v_c_b (PVS's
+  // remus100.py: roll and pitch ignored), psi = atan2(R[1, 0], R[0, 0]).
+  const Real psi = atan2(R[3], R[0]);
+  const Real c = cos(psi), s = sin(psi);
+  const Real cn = v_c_ned[0], ce = v_c_ned[1];
+  const Real u_c = c * cn + s * ce;
+  const Real v_c = -s * cn + c * ce;
+  const Real r = nu[5];
+  Real du = r * v_c, dv = -r * u_c;
+  if (v_c_rate_ned) {
+    const Real rn = v_c_rate_ned[0], re = v_c_rate_ned[1];
+    du = du + c * rn + s * re;
+    dv = dv - s * rn + c * re;
+  }
+  out->velocity[0] = u_c, out->velocity[1] = v_c, out->velocity[2] = 0.0;
+  out->acceleration[0] = du, out->acceleration[1] = dv, out->acceleration[2] = 0.0;
+}
+
+void auvsim_fossen_water_of(Water* out, const FossenLaw* law, const Real R[9],
+                            const Real nu[6], const Real v_c_ned[3],
+                            const Real* v_c_rate_ned) {
+  if (law->heading) {
+    auvsim_fossen_heading_current(out, R, nu, v_c_ned, v_c_rate_ned);
+    return;
+  }
+  auvsim_fossen_constant_current(out, R, nu, v_c_ned);
+  if (!v_c_rate_ned) return;
+  for (int i = 0; i < 3; i++) {  // + R^T c_dot
+    const Real turned =
+        R[i] * v_c_rate_ned[0] + R[3 + i] * v_c_rate_ned[1] + R[6 + i] * v_c_rate_ned[2];
+    out->acceleration[i] = out->acceleration[i] + turned;
+  }
 }
 
 void auvsim_fossen_generalized_force(Real F[6], const FossenLaw* law, const Real R[9],
@@ -268,28 +674,32 @@ void auvsim_fossen_generalized_force(Real F[6], const FossenLaw* law, const Real
   }
   if (water) {
     // nu_r = nu - [v_c_b; 0]; M_A nu_r_dot = M_A nu_dot - M_A nu_c_dot: the water's rate
-    // moves to the right.
+    // moves to the right (all of M's where the rigid body is written in nu_r too).
     const Real nu_c_dot[6] = {water->acceleration[0], water->acceleration[1],
                               water->acceleration[2], 0.0, 0.0, 0.0};
     for (int i = 0; i < 3; i++) nu_r[i] = nu[i] - water->velocity[i];
-    matvec6(term, law->M_A, nu_c_dot);
+    matvec6(term, law->relative ? law->M : law->M_A, nu_c_dot);
     for (int i = 0; i < 6; i++) F[i] += term[i];
   }
   if (law->terms.thrust && f) {
-    auvsim_fossen_thrust_force(term, law, f);
+    auvsim_fossen_actuator_force(term, law, f, nu, nu_r);
     for (int i = 0; i < 6; i++) F[i] += term[i];
   }
   if (law->terms.coriolis) {
-    coriolis_term_sym(term, law->M_RB_sym, nu);  // C_RB(nu) nu
+    coriolis_term_sym(term, law->M_RB_sym, law->relative ? nu_r : nu);  // C_RB nu
     for (int i = 0; i < 6; i++) F[i] -= term[i];
   }
   if (law->terms.added_mass_coriolis) {
-    coriolis_term_sym(term, law->M_A_sym, nu_r);  // C_A(nu_r) nu_r
+    auvsim_fossen_added_mass_coriolis(term, law, nu_r);  // C_A(nu_r) nu_r
     for (int i = 0; i < 6; i++) F[i] -= term[i];
   }
   if (law->terms.damping) {
     auvsim_fossen_damping_force(term, law, nu_r);
     for (int i = 0; i < 6; i++) F[i] += term[i];
+    if (law->lift_drag.on || law->cross_flow.on || law->low_speed_damping.on) {
+      auvsim_fossen_hull_force(term, law, nu_r);
+      for (int i = 0; i < 6; i++) F[i] += term[i];
+    }
   }
   if (law->terms.restoring) {
     auvsim_fossen_restoring_force(term, law, R);
@@ -311,14 +721,15 @@ void auvsim_fossen_accelerations(Real nu_dot[6], const FossenLaw* law, const Rea
 int auvsim_fossen_block_accelerations(Real nu_dot[6], const Real* block, int n,
                                       const Real R[9], const Real nu[6], const Real* f,
                                       const Real* v_c_ned) {
-  const int K = block_thrusters(block, n);
-  if (K < 0) return AUVSIM_FOSSEN_BAD_SIZE;
-  FossenLaw* law = malloc(auvsim_fossen_law_size(K));
+  int counts[4];
+  const int sized = auvsim_fossen_block_counts(counts, block, n);
+  if (sized != AUVSIM_FOSSEN_OK) return sized;
+  FossenLaw* law = malloc(auvsim_fossen_law_size(counts[0]));
   if (!law) return AUVSIM_FOSSEN_NO_MEMORY;
   const int status = auvsim_fossen_law(law, block, n);
   if (status == AUVSIM_FOSSEN_OK) {
     Water water;
-    if (v_c_ned) auvsim_fossen_constant_current(&water, R, nu, v_c_ned);
+    if (v_c_ned) auvsim_fossen_water_of(&water, law, R, nu, v_c_ned, NULL);
     auvsim_fossen_accelerations(nu_dot, law, R, nu, f, v_c_ned ? &water : NULL, NULL);
   }
   free(law);

@@ -19,25 +19,32 @@
 //
 // Configuration (sim/world/fossen_plugin.py::add_fossen writes it):
 //   - the numeric `auvsim_fossen.block`: the law's block (sim/world/fossen_native.py::pack:
-//     FossenModel, FossenTerms, the thrusters' positions and axes; fossen.h's layout);
-//   - the numeric `auvsim_fossen.time_constants_s` (K): each thruster's first-order lag (0:
-//     none, the command acts at once);
-//   - instance attributes `body` (free joint, alone in its tree), `actuators` (the K thruster
-//     actuators in the block's order, on sites of that body whose positions and z axes are
-//     the block's), `userdata` (the first slot of the input block).
+//     FossenModel, FossenTerms, the formulation, the hull terms, the K_T thrusters', F fins'
+//     and P propellers' positions, axes and coefficients; fossen.h's layout);
+//   - the numeric `auvsim_fossen.time_constants_s` (K = K_T + F + P): each actuator's
+//     first-order lag or servo (0: none, the command acts at once);
+//   - instance attributes `body` (free joint, alone in its tree), `actuators` (the K
+//     actuators in the block's order: thrusters, fins, propellers, on sites of that body
+//     whose positions and z axes are the block's), `userdata` (the first slot of the input
+//     block).
 // The numerics' names do not start with `auvsim.`, the paper's plugin's prefix (config.c
 // refuses an `auvsim.*` numeric it does not know).
 //
-// Inputs: each thruster actuator's ctrl is the thrust it is told to give (N; clamped to its
-// ctrlrange when limited, as MuJoCo clamps controls), held over the step. mjData.userdata,
-// from `userdata` on, holds the slots of fossen_userdata.h (generated from
+// Inputs: each actuator's ctrl is its command, held over the step: a thruster's the thrust it
+// is told to give (N), a fin's its angle (rad), a propeller's its speed (rev/s); each clamped
+// to its ctrlrange when limited, as MuJoCo clamps controls (a fin's and a propeller's are not:
+// their servos clamp their positions, not their commands, FossenPhysics' thrust_actuators).
+// mjData.userdata, from `userdata` on, holds the slots of fossen_userdata.h (generated from
 // sim/world/fossen_plugin.py::USERDATA_SLOTS): a body-frame wrench that sees the added mass
-// and a constant NED current. Both are zero after mj_resetData: no wrench, still water.
+// and a uniform NED current c(t) = b + rate (t - t0), in the law's current frame. Both are
+// zero after mj_resetData: no wrench, still water.
 //
-// The lag's state is the plugin state, K + 1 mjtNums: the thrust f0 (N) acting at time t0
-// (s), then t0. At a stage at time t the thrust acting is the lag's exact response to the
-// held command, f = f_cmd + (f0 - f_cmd) exp(-(t - t0) / tau) (f_cmd where tau = 0); after
-// each step `advance` moves the state to the step's end, f0 = f(t_end), t0 = t_end, as
+// The actuators' state is the plugin state, K + 1 mjtNums: the states f0 acting at time t0
+// (s), then t0. At a stage at time t a thruster's thrust is its lag's exact response to the
+// held command, f = f_cmd + (f0 - f_cmd) exp(-(t - t0) / tau) (f_cmd where tau = 0), a fin's
+// or a propeller's position the clamped exact servo response clamp(f_cmd + (clamp(f0) -
+// f_cmd) exp(-(t - t0) / tau)) (fossen.c's auvsim_fossen_actuator_states); after each step
+// `advance` moves the state to the step's end, f0 = f(t_end), t0 = t_end, as
 // FossenPhysics.step does. mj_resetData zeroes it (no thrust at t = 0, FossenPhysics'
 // start); it is part of mjSTATE_FULLPHYSICS (mj_getState, mujoco.rollout).
 //
@@ -64,7 +71,7 @@ _Static_assert(_Generic((mjtNum)0, Real: 1, default: 0), "mjtNum must be the law
 static const char kBlock[] = "auvsim_fossen.block";
 static const char kTimeConstants[] = "auvsim_fossen.time_constants_s";
 
-// The block's thruster geometry against the sites: sim/dynamics/fossen_data.py's
+// The block's actuator geometry against the sites: sim/dynamics/fossen_data.py's
 // MJCF_MATCH_RTOL and MJCF_MATCH_ATOL, with which the loader holds the TOML to the MJCF (a
 // site's compiled position and axis differ from the TOML's decimals by rounding only).
 static const mjtNum kGeometryRtol = 1e-9;
@@ -76,7 +83,9 @@ static const mjtNum kFlip[3] = {1.0, -1.0, -1.0};
 
 // Structure cached at init, and the law of the block's values (rebuilt when they change).
 typedef struct {
-  int body, dofadr, K;
+  int body, dofadr;
+  int K;                // the actuators, K_T + F + P
+  int K_T, F, P, S;     // the block's counts (fossen.h)
   int userdata;         // first slot of the input block in d->userdata
   int block_adr, block_n, tau_adr;
   int* actuator;        // K actuator ids, in the block's order
@@ -102,10 +111,12 @@ static const char* status_words(int status) {
   switch (status) {
     case AUVSIM_FOSSEN_BAD_SIZE:
       return "the block's size does not match its thruster count K";
+    case AUVSIM_FOSSEN_TOO_MANY:
+      return "more fins, propellers or cross-flow stations than the native law holds";
     case AUVSIM_FOSSEN_NOT_FINITE:
       return "a value of the block is not finite";
     case AUVSIM_FOSSEN_BAD_SWITCH:
-      return "a term switch is neither 0 nor 1";
+      return "a switch is neither 0 nor 1";
     case AUVSIM_FOSSEN_NOT_SYMMETRIC:
       return "M = M_RB + M_A is not exactly symmetric (its Cholesky factor would not be M's)";
     case AUVSIM_FOSSEN_NOT_POSITIVE_DEFINITE:
@@ -136,27 +147,56 @@ static int close_to(mjtNum a, mjtNum b) {
   return fabs(a - b) <= kGeometryAtol + kGeometryRtol * fabs(b);
 }
 
-// The law of the model's block into inst->law, and the block's thrusters against the sites.
+// Where actuator i's position and axis are in the block: a thruster's in the positions and
+// axes tables, a fin's or a propeller's at the start of its record (fossen.h).
+static void actuator_geometry(const mjtNum** position, const mjtNum** axis,
+                              const Instance* inst, const mjtNum* block, int i) {
+  const mjtNum* thrusters = block + AUVSIM_FOSSEN_THRUSTERS;
+  const mjtNum* fins = thrusters + 6 * inst->K_T;
+  const mjtNum* props = fins + AUVSIM_FOSSEN_FIN_SIZE * inst->F;
+  if (i < inst->K_T) {
+    *position = thrusters + 3 * i;
+    *axis = thrusters + 3 * inst->K_T + 3 * i;
+    return;
+  }
+  const int j = i - inst->K_T;
+  const mjtNum* record = j < inst->F ? fins + AUVSIM_FOSSEN_FIN_SIZE * j
+                                     : props + AUVSIM_FOSSEN_PROPELLER_SIZE * (j - inst->F);
+  *position = record;
+  *axis = record + 3;
+}
+
+static const char* actuator_kind(const Instance* inst, int i) {
+  return i < inst->K_T ? "thruster" : i < inst->K_T + inst->F ? "fin" : "propeller";
+}
+
+// The law of the model's block into inst->law, and the block's actuators against the sites.
 static int build_law(const mjModel* m, Instance* inst, char* error, int error_sz) {
   const mjtNum* block = m->numeric_data + inst->block_adr;
   const int status = auvsim_fossen_law(inst->law, block, inst->block_n);
   if (status != AUVSIM_FOSSEN_OK) FAIL("numeric '%s': %s", kBlock, status_words(status));
-  const int K = inst->K;
-  const mjtNum* positions = block + AUVSIM_FOSSEN_THRUSTERS;
-  const mjtNum* axes = positions + 3 * K;
-  for (int i = 0; i < K; i++) {
+  if (inst->law->K != inst->K_T || inst->law->F != inst->F || inst->law->P != inst->P ||
+      inst->law->cross_flow.S != inst->S) {
+    FAIL("numeric '%s': its counts of thrusters, fins, propellers or stations changed",
+         kBlock);
+  }
+  for (int i = 0; i < inst->K; i++) {
     const int a = inst->actuator[i];
     const int site = m->actuator_trnid[2 * a];
+    const mjtNum *position, *axes;
+    actuator_geometry(&position, &axes, inst, block, i);
     mjtNum R_site[9];
     mju_quat2Mat(R_site, m->site_quat + 4 * site);
     for (int k = 0; k < 3; k++) {
       // FRD position and axis of the site (its z axis), as FossenPhysics' MJCF states them.
       const mjtNum pos = kFlip[k] * m->site_pos[3 * site + k];
       const mjtNum axis = kFlip[k] * R_site[3 * k + 2];
-      if (!close_to(pos, positions[3 * i + k]) || !close_to(axis, axes[3 * i + k])) {
-        FAIL("numeric '%s': thruster %d's position or axis is not that of site '%s' of "
-             "actuator '%s'", kBlock, i, mj_id2name(m, mjOBJ_SITE, site),
-             mj_id2name(m, mjOBJ_ACTUATOR, a));
+      if (!close_to(pos, position[k]) || !close_to(axis, axes[k])) {
+        const int index = i < inst->K_T ? i : i < inst->K_T + inst->F ? i - inst->K_T
+                                                                       : i - inst->K_T - inst->F;
+        FAIL("numeric '%s': %s %d's position or axis is not that of site '%s' of "
+             "actuator '%s'", kBlock, actuator_kind(inst, i), index,
+             mj_id2name(m, mjOBJ_SITE, site), mj_id2name(m, mjOBJ_ACTUATOR, a));
       }
     }
   }
@@ -169,19 +209,47 @@ static int check_numerics(const mjModel* m, Instance* inst, char* error, int err
   if (id < 0) FAIL("missing numeric '%s' (the law's block)", kBlock);
   inst->block_adr = m->numeric_adr[id];
   inst->block_n = m->numeric_size[id];
-  if (inst->block_n != auvsim_fossen_block_size(inst->K)) {
-    FAIL("numeric '%s' has size %d, expected %d (the block of %d thrusters, one per actuator "
-         "of attribute 'actuators')", kBlock, inst->block_n,
-         auvsim_fossen_block_size(inst->K), inst->K);
+  const mjtNum* block = m->numeric_data + inst->block_adr;
+  if (inst->block_n < AUVSIM_FOSSEN_THRUSTERS) {
+    FAIL("numeric '%s' has size %d, expected at least %d (the block's fixed part)", kBlock,
+         inst->block_n, AUVSIM_FOSSEN_THRUSTERS);
   }
-  if (m->numeric_data[inst->block_adr + AUVSIM_FOSSEN_K] != (mjtNum)inst->K) {
+  // The fins, propellers and stations the block says it has; the thrusters are the rest of
+  // attribute 'actuators'.
+  const int at[3] = {AUVSIM_FOSSEN_FINS, AUVSIM_FOSSEN_PROPELLERS, AUVSIM_FOSSEN_STATIONS};
+  int counts[3];
+  for (int i = 0; i < 3; i++) {
+    const mjtNum c = block[at[i]];
+    if (!(isfinite(c) && c >= 0.0 && c == floor(c) && c <= (mjtNum)inst->block_n)) {
+      FAIL("numeric '%s': element %d (a count of fins, propellers or stations) is %g, must "
+           "be a whole number >= 0", kBlock, at[i], c);
+    }
+    counts[i] = (int)c;
+  }
+  inst->F = counts[0], inst->P = counts[1], inst->S = counts[2];
+  inst->K_T = inst->K - inst->F - inst->P;
+  if (inst->K_T < 0) {
+    FAIL("numeric '%s' is the block of %d fins and %d propellers; attribute 'actuators' "
+         "names %d actuators", kBlock, inst->F, inst->P, inst->K);
+  }
+  const int expected = auvsim_fossen_block_size_of(inst->K_T, inst->F, inst->P, inst->S);
+  if (inst->block_n != expected) {
+    FAIL("numeric '%s' has size %d, expected %d (the block of %d thrusters, %d fins, %d "
+         "propellers and %d stations: one actuator per name of attribute 'actuators')",
+         kBlock, inst->block_n, expected, inst->K_T, inst->F, inst->P, inst->S);
+  }
+  if (block[AUVSIM_FOSSEN_K] != (mjtNum)inst->K_T) {
+    if (inst->F || inst->P) {
+      FAIL("numeric '%s' is the block of %g thrusters, %d fins and %d propellers; attribute "
+           "'actuators' names %d", kBlock, block[AUVSIM_FOSSEN_K], inst->F, inst->P, inst->K);
+    }
     FAIL("numeric '%s' is the block of %g thrusters; attribute 'actuators' names %d", kBlock,
-         m->numeric_data[inst->block_adr + AUVSIM_FOSSEN_K], inst->K);
+         block[AUVSIM_FOSSEN_K], inst->K);
   }
   const int tau = mj_name2id(m, mjOBJ_NUMERIC, kTimeConstants);
-  if (tau < 0) FAIL("missing numeric '%s' (each thruster's lag)", kTimeConstants);
+  if (tau < 0) FAIL("missing numeric '%s' (each actuator's lag)", kTimeConstants);
   if (m->numeric_size[tau] != inst->K) {
-    FAIL("numeric '%s' has size %d, expected %d (one per thruster)", kTimeConstants,
+    FAIL("numeric '%s' has size %d, expected %d (one per actuator)", kTimeConstants,
          m->numeric_size[tau], inst->K);
   }
   inst->tau_adr = m->numeric_adr[tau];
@@ -191,7 +259,7 @@ static int check_numerics(const mjModel* m, Instance* inst, char* error, int err
       FAIL("numeric '%s': element %d is %g, must be finite and >= 0 s", kTimeConstants, i, t);
     }
   }
-  inst->law = (FossenLaw*)mju_malloc(auvsim_fossen_law_size(inst->K));
+  inst->law = (FossenLaw*)mju_malloc(auvsim_fossen_law_size(inst->K_T));
   inst->block = (mjtNum*)mju_malloc(sizeof(mjtNum) * inst->block_n);
   inst->decay = (mjtNum*)mju_malloc(sizeof(mjtNum) * (inst->K > 0 ? inst->K : 1));
   inst->decay_tau = (mjtNum*)mju_malloc(sizeof(mjtNum) * (inst->K > 0 ? inst->K : 1));
@@ -217,7 +285,7 @@ static int check_structure(const mjModel* m, int instance, Instance* inst, char*
   inst->dofadr = m->jnt_dofadr[m->body_jntadr[b]];
 
   const char* actuators = attribute(m, instance, "actuators");
-  if (!actuators) FAIL("missing plugin attribute 'actuators' (the thruster actuators)");
+  if (!actuators) FAIL("missing plugin attribute 'actuators' (the vehicle's actuators)");
   inst->K = count_names(actuators);
   inst->actuator = (int*)mju_malloc(sizeof(int) * (inst->K > 0 ? inst->K : 1));
   if (!inst->actuator) FAIL("out of memory");
@@ -234,7 +302,7 @@ static int check_structure(const mjModel* m, int instance, Instance* inst, char*
     const int a = mj_name2id(m, mjOBJ_ACTUATOR, name);
     if (a < 0) FAIL("attribute 'actuators': no actuator named '%s'", name);
     if (m->actuator_trntype[a] != mjTRN_SITE) {
-      FAIL("actuator '%s' must act on a site (the thruster's point and axis)", name);
+      FAIL("actuator '%s' must act on a site (the actuator's point and axis)", name);
     }
     if (m->site_bodyid[m->actuator_trnid[2 * a]] != b) {
       FAIL("actuator '%s': its site must belong to body '%s'", name, body);
@@ -274,7 +342,7 @@ static void free_instance(Instance* inst) {
   mju_free(inst);
 }
 
-// K + 1: the lag's thrusts and their time (K from the attribute: init checks the rest).
+// K + 1: the actuators' states and their time (K from the attribute: init checks the rest).
 static int nstate(const mjModel* m, int instance) {
   const char* actuators = attribute(m, instance, "actuators");
   return actuators ? count_names(actuators) + 1 : 1;
@@ -336,10 +404,11 @@ static const FossenLaw* current_law(const mjModel* m, Instance* inst) {
   return inst->law;
 }
 
-// FossenPhysics._thrust_at: the thrust acting at time t within the step from the state's
-// (f0, t0), the held command clamped to the actuator's range.
-static void thrust_at(mjtNum* f, const mjModel* m, const mjData* d, Instance* inst,
-                      const mjtNum* state, mjtNum t) {
+// FossenPhysics._thrust_at: the actuators' states at time t within the step from the
+// state's (f0, t0), the held commands clamped to the actuators' ranges where limited.
+// `cmd` is K doubles of scratch.
+static void thrust_at(mjtNum* f, mjtNum* cmd, const mjModel* m, const mjData* d,
+                      Instance* inst, const FossenLaw* law, const mjtNum* state, mjtNum t) {
   const int K = inst->K;
   const mjtNum* tau = m->numeric_data + inst->tau_adr;
   const mjtNum t0 = state[K];
@@ -356,12 +425,12 @@ static void thrust_at(mjtNum* f, const mjModel* m, const mjData* d, Instance* in
   }
   for (int i = 0; i < K; i++) {
     const int a = inst->actuator[i];
-    mjtNum cmd = d->ctrl[m->actuator_ctrladr[a]];
+    cmd[i] = d->ctrl[m->actuator_ctrladr[a]];
     if (m->actuator_ctrllimited[a]) {
-      cmd = mju_clip(cmd, m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
+      cmd[i] = mju_clip(cmd[i], m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
     }
-    f[i] = tau[i] > 0.0 ? cmd + (state[i] - cmd) * inst->decay[i] : cmd;
   }
+  auvsim_fossen_actuator_states(f, law, state, cmd, tau, inst->decay);
 }
 
 // FossenPhysics._inject, at the passive stage.
@@ -389,19 +458,33 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
   mj_markStack(d);
   const int nv = (int)m->nv;
   mjtNum* f = mj_stackAllocNum(d, inst->K > 0 ? inst->K : 1);
+  mjtNum* cmd = mj_stackAllocNum(d, inst->K > 0 ? inst->K : 1);
   mjtNum* qacc = mj_stackAllocNum(d, nv);
   mjtNum* res = mj_stackAllocNum(d, nv);
   mjtNum* bias = mj_stackAllocNum(d, nv);
-  thrust_at(f, m, d, inst, state, d->time);
+  thrust_at(f, cmd, m, d, inst, law, state, d->time);
 
   // The inputs; zeros (the reset value) are no wrench and still water.
   const mjtNum* wrench = userdata + AUVSIM_FOSSEN_USERDATA_WRENCH;
   const mjtNum* current = userdata + AUVSIM_FOSSEN_USERDATA_CURRENT;
-  int has_wrench = 0, has_water = 0;
+  const mjtNum* rate = current + 3;  // the current's block: b (3), its rate (3), t0
+  int has_wrench = 0, has_water = 0, has_rate = 0;
   for (int i = 0; i < 6; i++) has_wrench |= wrench[i] != 0.0;
-  for (int i = 0; i < 3; i++) has_water |= current[i] != 0.0;
+  for (int i = 0; i < 3; i++) {
+    has_water |= current[i] != 0.0;
+    has_rate |= rate[i] != 0.0;
+  }
   Water water;
-  if (has_water) auvsim_fossen_constant_current(&water, R_ned, nu, current);
+  if (has_rate) {
+    // FossenPhysics._inject: c = b + rate (t - t0), in the law's current frame.
+    const mjtNum elapsed = d->time - current[6];
+    mjtNum c[3];
+    for (int i = 0; i < 3; i++) c[i] = current[i] + rate[i] * elapsed;
+    auvsim_fossen_water_of(&water, law, R_ned, nu, c, rate);
+    has_water = 1;
+  } else if (has_water) {
+    auvsim_fossen_water_of(&water, law, R_ned, nu, current, NULL);
+  }
   mjtNum nd[6];
   auvsim_fossen_accelerations(nd, law, R_ned, nu, f, has_water ? &water : NULL,
                               has_wrench ? wrench : NULL);
@@ -432,10 +515,12 @@ static void compute(const mjModel* m, mjData* d, int instance, int capability_bi
 // to the step's end, as FossenPhysics.step does after each mj_step.
 static void advance(const mjModel* m, mjData* d, int instance) {
   Instance* inst = (Instance*)d->plugin_data[instance];
+  const FossenLaw* law = current_law(m, inst);
   mjtNum* state = d->plugin_state + m->plugin_stateadr[instance];
   mj_markStack(d);
   mjtNum* f = mj_stackAllocNum(d, inst->K > 0 ? inst->K : 1);
-  thrust_at(f, m, d, inst, state, d->time);
+  mjtNum* cmd = mj_stackAllocNum(d, inst->K > 0 ? inst->K : 1);
+  thrust_at(f, cmd, m, d, inst, law, state, d->time);
   for (int i = 0; i < inst->K; i++) state[i] = f[i];
   state[inst->K] = d->time;
   mj_freeStack(d);

@@ -12,11 +12,13 @@
 #define AUVSIM_FOSSEN_USERDATA_WRENCH 0
 #define AUVSIM_FOSSEN_USERDATA_WRENCH_SIZE 6
 
-// current: a constant, irrotational current (NED, m/s; FossenPhysics.current_ned); zeros (the
-// reset value) are still water.
+// current: a uniform, irrotational current c(t) = b + rate (t - t0), the per-sample block of
+// sim/dynamics/current.py::sample_inputs: b (NED, m/s; FossenPhysics.current_ned), its rate
+// (NED, m/s^2; FossenPhysics.current_rate_ned) and t0 (s; FossenPhysics.current_t0), in the
+// law's current frame; zeros (the reset value) are still water.
 #define AUVSIM_FOSSEN_USERDATA_CURRENT 6
-#define AUVSIM_FOSSEN_USERDATA_CURRENT_SIZE 3
+#define AUVSIM_FOSSEN_USERDATA_CURRENT_SIZE 7
 
-#define AUVSIM_FOSSEN_USERDATA_SIZE 9
+#define AUVSIM_FOSSEN_USERDATA_SIZE 13
 
 #endif  // AUVSIM_FOSSEN_USERDATA_H_
