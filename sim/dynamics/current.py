@@ -105,18 +105,51 @@ class Variation:
 
 
 @dataclass(frozen=True)
+class Change:
+    """A change of the current's horizontal speed and direction: from `t_s` (s) each moves
+    towards its new value (m/s; rad, where the water goes to) as a first-order response of
+    time constant `tau_s` (s; 0: at once), as MSS's SIMremus100ALOS turns and strengthens its
+    current. A direction turns the short way round."""
+
+    t_s: float
+    speed_mps: float
+    direction_rad: float
+    tau_s: float
+
+
+def changed_polar(
+    speed_mps: float, direction_rad: float, changes: tuple[Change, ...], t: float
+) -> tuple[float, float]:
+    """(speed, direction) at time t of a current that starts at (speed_mps, direction_rad)
+    and follows `changes` (in time order), each the first-order response from the value its
+    start finds: exact at any t."""
+    s, d = speed_mps, direction_rad
+    for j, c in enumerate(changes):
+        if t <= c.t_s:
+            break
+        end = changes[j + 1].t_s if j + 1 < len(changes) else math.inf
+        held = min(t, end) - c.t_s
+        decay = math.exp(-held / c.tau_s) if c.tau_s > 0.0 else 0.0
+        target_d = d + (math.remainder(c.direction_rad - d, 2.0 * math.pi))
+        s = c.speed_mps + (s - c.speed_mps) * decay
+        d = target_d + (d - target_d) * decay
+    return s, d
+
+
+@dataclass(frozen=True)
 class CurrentField:
-    """c(z, t) = f(z) b(t): the base velocity at t = 0 (NED, m/s), its depth profile and its
-    optional variation."""
+    """c(z, t) = f(z) b(t): the base velocity at t = 0 (NED, m/s), its depth profile, its
+    optional variation and its scheduled changes."""
 
     velocity_ned: tuple[float, float, float]
     profile: Profile = Profile()
     variation: Variation | None = None
+    changes: tuple[Change, ...] = ()
 
     @property
     def steady(self) -> bool:
         """Whether b is constant in time."""
-        return self.variation is None
+        return self.variation is None and not self.changes
 
     @property
     def uniform(self) -> bool:
@@ -149,10 +182,12 @@ class BaseProcess:
         self._steady = np.array([north, east, down])
         var = field.variation
         self._rng = None if var is None else np.random.default_rng(var.seed)
+        self._changes = field.changes
+        self._k = 0
+        self._speed0 = math.hypot(north, east)
+        self._direction0 = math.atan2(east, north)
+        self._down = down
         if var is not None:
-            self._speed0 = math.hypot(north, east)
-            self._direction0 = math.atan2(east, north)
-            self._down = down
             self._a, self._q = [], []
             for std, tau in (
                 (var.speed_std_mps, var.speed_tau_s),
@@ -164,10 +199,17 @@ class BaseProcess:
             self._dev = [0.0, 0.0]
 
     def next(self) -> np.ndarray:
-        if self._rng is None:
+        if self._rng is None and not self._changes:
             return self._steady.copy()
-        speed = max(0.0, self._speed0 + self._dev[0])
-        b = np.array(polar_velocity(speed, self._direction0 + self._dev[1], self._down))
+        speed, direction = self._speed0, self._direction0
+        if self._changes:
+            t = self._k * self.sample_s
+            self._k += 1
+            speed, direction = changed_polar(speed, direction, self._changes, t)
+            if self._rng is None:
+                return np.array(polar_velocity(speed, direction, self._down))
+        speed = max(0.0, speed + self._dev[0])
+        b = np.array(polar_velocity(speed, direction + self._dev[1], self._down))
         xi = self._rng.standard_normal(2)
         self._dev = [self._a[j] * self._dev[j] + self._q[j] * float(xi[j]) for j in range(2)]
         return b

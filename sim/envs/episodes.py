@@ -133,7 +133,9 @@ def thruster_ranges(setup: Any, K: int) -> tuple[np.ndarray, np.ndarray]:
     thrust limits (N) for a `fossen` vehicle, the propellers' [n_min, n_max] (rev/s) shared
     by all four of the paper's vehicle."""
     if isinstance(setup, FossenSetup):
-        limits = np.array([t.thrust_limits_N for t in setup.vehicle.thrusters], dtype=float)
+        # each actuator's range in its unit: a thrust (N), a fin's angle (rad), a
+        # propeller's speed (rev/s)
+        limits = setup.vehicle.actuator_limits
         return limits[:, 0].copy(), limits[:, 1].copy()
     thrust = setup.vehicle.params.thrust
     return np.full(K, float(thrust.n_min)), np.full(K, float(thrust.n_max))
@@ -206,8 +208,13 @@ class Episodes:
         # K, one action per thruster of the vehicle's model (sim/run/loop.py: Loop.thrusters).
         self.thrusters = K = len(loop.thrusters)
         self.family = loop.family.name
-        self.actuator_column = loop.family.actuator_column
+        # Each action's column name (n1, T1, delta_rudder, ...) and what the actions are.
+        self.actuator_columns = loop.actuator_columns
         self.action_what, self.action_unit = _ACTUATORS[self.family]
+        setup0 = loop.setups[0]
+        if isinstance(setup0, FossenSetup) and not setup0.vehicle.told_thrust:
+            self.action_what = "actuator commands"
+            self.action_unit = ", ".join(setup0.vehicle.actuator_units)
         ranges = [thruster_ranges(s, K) for s in loop.setups]
         self._lo = np.array([lo for lo, _ in ranges]).reshape(N, K)
         self._hi = np.array([hi for _, hi in ranges]).reshape(N, K)
@@ -285,7 +292,7 @@ class Episodes:
             i, j = (int(x) for x in bad[0])
             who = f"vehicle {i}'s " if self.n > 1 else ""
             more = f" ({len(bad) - 1} more not finite)" if len(bad) > 1 else ""
-            name = f"{self.actuator_column}{j + 1}"
+            name = self.actuator_columns[j]
             raise ValueError(
                 f"actions must be finite numbers: {who}{name} is {float(action[i, j])}{more}"
             )

@@ -8,6 +8,11 @@ applies to its unsuffixed numbers (`measured`, `limit`, `range`, `target`). Coef
 keep their files' names, with their units in `parameters.units` (and `surface_effects.units`)
 under the same dotted names as their provenance. Counts (`steps`, `rows`, `count`, `index`)
 and dimensionless values (`uT1`, `kT1`, `B_frac`) have no suffix.
+
+A vehicle of named actuators (fins and propellers: the REMUS 100) has its actuators' columns
+in `final_state` with their units from the vehicle (`delta_rudder_rad`, `n_propeller_rps`), and
+an `actuators` list: each one's name, kind, column, site, place and axis, and its limits in its
+`unit`.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from sim.outputs.kinds import (  # a run directory's names (re-exported for the 
     is_run_directory,
 )
 from sim.outputs.recording import is_recording_file, write_recording
-from sim.run.result import RunResult, key_with_unit
+from sim.run.result import UNIT_SUFFIXES, RunResult, key_with_unit
 from sim.run.scenario import Scenario
 from sim.run.vehicle_files import vehicle_files
 from sim.run.warnings import run_warnings
@@ -237,12 +242,51 @@ def _parameters(result: RunResult) -> dict[str, Any]:
     }
 
 
+def final_state_key(result: RunResult, column: str) -> str:
+    """A trajectory column's key in summary.json's `final_state`: `key_with_unit`, but a named
+    actuator's column (fins and propellers) takes its unit from the vehicle."""
+    if result.named_actuators and column in result.actuator_columns:
+        unit = result.actuator_units[result.actuator_columns.index(column)]
+        return column + UNIT_SUFFIXES[unit]
+    return key_with_unit(column, result.thrusters)
+
+
+def actuators_json(result: RunResult) -> list[dict[str, Any]]:
+    """A vehicle of named actuators' `actuators` in summary.json, in the model's order: each
+    one's name, kind (thruster, fin or propeller), trajectory column, MJCF site, position and
+    axis (body FRD; a fin's rotation axis, a propeller's or thruster's push), and its limits
+    (`min`, `max`) in its `unit` (N, rad, rev/s)."""
+    v = result.vehicle
+    kinds = [
+        *(("thruster", a) for a in v.thrusters),
+        *(("fin", a) for a in v.fins),
+        *(("propeller", a) for a in v.propellers),
+    ]
+    lo, hi = result.thruster_limits()
+    return [
+        {
+            "name": a.name,
+            "kind": kind,
+            "column": column,
+            "site": a.site,
+            "position_m": [float(x) for x in a.position_m],
+            "axis": [float(x) for x in a.axis],
+            "unit": unit,
+            "min": float(lo[i]),
+            "max": float(hi[i]),
+        }
+        for i, ((kind, a), column, unit) in enumerate(
+            zip(kinds, result.actuator_columns, result.actuator_units, strict=True)
+        )
+    ]
+
+
 def summary(result: RunResult) -> dict[str, Any]:
     """The content of summary.json: the same scenario gives the same bytes."""
     # A column with no value at the last sample (NaN: an ALOS leg without a vertical law) is
     # null: JSON has no NaN.
     final = {
-        key_with_unit(c, result.thrusters): float(x) if np.isfinite(x) else None
+        final_state_key(result, c): float(x) if np.isfinite(x) else None
         for c, x in zip(result.columns, result.table[-1], strict=True)
     }
     out: dict[str, Any] = {
@@ -257,6 +301,7 @@ def summary(result: RunResult) -> dict[str, Any]:
         "physics": result.physics,
         "message": result.message,
         "parameters": _parameters(result),
+        **({"actuators": actuators_json(result)} if result.named_actuators else {}),
         "final_state": final,
         "steps": result.steps,
         "rows": int(result.table.shape[0]),

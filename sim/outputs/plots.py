@@ -16,6 +16,10 @@ A run of thrusters told a thrust (the `fossen` family: the BlueROV2 Heavy) logs 
 in place of n1..nK: propeller_speeds.png then shows each thruster's thrust with its own limits
 (summary.json's `parameters.values.thrusters`), and a run that holds a position (x_cmd, y_cmd)
 shows north and east against their setpoints in place of the speed in control_outputs.png.
+A run of named actuators (fins and propellers: the REMUS 100, columns delta_<fin> in rad and
+n_<propeller> in rev/s) shows in propeller_speeds.png one panel per actuator, as many as its
+summary.json's `actuators` lists: a fin's angle in degrees (as the attitude; the data stay in
+radians), a propeller's speed in rev/s, each against its own limits.
 
 A run directory needs `trajectory.csv` (its thrusters are its columns n1..nK or T1..TK); its
 `summary.json` (written by `auvsim run`) gives the thrusters' limits, the basin, the waypoints,
@@ -56,6 +60,7 @@ from sim.outputs.kinds import (  # a figure directory's names (re-exported)
     FIGURE_STEMS,
     is_figure_directory,
 )
+from sim.outputs.recording.layout import ACTUATOR_SYMBOLS, SHOWN_UNITS, shown_values
 from sim.outputs.thruster_places import thruster_places
 from sim.paths import MODELS_DIR
 from sim.tomlfile import input_error_from
@@ -79,6 +84,9 @@ REQUIRED_COLUMNS = ("t", *POSITION, *ATTITUDE, "u", *ANGULAR_VELOCITY)
 # What the thrusters did, by the trajectory's columns (sim/run/result.py): the propeller speeds
 # n1..nK (rev/s) of the paper's family, or the thrusts T1..TK (N) of thrusters told a thrust.
 ACTUATOR_FAMILIES = ("n", "T")
+# The family of a run whose actuators are named (summary.json's `actuators`: fins and
+# propellers, each in its own unit).
+NAMED = "named"
 # The vehicle the figures of runs without a summary.json are drawn for (its limits, and the
 # places of its thrusters).
 DEFAULT_VEHICLE = MODELS_DIR / "dusauv" / "dusauv.toml"
@@ -118,6 +126,24 @@ class RunData:
 
 
 @dataclass(frozen=True)
+class NamedActuator:
+    """One named actuator of a run (summary.json's `actuators`): its name, kind (thruster,
+    fin or propeller), trajectory column, unit and limits in that unit."""
+
+    name: str
+    kind: str
+    column: str
+    unit: str
+    lo: float
+    hi: float
+
+    @property
+    def shown_unit(self) -> str:
+        """The unit its panel shows (a fin's angle in degrees: `SHOWN_UNITS`)."""
+        return SHOWN_UNITS.get(self.unit, self.unit)
+
+
+@dataclass(frozen=True)
 class Context:
     """What the figures share: the thrusters' limits and the basin, and where they came from.
 
@@ -135,6 +161,8 @@ class Context:
     positions: np.ndarray | None = None
     actuators: str = "n"
     limits: np.ndarray | None = None
+    # A run of named actuators (`actuators` NAMED): each of them, in the model's order.
+    named: tuple[NamedActuator, ...] = ()
 
 
 def actuator_family(data: dict[str, np.ndarray]) -> str:
@@ -194,7 +222,9 @@ def load_run(run_dir: str | Path, label: str | None = None) -> RunData:
     for column in REQUIRED_COLUMNS:
         if column not in data:
             raise InputError(csv, column, "missing column")
-    if not any(f"{family}1" in data for family in ACTUATOR_FAMILIES):
+    if not any(f"{family}1" in data for family in ACTUATOR_FAMILIES) and not _lists_its_actuators(
+        run_dir, data
+    ):
         raise InputError(csv, "n1", "missing column (or T1, of thrusters told a thrust)")
     for column, values in data.items():
         bad = np.flatnonzero(~np.isfinite(values))
@@ -222,6 +252,52 @@ def load_run(run_dir: str | Path, label: str | None = None) -> RunData:
         except OSError as exc:
             raise InputError(summary_path, None, f"cannot read: {exc.strerror or exc}") from None
     return RunData(path=run_dir, label=label or run_dir.resolve().name, data=data, summary=summary)
+
+
+def _lists_its_actuators(run_dir: Path, data: dict[str, np.ndarray]) -> bool:
+    """Whether the run's summary.json lists named actuators (`actuators`) whose columns the
+    trajectory has: a run of fins and propellers, which has no n1 or T1. An unreadable
+    summary lists none (the missing column is then the error; the summary's own is found
+    when it is read)."""
+    try:
+        s = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    listed = s.get("actuators") if isinstance(s, dict) else None
+    if not isinstance(listed, list) or not listed:
+        return False
+    return all(isinstance(a, dict) and a.get("column") in data for a in listed)
+
+
+def named_actuators(summary: dict[str, Any], summary_path: Path) -> tuple[NamedActuator, ...]:
+    """The run's named actuators from its summary.json `actuators` (sim/outputs/files.py::
+    actuators_json); bad entries are an `InputError` naming the key."""
+    listed = summary.get("actuators")
+    if not isinstance(listed, list) or not listed:
+        raise InputError(summary_path, "actuators", "must be a list of the vehicle's actuators")
+    out = []
+    for i, a in enumerate(listed):
+        key = f"actuators[{i}]"
+        if not isinstance(a, dict):
+            raise InputError(summary_path, key, "must be a table")
+        for name in ("name", "kind", "column", "unit"):
+            if not isinstance(a.get(name), str) or not a[name]:
+                raise InputError(summary_path, f"{key}.{name}", "must be a non-empty string")
+        for name in ("min", "max"):
+            if not _is_number(a.get(name)):
+                raise InputError(
+                    summary_path,
+                    f"{key}.{name}",
+                    f"must be a limit in {a['unit']}, got {a.get(name)!r}",
+                )
+        if not a["min"] < a["max"]:
+            raise InputError(summary_path, key, "min must be below max")
+        out.append(
+            NamedActuator(
+                a["name"], a["kind"], a["column"], a["unit"], float(a["min"]), float(a["max"])
+            )
+        )
+    return tuple(out)
 
 
 def _is_number(value: Any) -> bool:
@@ -276,6 +352,22 @@ def _context(runs: Sequence[RunData]) -> Context:
         summary_path = run.path / "summary.json"
         parameters = s.get("parameters") if isinstance(s, dict) else None
         if isinstance(parameters, dict) and parameters.get("family") == FOSSEN:
+            if "actuators" in s:  # fins and propellers, each in its own unit
+                named = named_actuators(s, summary_path)
+                if "scenario" not in s:
+                    raise InputError(summary_path, "scenario", "missing")
+                tank = _run_tank(s, s["scenario"], summary_path)
+                limits = np.array([(a.lo, a.hi) for a in named])
+                where = f"{run.label}/summary.json"
+                return Context(
+                    float(limits[:, 0].min()),
+                    float(limits[:, 1].max()),
+                    tank,
+                    where,
+                    actuators=NAMED,
+                    limits=limits,
+                    named=named,
+                )
             limits, positions = fossen_thrusters(parameters, summary_path)
             if "scenario" not in s:
                 raise InputError(summary_path, "scenario", "missing")
@@ -753,7 +845,18 @@ def propeller_speeds(runs: Sequence[RunData], ctx: Context) -> Figure:
     """Fig. 7/12: each thruster's propeller speed with the saturation limits, one panel each
     in the thrusters' order, row by row (DUSAUV's 2 x 2 as seen from the stern: 1 upper
     port, 2 upper starboard, 3 lower port, 4 lower starboard), named by where they sit.
-    Thrusters told a thrust (T1..TK) show their thrust in N with each one's own limits."""
+    Thrusters told a thrust (T1..TK) show their thrust in N with each one's own limits; named
+    actuators (fins and propellers) are `actuator_panels`."""
+    if ctx.actuators == NAMED:
+        return actuator_panels(runs, ctx)
+    for run in runs:
+        if not any(f"{f}1" in run.data for f in ACTUATOR_FAMILIES):
+            raise InputError(
+                run.path / "trajectory.csv",
+                "n1",
+                f"missing column: {runs[0].label}'s figures are of numbered thrusters "
+                "(overlaid runs share their actuators)",
+            )
     columns = propeller_columns(runs[0].data)
     family = actuator_family(runs[0].data)
     for run in runs[1:]:
@@ -801,6 +904,60 @@ def propeller_speeds(runs: Sequence[RunData], ctx: Context) -> Figure:
         if i + ncol >= K:  # nothing below it: its time axis is labelled
             ax.set_xlabel("time t (s)")
             ax.xaxis.set_tick_params(labelbottom=True)
+    _mark_faults(runs, panels, panels[0])
+    _legend(panels[0])
+    return fig
+
+
+# A named actuator's panel: what its kind moves, in the figure's title (its kinds in the model's
+# order, each once).
+_KIND_WORDS = {"fin": "fin angles", "propeller": "propeller speeds", "thruster": "thrusts"}
+
+
+def actuator_panels(runs: Sequence[RunData], ctx: Context) -> Figure:
+    """Each named actuator of the run (summary.json's `actuators`: fins and propellers) in a
+    panel of its own, in the model's order, row by row (`panel_grid` of their count): its
+    value as the recording plots it (a fin's angle in degrees, a propeller's speed in rev/s:
+    `SHOWN_UNITS`), with its limits, the unit in the axis' label."""
+    named = ctx.named
+    for run in runs:
+        for a in named:
+            if a.column not in run.data:
+                raise InputError(
+                    run.path / "trajectory.csv",
+                    a.column,
+                    f"missing column: {ctx.source} lists the actuator {a.name!r} "
+                    "(overlaid runs share their actuators)",
+                )
+    K = len(named)
+    nrow, ncol = panel_grid(K)
+    fig = _new_figure()
+    grid = fig.subplots(nrow, ncol, sharex=True, squeeze=False)
+    panels = list(grid.ravel())
+    for ax in panels[K:]:
+        ax.remove()  # the last row's unused places
+    panels = panels[:K]
+    kinds = dict.fromkeys(f"{_KIND_WORDS.get(a.kind, a.kind)} ({a.shown_unit})" for a in named)
+    fig.suptitle("Actuators: " + ", ".join(kinds))
+    for i, (ax, a) in enumerate(zip(panels, named, strict=True)):
+        shown = [shown_values(run.data[a.column], a.unit) for run in runs]
+        for run, values, c in zip(runs, shown, _colors(len(runs)), strict=True):
+            ax.plot(run.data["t"], values, color=c, label=run.label)
+        lo, hi = (float(x) for x in shown_values(np.array([a.lo, a.hi]), a.unit))
+        ax.axhline(hi, label=f"max = {hi:.4g} {a.shown_unit}", gid="max", **_N_MAX_STYLE)
+        ax.axhline(lo, label=f"min = {lo:.4g} {a.shown_unit}", gid="min", **_N_MIN_STYLE)
+        margin = 0.1 * (hi - lo)
+        low = min(lo - margin, *(float(np.min(v)) for v in shown))
+        high = max(hi + margin, *(float(np.max(v)) for v in shown))
+        ax.set_ylim(low, high)
+        ax.set_title(f"{a.column} ({a.kind} {a.name})")
+        symbol = ACTUATOR_SYMBOLS.get(a.unit, a.column)
+        ax.set_ylabel(f"{a.name} {symbol} ({a.shown_unit})")
+        ax.grid(True, alpha=0.3)
+        if i + ncol >= K:  # nothing below it: its time axis is labelled
+            ax.set_xlabel("time t (s)")
+            ax.xaxis.set_tick_params(labelbottom=True)
+        _legend(ax)  # each panel its own limits
     _mark_faults(runs, panels, panels[0])
     _legend(panels[0])
     return fig

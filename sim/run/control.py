@@ -29,6 +29,7 @@ from controllers.config import (
     check_design_speeds,
     load_lq_config,
 )
+from controllers.depth_heading import DepthHeadingAutopilot, load_depth_heading_gains
 from controllers.design_cache import (
     Provenance,
     cached_kalman,
@@ -374,6 +375,47 @@ def _pid(scenarios: list[Scenario], vehicles: list[Vehicle]) -> Control:
     )
 
 
+def _depth_heading(
+    scenarios: list[Scenario], vehicles: list[Vehicle], actuators: tuple[str, ...]
+) -> Control:
+    """The depth-and-heading autopilot through a vehicle's fins (controllers/depth_heading.py),
+    its gains from the tuning file (`[controller] tuning`, else the vehicle folder's), run at
+    the scenario's control sample; a guidance law's headings unwrapped onto its reference."""
+    v = vehicles[0]
+    sc = scenarios[0]
+    if not isinstance(v, FossenVehicle) or v.told_thrust:
+        raise InputError(
+            sc.path, "controller.type", '"depth_heading" steers with fins: a vehicle with none'
+        )
+    paths = {tuning_path(s, v) for s in scenarios}
+    if len(paths) != 1:
+        raise ValueError("a batch's depth_heading vehicles must share the tuning file")
+    path = paths.pop()
+    overrides = [dict(s.controller.depth_heading) for s in scenarios]
+    if any(o != overrides[0] for o in overrides[1:]):
+        raise ValueError("a batch's depth_heading vehicles must share [controller.depth_heading]")
+    gains = load_depth_heading_gains(path, overrides[0], overrides_source=sc.path)
+    given = [s.controller.propeller_rps for s in scenarios]
+    rps = np.array([gains.propeller_rps if g is None else g for g in given], dtype=float)
+    try:
+        autopilot = DepthHeadingAutopilot(
+            gains,
+            len(scenarios),
+            actuators,
+            sc.run.control_dt_s,
+            propeller_rps=rps,
+            unwrap_heading=sc.guidance is not None,
+        )
+    except ValueError as exc:
+        raise InputError(path, "depth_heading.actuators", one_line(exc)) from None
+    return Control(
+        controller=autopilot,
+        columns=autopilot.columns,
+        logged=autopilot.logged,
+        restart=lambda which, seeds: autopilot.restart(which),  # nothing of it is random
+    )
+
+
 def command_limits(vehicle: Vehicle | FossenVehicle) -> tuple[float, float]:
     """The range of a vehicle's commands: its propeller speeds (rev/s), or for thrusters told
     a thrust the widest range of their curves (N)."""
@@ -536,6 +578,14 @@ def build_control(
             )
         )
     fossen = isinstance(vehicles[0], FossenVehicle)
+    if kind == "depth_heading":
+        return _depth_heading(scenarios, vehicles, names)
+    if fossen and not vehicles[0].told_thrust and kind != "python":
+        raise InputError(
+            scenarios[0].path,
+            "controller.type",
+            f'"{kind}" drives thrusters; a vehicle with fins takes "depth_heading" or "python"',
+        )
     if kind in POSITION_CONTROLLERS:
         if not fossen:
             raise InputError(

@@ -44,7 +44,7 @@ from sim.run.registry import (
     ordered,
     with_stage,
 )
-from sim.run.result import RunResult, base_columns
+from sim.run.result import STATE_COLUMNS, RunResult
 from sim.run.scenario import Scenario
 from sim.run.setup import fault_schedule_for, initial_speeds
 from sim.world import frames
@@ -193,9 +193,9 @@ class Loop:
         # columns: the commands, the controller's own columns, the instruments' readings.
         self._logging = [p for p in ordered(self.parts, COLUMNS) if p.columns]
         self._finishing = ordered(self.parts, FINISH)
-        self.columns = base_columns(len(self.thrusters), self.family.actuator_column) + tuple(
-            c for p in self._logging for c in p.columns
-        )
+        self.actuator_columns = setups[0].actuator_columns()
+        logged = tuple(c for p in self._logging for c in p.columns)
+        self.columns = ("t", *STATE_COLUMNS, *self.actuator_columns, *logged)
         self.meas = Measurement.empty(N)
         self.cmd = Command.empty(N)
         rows = self.grid.samples + 1 if log else 1

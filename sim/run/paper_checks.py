@@ -30,14 +30,24 @@ SIGNAL_UNITS = {
 }
 
 
+def _command(result: RunResult, column: str) -> np.ndarray | None:
+    """A command column, or None where the run has none (an open-loop run has no u_cmd: a
+    statement about its speed itself still holds)."""
+    try:
+        return result.column(column)
+    except (ValueError, KeyError):  # not among the run's columns
+        return None
+
+
 def _signal(result: RunResult, name: str) -> tuple[np.ndarray, np.ndarray | None]:
     """(value, command or None) in the statement units."""
     if name == "speed":
-        return result.column("u"), result.column("u_cmd")
+        return result.column("u"), _command(result, "u_cmd")
     if name == "depth":
-        return result.column("z"), result.column("z_cmd")
+        return result.column("z"), _command(result, "z_cmd")
     if name == "heading":
-        return np.degrees(result.column("psi")), np.degrees(result.column("psi_cmd"))
+        psi_cmd = _command(result, "psi_cmd")
+        return np.degrees(result.column("psi")), None if psi_cmd is None else np.degrees(psi_cmd)
     if name == "roll":
         return np.degrees(result.column("phi")), None
     if name == "pitch":
@@ -58,6 +68,8 @@ def _error(result: RunResult, name: str) -> np.ndarray:
     if name == "position":
         return _horizontal_error(result)
     value, cmd = _signal(result, name)
+    if cmd is None:
+        raise ValueError(f"the run has no command of its {name} to measure an error from")
     err = value - cmd
     return np.degrees(wrap_angle(np.radians(err))) if name == "heading" else err
 

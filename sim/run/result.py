@@ -81,6 +81,11 @@ COLUMN_UNITS: dict[str, str] = {
     # The PID autopilot's (controllers/pid.py): its pitch command, its loops' outputs, the
     # integral of its speed error (those of depth, m s, and heading, rad s, have no suffix).
     "theta_cmd": "rad",
+    # The depth-and-heading autopilot's (controllers/depth_heading.py): its reference heading
+    # and rate, its filtered depth setpoint.
+    "psi_d": "rad",
+    "r_d": "rad/s",
+    "z_d": "m",
     **dict.fromkeys(("n_speed", "n_pitch", "n_yaw"), "rev/s"),
     "int_e_u": "m",
     "B_frac": "1",
@@ -183,20 +188,37 @@ class RunResult:
 
     @property
     def told_thrust(self) -> bool:
-        """Whether the vehicle's thrusters are told a thrust (N: columns T1..TK, the fossen
-        family) rather than a propeller speed (rev/s: n1..nK, the paper's)."""
-        return isinstance(self.vehicle, FossenVehicle)
+        """Whether the vehicle's actuators are all thrusters told a thrust (N: columns T1..TK,
+        the BlueROV2 Heavy) rather than propeller speeds (rev/s: n1..nK, the paper's) or
+        named actuators of their own units (`named_actuators`)."""
+        return isinstance(self.vehicle, FossenVehicle) and self.vehicle.told_thrust
+
+    @property
+    def named_actuators(self) -> bool:
+        """Whether the vehicle's actuators are fins and propellers, each logged by name in its
+        unit (delta_<fin> in rad, n_<propeller> in rev/s: the REMUS 100)."""
+        return isinstance(self.vehicle, FossenVehicle) and not self.vehicle.told_thrust
 
     @property
     def actuator_columns(self) -> tuple[str, ...]:
-        """What the actuators did: n1..nK (rev/s), or T1..TK (N) for thrusters told a thrust."""
-        return thruster_columns("T" if self.told_thrust else "n", self.thrusters)
+        """What the actuators did: n1..nK (rev/s), T1..TK (N) for thrusters told a thrust, or
+        each actuator by name (`named_actuators`)."""
+        if isinstance(self.vehicle, FossenVehicle):
+            return self.vehicle.actuator_columns
+        return thruster_columns("n", self.thrusters)
+
+    @property
+    def actuator_units(self) -> tuple[str, ...]:
+        """The unit of each of `actuator_columns`."""
+        if isinstance(self.vehicle, FossenVehicle):
+            return self.vehicle.actuator_units
+        return ("rev/s",) * self.thrusters
 
     def thruster_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lo, hi), each (K,): every thruster's least and greatest command, in the unit of
-        `actuator_columns`."""
+        """(lo, hi), each (K,): every actuator's least and greatest value, in the unit of its
+        column of `actuator_columns`."""
         if isinstance(self.vehicle, FossenVehicle):
-            limits = np.array([t.thrust_limits_N for t in self.vehicle.thrusters])
+            limits = self.vehicle.actuator_limits
             return limits[:, 0], limits[:, 1]
         t = self.vehicle.params.thrust
         K = self.thrusters

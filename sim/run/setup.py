@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
-from sim.dynamics.current import CurrentField, Profile, Variation, polar_velocity
+from sim.dynamics.current import Change, CurrentField, Profile, Variation, polar_velocity
 from sim.dynamics.faults import Fault, FaultSchedule, schedule_from_faults
 from sim.dynamics.hydro import Terms
 from sim.dynamics.kinematics import rotation_ned
@@ -34,7 +34,7 @@ from sim.dynamics.vehicle import Vehicle, load_vehicle, roll_trim_y_G
 from sim.errors import InputError, one_line
 from sim.run.feasibility import check_commands
 from sim.run.instruments import InstrumentModel, LoadedSensors, instrument_model, load_sensors
-from sim.run.result import STATE_COLUMNS
+from sim.run.result import STATE_COLUMNS, thruster_columns
 from sim.run.scenario import Scenario
 from sim.run.sections.current import CurrentSection
 from sim.run.vehicle_files import vehicle_files
@@ -121,7 +121,12 @@ def field_of(section: CurrentSection) -> CurrentField:
             direction_tau_s=v.direction_tau_s,
             seed=v.seed,
         )
-    return CurrentField(velocity_ned=velocity, profile=profile, variation=variation)
+    changes = tuple(
+        Change(c.t_s, c.speed_mps, math.radians(c.direction_deg), c.tau_s) for c in section.changes
+    )
+    return CurrentField(
+        velocity_ned=velocity, profile=profile, variation=variation, changes=changes
+    )
 
 
 def current_field(scenario: Scenario) -> CurrentField | None:
@@ -389,6 +394,10 @@ class Setup:
     @property
     def thruster_count(self) -> int:
         return self.vehicle.params.thrust.count
+
+    def actuator_columns(self) -> tuple[str, ...]:
+        """What its thrusters do, one trajectory column each: the propeller speeds n1..nK."""
+        return thruster_columns("n", self.thruster_count)
 
     def surface_model(self, model: mujoco.MjModel) -> SurfaceModel | None:
         """The surface-effects hook on `model` (None with every effect off)."""

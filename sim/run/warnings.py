@@ -8,7 +8,10 @@ printed summary and `summary.json`'s `warnings` list, in this order,
   episode (a hull held against a wall "chatters": hundreds of contacts at zero approach speed);
 - `margin`: one per `[checks]` margin the run broke (the clearance report's violations);
 - `saturation`: how long each propeller sat at n_min or n_max, and all of them together
-  (`all_four_s` and its like for DUSAUV's four: the count named as a word, `count_word`);
+  (`all_four_s` and its like for DUSAUV's four: the count named as a word, `count_word`); for
+  a vehicle of named actuators (fins and propellers: the REMUS 100) each actuator by its
+  column with its limits in its unit (a fin's in degrees and radians, `actuator_range_text`),
+  and `actuators`: per actuator its column, unit, limits and time at them;
 - `waypoint`: one per waypoint the guidance did not reach, with the closest approach;
 - `paper_check`: one per `[[paper_checks]]` statement that failed;
 - then what the features' own records warn of (`RunResult.records`, in their order), such
@@ -182,9 +185,47 @@ def count_word(count: int) -> str:
     return _COUNT_WORDS[count] if 0 <= count < len(_COUNT_WORDS) else str(count)
 
 
+# How a named actuator's value is said, by its unit: a fin's angle in degrees (as the figures
+# show it) with the radians it is logged in; anything else in its own unit.
+_SAID_IN_DEGREES = frozenset({"rad"})
+
+
+def actuator_value_text(value: float, unit: str) -> str:
+    """A named actuator's value in words: `15 deg (0.2618 rad)`, `25.42 rev/s`."""
+    if unit in _SAID_IN_DEGREES:
+        return f"{math.degrees(value):.4g} deg ({value:.4g} {unit})"
+    return f"{value:.4g} {unit}"
+
+
+def actuator_range_text(lo: float, hi: float, unit: str) -> str:
+    """A named actuator's limits in words: `±15 deg (±0.2618 rad)` where they are symmetric,
+    else `-10 .. 15 deg (-0.1745 .. 0.2618 rad)`."""
+    if lo == -hi:
+        if unit in _SAID_IN_DEGREES:
+            return f"±{math.degrees(hi):.4g} deg (±{hi:.4g} {unit})"
+        return f"±{hi:.4g} {unit}"
+    if unit in _SAID_IN_DEGREES:
+        return f"{math.degrees(lo):.4g} .. {math.degrees(hi):.4g} deg ({lo:.4g} .. {hi:.4g} {unit})"
+    return f"{lo:.4g} .. {hi:.4g} {unit}"
+
+
+def actuator_kinds(result: RunResult) -> str:
+    """What a vehicle of named actuators has, in the model's order: `fins/propeller`."""
+    v = result.vehicle
+    counts = (
+        ("thruster", len(v.thrusters)),
+        ("fin", len(v.fins)),
+        ("propeller", len(v.propellers)),
+    )
+    return "/".join(word + ("" if n == 1 else "s") for word, n in counts if n)
+
+
 def saturation(result: RunResult) -> list[dict[str, Any]]:
     """How long each propeller sat at a limit, and all of them together (one warning, if any
     did): its keys `all_<K>_s` and the like, K the vehicle's thrusters in words (`count_word`).
+    A vehicle of named actuators is said actuator by actuator: a fin is saturated where its
+    logged angle is at its angle limit, a propeller where its speed is at its speed limit
+    (`saturation_mask`), each named by its column with its limits in its unit.
 
     A sample's propeller speeds hold for one control period; the last sample, at the end of
     the run, holds for none."""
@@ -203,15 +244,38 @@ def saturation(result: RunResult) -> list[dict[str, Any]]:
     first = int(np.flatnonzero(mask.any(axis=1))[0])
     pos = [float(result.column(c)[first]) for c in ("x", "y", "z")]
     names = result.actuator_columns
+    lo, hi = result.thruster_limits()
+    units = result.actuator_units
+    named = result.named_actuators
+    # Named actuators each with their limits in their unit: a fin's angle, a propeller's speed.
+    where = (
+        [f" at {actuator_range_text(lo[i], hi[i], units[i])}" for i in range(len(names))]
+        if named
+        else [""] * len(names)
+    )
     each = ", ".join(
-        f"{names[i]} {per[i]:.1f} s ({100 * per[i] / duration:.0f}%)" for i in range(mask.shape[1])
+        f"{names[i]}{where[i]} {per[i]:.1f} s ({100 * per[i] / duration:.0f}%)"
+        for i in range(mask.shape[1])
     )
     word = count_word(mask.shape[1])
     together = f"all {word} together {together_s:.1f} s ({100 * together_s / duration:.0f}%)"
     if together_s > 0:
         together += f", longest {longest:.1f} s from t = {longest_from:.1f} s"
-    lo, hi = result.thruster_limits()
-    if result.told_thrust:
+    extra: dict[str, Any] = {}
+    if named:
+        limits = f"{actuator_kinds(result)} at their limits"
+        extra["actuators"] = [
+            {
+                "column": names[i],
+                "unit": units[i],
+                "min": float(lo[i]),
+                "max": float(hi[i]),
+                "saturated_s": _r(per[i]),
+                "saturated_frac": _r(per[i] / duration),
+            }
+            for i in range(len(names))
+        ]
+    elif result.told_thrust:
         limits = f"thrusters at their thrust limits ({lo.min():.4g} .. {hi.max():.4g} N)"
     else:
         limits = f"propellers at n_min = {lo[0]:g} or n_max = {hi[0]:g} rev/s"
@@ -234,6 +298,7 @@ def saturation(result: RunResult) -> list[dict[str, Any]]:
                 f"all_{word}_longest_from_s": None if longest == 0 else _r(longest_from),
             },
             run_s=_r(duration),
+            **extra,
         )
     ]
 

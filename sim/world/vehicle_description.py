@@ -14,7 +14,9 @@ definite, a missing actuator site, an axis that is not a unit vector.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +80,12 @@ class VehicleDescription:
     D_linear: np.ndarray | None
     D_quadratic: np.ndarray | None
     thrusters: tuple[Thruster, ...]
+    # A slender vehicle's fins and propellers, its hull terms and its formulation
+    # (sim/dynamics/fossen_sections.py), as JSON-ready tables; empty for the others.
+    fins: tuple[dict[str, Any], ...] = ()
+    propellers: tuple[dict[str, Any], ...] = ()
+    hull: dict[str, Any] = field(default_factory=dict)
+    formulation: dict[str, Any] = field(default_factory=dict)
 
     @property
     def M(self) -> np.ndarray:
@@ -93,6 +101,8 @@ class VehicleDescription:
         """(6, K) the thrust-configuration matrix: column k = [a_k; r_k x a_k], its entries
         below `ROUNDING` of its largest set to 0 (an MJCF's axes carry rounding from their
         quaternions)."""
+        if not self.thrusters:
+            return np.zeros((6, 0))
         T = thrust_configuration(
             np.array([t.position_m for t in self.thrusters]),
             np.array([t.axis for t in self.thrusters]),
@@ -101,7 +111,7 @@ class VehicleDescription:
 
     @property
     def rank(self) -> int:
-        return int(np.linalg.matrix_rank(self.T))
+        return int(np.linalg.matrix_rank(self.T)) if self.thrusters else 0
 
     def extremes(self) -> tuple[np.ndarray, np.ndarray]:
         """(6,) the most negative and the most positive force or moment in each degree of
@@ -120,8 +130,26 @@ class VehicleDescription:
             f"B = {self.buoyancy_N:.6g} N (W - B = {self.weight_N - self.buoyancy_N:.4g} N)",
             f"  r_G = {_vec(self.r_G_m)} m, r_B = {_vec(self.r_B_m)} m (body FRD)",
             f"  eigenvalues of M = M_RB + M_A: {_vec(self.eigenvalues)} (kg; kg m^2)",
-            f"  thrust-configuration matrix T (6 x {len(self.thrusters)}), rank {self.rank}:",
         ]
+        for f in self.fins:
+            lines.append(
+                f"  fin {f['name']}: at {_vec(f['position_m'])} m about {_vec(f['axis'])}, "
+                f"{f['area_m2']:.4g} m^2, CL_delta {f['lift_slope']:.4g}/rad, "
+                f"limit {math.degrees(f['limit_rad']):.4g} deg, servo {f['time_constant_s']:.4g} s"
+            )
+        for p in self.propellers:
+            lines.append(
+                f"  propeller {p['name']}: at {_vec(p['position_m'])} m along {_vec(p['axis'])}, "
+                f"D = {p['diameter_m']:.4g} m, {p['speed_min_rps']:.4g} .. "
+                f"{p['speed_max_rps']:.4g} rev/s, servo {p['time_constant_s']:.4g} s"
+            )
+        for name in self.hull:
+            lines.append(f"  hull term {name}: on")
+        if not self.thrusters:
+            return "\n".join(lines)
+        lines.append(
+            f"  thrust-configuration matrix T (6 x {len(self.thrusters)}), rank {self.rank}:"
+        )
         names = "".join(f"{t.name:>10}" for t in self.thrusters)
         lines.append(f"        {names}")
         for i, dof in enumerate(DOFS):
@@ -163,6 +191,11 @@ class VehicleDescription:
             "rank": self.rank,
             "M_eigenvalues": self.eigenvalues.tolist(),
         }
+        if self.fins or self.propellers or self.hull or self.formulation:
+            out["fins"] = [dict(f) for f in self.fins]
+            out["propellers"] = [dict(p) for p in self.propellers]
+            out["hull"] = dict(self.hull)
+            out["formulation"] = dict(self.formulation)
         if self.D_linear is None:
             out["damping_note"] = (
                 "the paper's eq. (1) damping and lift (sim/dynamics/hydro.py) are not of the "
@@ -242,7 +275,48 @@ def fossen_description(v: FossenVehicle) -> VehicleDescription:
         thrusters=tuple(
             Thruster(t.name, t.position_m, t.axis, *t.thrust_limits_N) for t in v.thrusters
         ),
+        fins=tuple(_jsonable(f, drop=("site",)) for f in m.fins),
+        propellers=tuple(_propeller_json(p) for p in m.propellers),
+        hull={
+            name: _jsonable(term)
+            for name, term in (
+                ("lift_drag", m.hull.lift_drag),
+                ("cross_flow", m.hull.cross_flow),
+                ("low_speed_damping", m.hull.low_speed_damping),
+            )
+            if term is not None
+        },
+        formulation={}
+        if m.told_thrust and not m.hull.any
+        else {
+            "rigid_body_velocity": m.formulation.rigid_body_velocity,
+            "current_frame": m.formulation.current_frame,
+            "zeroed_added_mass_coriolis": [
+                list(e) for e in m.formulation.zeroed_added_mass_coriolis
+            ],
+        },
     )
+
+
+def _jsonable(obj: Any, drop: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A dataclass's fields as JSON values (arrays as lists, -0.0 as 0.0)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        if f.name in drop:
+            continue
+        value = getattr(obj, f.name)
+        if isinstance(value, np.ndarray):
+            value = _listed(value)
+        elif isinstance(value, tuple):
+            value = list(value)
+        out[f.name] = value
+    return out
+
+
+def _propeller_json(p: Any) -> dict[str, Any]:
+    out = _jsonable(p, drop=("site", "speed_limits_rps"))
+    out["speed_min_rps"], out["speed_max_rps"] = p.speed_limits_rps
+    return out
 
 
 def _jun2005(path: Path) -> VehicleDescription:

@@ -14,10 +14,12 @@ import pytest
 
 from sim.dynamics.current import (
     BaseProcess,
+    Change,
     CurrentField,
     CurrentHistory,
     Profile,
     Variation,
+    changed_polar,
     polar_velocity,
     water_at,
 )
@@ -138,3 +140,34 @@ def test_a_varying_speed_never_reverses_the_current():
     assert (north >= 0.0).all() and (north == 0.0).sum() > 200  # held at 0, often
     assert north.max() > 0.2
     np.testing.assert_array_equal(knots[:, 1:], np.zeros((2000, 2)))
+
+
+def test_scheduled_changes_follow_their_first_order_responses():
+    """MSS's SIMremus100ALOS current: 0.5 m/s towards 150 deg, turning towards 160 deg from
+    t = 120 s and strengthening to 0.65 m/s from 220 s, each with a 10 s time constant."""
+    d0, d1 = math.radians(150.0), math.radians(160.0)
+    changes = (Change(120.0, 0.5, d1, 10.0), Change(220.0, 0.65, d1, 10.0))
+    assert changed_polar(0.5, d0, changes, 100.0) == (0.5, d0)
+    s, d = changed_polar(0.5, d0, changes, 130.0)
+    assert s == 0.5 and d == pytest.approx(d1 + (d0 - d1) * math.exp(-1.0), rel=1e-14)
+    s, d = changed_polar(0.5, d0, changes, 240.0)
+    assert s == pytest.approx(0.65 - 0.15 * math.exp(-2.0), rel=1e-14)
+    assert d == pytest.approx(d1 + (d0 - d1) * math.exp(-12.0), rel=1e-12)
+    # a direction turns the short way round across north
+    _, d = changed_polar(
+        1.0, math.radians(350.0), (Change(0.0, 1.0, math.radians(10.0), 0.0),), 1.0
+    )
+    assert math.degrees(d) == pytest.approx(370.0)
+    # the process samples it on the control grid
+    field = CurrentField(
+        velocity_ned=(0.5 * math.cos(d0), 0.5 * math.sin(d0), 0.0), changes=changes
+    )
+    assert not field.steady
+    knots = BaseProcess(field, 10.0).knots(25)
+    speed = np.hypot(knots[:, 0], knots[:, 1])
+    assert speed[12] == pytest.approx(0.5) and speed[24] == pytest.approx(
+        0.65 - 0.15 * math.exp(-2.0)
+    )
+    assert math.degrees(math.atan2(knots[13, 1], knots[13, 0])) == pytest.approx(
+        160.0 - 10.0 * math.exp(-1.0), rel=1e-12
+    )

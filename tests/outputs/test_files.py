@@ -6,6 +6,7 @@ summary.json carries the contacts, the sensors and a unit for every number."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 from pathlib import Path
@@ -18,7 +19,9 @@ from controllers.servo import HAT_COLUMNS
 from sim.cli import main
 from sim.errors import shown_path
 from sim.run.parts.sensing import MEAS_COLUMNS
-from tests.conftest import MODELS, SCENARIOS, TEST_SCENARIOS
+from sim.run.runner import run_scenario
+from tests.conftest import MODELS, SCENARIOS, TEST_SCENARIOS, scenario_with
+from tests.outputs.remus_runs import remus_run
 
 WALL_STRIKE = TEST_SCENARIOS / "wall_strike.toml"
 
@@ -483,3 +486,51 @@ def test_the_readme_lists_every_column_a_run_can_log():
         missing = [c for c in columns if c not in listed]
         assert not missing, f"README.md's column list lacks the {what} columns {missing}"
     assert named[: len(BASE_COLUMNS)] == list(BASE_COLUMNS)
+
+
+def test_summary_json_of_a_run_of_fins_names_each_actuator_with_its_unit(tmp_path):
+    """The REMUS 100 (tests/outputs/remus_runs.py): final_state's actuator keys carry the
+    vehicle's units (delta_rudder_rad, n_propeller_rps), and `actuators` lists each one's
+    kind, column, site, place, axis and limits in its unit, from vehicle.toml."""
+    result = remus_run(tmp_path)
+    out = files.write_outputs(result, tmp_path / "run", recording=False)
+    text = (out / files.SUMMARY_NAME).read_text(encoding="utf-8")
+    summary = json.loads(text)
+    final = summary["final_state"]
+    assert list(final)[-3:] == ["delta_rudder_rad", "delta_stern_planes_rad", "n_propeller_rps"]
+    last = result.table[-1]
+    assert final["delta_rudder_rad"] == last[result.columns.index("delta_rudder")]
+    assert final["delta_rudder_rad"] == pytest.approx(math.radians(15.0), abs=1e-15)
+    assert final["n_propeller_rps"] == 20.0
+    # Every other key of final_state as before: a unit suffix of the state's.
+    assert final["u_mps"] == last[result.columns.index("u")] and "t_s" in final
+    rudder, stern, propeller = summary["actuators"]
+    assert rudder == {
+        "name": "rudder",
+        "kind": "fin",
+        "column": "delta_rudder",
+        "site": "rudder",
+        "position_m": [-0.8, 0.0, 0.0],
+        "axis": [0.0, 0.0, -1.0],
+        "unit": "rad",
+        "min": -0.2617993877991494,
+        "max": 0.2617993877991494,
+    }
+    assert stern["axis"] == [0.0, 1.0, 0.0] and stern["unit"] == "rad"
+    assert (propeller["kind"], propeller["unit"]) == ("propeller", "rev/s")
+    assert propeller["max"] == 1525.0 / 60.0 and propeller["min"] == -1525.0 / 60.0
+    assert list(summary).index("actuators") == list(summary).index("parameters") + 1
+    [w] = summary["warnings"]
+    assert "delta_rudder at ±15 deg (±0.2618 rad)" in w["message"]
+
+
+def test_a_vehicle_of_numbered_thrusters_lists_no_named_actuators(tmp_path):
+    short = scenario_with(SCENARIOS / "open_loop_cruise.toml", run={"duration_s": 1.0})
+    summary = files.summary(run_scenario(short))
+    assert "actuators" not in summary
+    assert [k for k in summary["final_state"] if k.startswith("n")] == [
+        "n1_rps",
+        "n2_rps",
+        "n3_rps",
+        "n4_rps",
+    ]

@@ -24,6 +24,7 @@ from sim.run.paper_checks import (
 from sim.run.runner import run_scenario
 from sim.run.sections.paper_checks import PaperCheck
 from tests.conftest import SCENARIOS, short_tank_test
+from tests.outputs.remus_runs import remus_run
 
 
 def run_cli(*args: str) -> int:
@@ -389,3 +390,64 @@ def test_a_value_at_its_bound_passes_and_one_ulp_beyond_fails(vehicle, check, bo
     off = evaluate(PaperCheck(**base, **with_bound(past)), result)
     assert on["measured"] == off["measured"] == measured
     assert on["pass"] is True and off["pass"] is False
+
+
+def test_a_statement_about_the_speed_itself_holds_without_a_speed_command(tmp_path):
+    """A run told its actuators, not a speed (the REMUS 100 of tests/outputs/remus_runs.py:
+    no u_cmd, no z_cmd, no psi_cmd): its mean speed, its least depth and the longest time its
+    actuators sat at their limits together are measured; an error from a command it has not
+    is refused."""
+    result = remus_run(tmp_path)
+    assert "u_cmd" not in result.columns and "psi_cmd" not in result.columns
+    t, u, z = result.column("t"), result.column("u"), result.column("z")
+    late = (t >= 2.0 - 1e-9) & (t <= 4.0 + 1e-9)
+    mean = evaluate(
+        PaperCheck(
+            id="speed",
+            statement="mean speed",
+            kind="mean_in_window",
+            signal="speed",
+            window_s=[2.0, 4.0],
+            target=1.9,
+            limit=0.1,
+        ),
+        result,
+    )
+    assert mean["measured"] == pytest.approx(u[late].mean(), rel=1e-12)
+    assert mean["measured"] == pytest.approx(1.9, abs=0.1) and mean["pass"] is True
+    shallowest = evaluate(
+        PaperCheck(
+            id="depth",
+            statement="least depth",
+            kind="min_in_window",
+            signal="depth",
+            window_s=[2.0, 4.0],
+            range=[4.0, 6.0],
+        ),
+        result,
+    )
+    assert shallowest["measured"] == z[late].min()
+    together = evaluate(
+        PaperCheck(
+            id="all",
+            statement="all three at a limit together",
+            kind="all_saturated",
+            window_s=[0.0, 4.0],
+            min_duration_s=0.1,
+        ),
+        result,
+    )
+    # The rudder sits at its limit from 1.2 s, the stern planes and the propeller never.
+    assert together["measured"] == 0.0 and together["pass"] is False
+    with pytest.raises(ValueError, match="no command of its heading"):
+        evaluate(
+            PaperCheck(
+                id="heading",
+                statement="heading error",
+                kind="max_error",
+                signal="heading",
+                window_s=[0.0, 4.0],
+                limit=1.0,
+            ),
+            result,
+        )

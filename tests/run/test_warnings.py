@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -16,8 +17,15 @@ from sim.events import Contact, ContactEnd
 from sim.run.paper_checks import saturation_mask
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario
-from sim.run.warnings import CONTACT_EPISODE_GAP_S, contact_episodes, run_warnings
+from sim.run.warnings import (
+    CONTACT_EPISODE_GAP_S,
+    actuator_range_text,
+    actuator_value_text,
+    contact_episodes,
+    run_warnings,
+)
 from tests.conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
+from tests.outputs.remus_runs import CONTROL_DT_S, DURATION_S, RUDDER_STEP_S, remus_run
 
 CORNER = TEST_SCENARIOS / "corner_chatter.toml"
 
@@ -262,3 +270,55 @@ def test_an_episode_goes_on_while_any_geom_is_touched_and_ends_after_a_clear_gap
     assert episodes[0]["geoms"] == [east, north, floor]
     assert episodes[0]["max_approach_speed_mps"] == 5.5
     assert episodes[1]["geoms"] == [east] and episodes[1]["in_contact_at_end"] is False
+
+
+def test_a_rudder_commanded_beyond_its_limit_is_a_fin_at_its_limit(tmp_path):
+    """The REMUS 100's rudder told 20 deg from 1 s (tests/outputs/remus_runs.py): its servo
+    (0.1 s) reaches the 15 deg limit 0.1 ln 3 s after the step, 20 - 15 e^(-t/0.1) = 15, so
+    the samples from 1.2 s to the end sit there, 2.8 s of the 4 s run; the stern planes and the
+    propeller (20 of 25.42 rev/s) never do."""
+    result = remus_run(tmp_path)
+    vehicle = result.vehicle
+    rudder = vehicle.fins[0]
+    reached = RUDDER_STEP_S + rudder.time_constant_s * math.log(3.0)
+    assert reached == pytest.approx(1.1099, abs=1e-4)
+    first = math.ceil(reached / CONTROL_DT_S) * CONTROL_DT_S  # the first sample after
+    held_s = DURATION_S - first  # the last sample holds for no time
+    assert held_s == pytest.approx(2.8)
+    [w] = run_warnings(result)
+    assert w["kind"] == "saturation"
+    assert w["message"].startswith(
+        "saturation: fins/propeller at their limits over the 4 s run: "
+        "delta_rudder at ±15 deg (±0.2618 rad) 2.8 s (70%), "
+        "delta_stern_planes at ±15 deg (±0.2618 rad) 0.0 s (0%), "
+        "n_propeller at ±25.42 rev/s 0.0 s (0%); "
+    )
+    assert w["t_s"] == pytest.approx(first)
+    np.testing.assert_allclose(w["saturated_s"], [held_s, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(w["saturated_frac"], [held_s / DURATION_S, 0.0, 0.0], atol=1e-9)
+    assert w["saturated_frac"][0] == pytest.approx(0.7)
+    assert [a["column"] for a in w["actuators"]] == [
+        "delta_rudder",
+        "delta_stern_planes",
+        "n_propeller",
+    ]
+    assert [a["unit"] for a in w["actuators"]] == ["rad", "rad", "rev/s"]
+    assert w["actuators"][0]["max"] == rudder.limit_rad == pytest.approx(math.radians(15.0))
+    assert w["actuators"][2]["max"] == pytest.approx(1525.0 / 60.0)
+    assert w["actuators"][0]["saturated_frac"] == pytest.approx(0.7)
+    # A fin is saturated where its logged angle is at its angle limit.
+    mask = saturation_mask(result)
+    t = result.column("t")
+    np.testing.assert_array_equal(mask[:, 0], t >= first - 1e-9)
+    assert not mask[:, 1:].any()
+
+
+def test_a_named_actuators_limits_in_words():
+    assert actuator_range_text(-0.2617993877991494, 0.2617993877991494, "rad") == (
+        "±15 deg (±0.2618 rad)"
+    )
+    assert actuator_range_text(-0.1, 0.2, "rad") == "-5.73 .. 11.46 deg (-0.1 .. 0.2 rad)"
+    assert actuator_range_text(-25.416666666666668, 25.416666666666668, "rev/s") == ("±25.42 rev/s")
+    assert actuator_range_text(0.0, 30.0, "rev/s") == "0 .. 30 rev/s"
+    assert actuator_value_text(math.radians(-15.0), "rad") == "-15 deg (-0.2618 rad)"
+    assert actuator_value_text(51.4, "N") == "51.4 N"

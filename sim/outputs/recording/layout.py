@@ -5,7 +5,9 @@ The 3-D scene is in the paper's frames and SI units, like every data file of the
 (docs/frames.md): NED in metres (its `ViewCoordinates` say z is down, so depth is down in the
 viewer), the vehicle's frame FRD. The time series are what a reader wants to see: heading,
 roll and pitch in degrees (heading from north in [0, 360)), depth as -z so that it points down;
-the data files stay in radians.
+the data files stay in radians. A vehicle of named actuators (fins and propellers: the REMUS
+100) has one plot per actuator (`actuator_plots`): a fin's angle in degrees, as the attitude's,
+a propeller's speed in rev/s, each against its own limits.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import hashlib
 import json
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -44,6 +47,11 @@ SHROUDS = "/world/vehicle/shrouds"
 # its cylinders that hold no thruster (the electronics tube), in the MJCF's own colours.
 FRAME_BOXES = "/world/vehicle/frame/boxes"
 FRAME_CYLINDERS = "/world/vehicle/frame/cylinders"
+# Its ellipsoids and spheres (the REMUS 100's spheroid hull and nose), in their own colours.
+FRAME_ELLIPSOIDS = "/world/vehicle/frame/ellipsoids"
+# A vehicle's fins, one entity each (`FINS/<fin name>`): the MJCF's boxes of that fin, turned
+# about the fin's rotation axis through its site by its logged deflection at every sample.
+FINS = "/world/vehicle/fins"
 THRUSTERS = "/world/vehicle/thrusters"
 TRAIL = "/world/trail"
 # Where the vehicle thought it was (with [navigation]): the estimate's trail, and its position
@@ -94,12 +102,91 @@ _SERIES_AFTER_THRUSTERS: tuple[tuple[str, str, str], ...] = (
 # propeller speeds n1..nK (rev/s) in the "propellers" plot, or the thrusts T1..TK (N) of
 # thrusters told a thrust (the fossen family) in the "thrusters" plot.
 ACTUATOR_GROUPS = {"n": "propellers", "T": "thrusters"}
+# The family of a vehicle whose actuators are named (RunResult.named_actuators: fins and
+# propellers, delta_<fin> in rad and n_<propeller> in rev/s): one plot per actuator.
+NAMED = "named"
 
 
 def actuator_family(result: RunResult) -> str:
-    """ "n" (propeller speeds, rev/s) or "T" (thrusts, N): the family of the run's actuator
-    columns."""
+    """ "n" (propeller speeds, rev/s), "T" (thrusts, N) or `NAMED` (each actuator in its own
+    unit): the family of the run's actuator columns."""
+    if result.named_actuators:
+        return NAMED
     return "T" if result.told_thrust else "n"
+
+
+# A named actuator's plot shows its value in these units (`SHOWN_UNITS`: a fin's angle in
+# degrees, as the attitude and the heading are; any other unit as logged), with its symbol.
+SHOWN_UNITS = {"rad": "deg"}
+ACTUATOR_SYMBOLS = {"rad": "δ", "rev/s": "n", "N": "T"}
+
+
+def shown_values(values: np.ndarray | float, unit: str) -> np.ndarray:
+    """An actuator's values (in `unit`, as logged) as its plot shows them (`SHOWN_UNITS`)."""
+    values = np.asarray(values, dtype=float)
+    return np.degrees(values) if SHOWN_UNITS.get(unit) == "deg" else values
+
+
+@dataclass(frozen=True)
+class ActuatorPlot:
+    """One named actuator's plot (`/series/<column>/...`): its number (0..K-1) in the model's
+    order, its name and trajectory column, the column's unit and its limits in that unit."""
+
+    index: int
+    name: str
+    column: str
+    unit: str
+    lo: float
+    hi: float
+
+    @property
+    def group(self) -> str:
+        return self.column
+
+    @property
+    def entity(self) -> str:
+        return f"{SERIES}/{self.group}/{self.column}"
+
+    @property
+    def limit_entities(self) -> tuple[str, str]:
+        return f"{SERIES}/{self.group}/min", f"{SERIES}/{self.group}/max"
+
+    @property
+    def saturated_entity(self) -> str:
+        return f"{SERIES}/{self.group}/saturated"
+
+    @property
+    def shown_unit(self) -> str:
+        return SHOWN_UNITS.get(self.unit, self.unit)
+
+    @property
+    def shown_limits(self) -> tuple[float, float]:
+        lo, hi = shown_values(np.array([self.lo, self.hi]), self.unit)
+        return float(lo), float(hi)
+
+    @property
+    def title(self) -> str:
+        symbol = ACTUATOR_SYMBOLS.get(self.unit, self.column)
+        return f"{self.name} {symbol} ({self.shown_unit}); red: saturated"
+
+
+def actuator_plots(result: RunResult) -> tuple[ActuatorPlot, ...]:
+    """Each named actuator's plot, in the model's order; () for a vehicle of numbered
+    thrusters (n1..nK, T1..TK: one plot of them all)."""
+    if not result.named_actuators:
+        return ()
+    lo, hi = result.thruster_limits()
+    return tuple(
+        ActuatorPlot(i, name, column, unit, float(lo[i]), float(hi[i]))
+        for i, (name, column, unit) in enumerate(
+            zip(
+                result.vehicle.actuator_names,
+                result.actuator_columns,
+                result.actuator_units,
+                strict=True,
+            )
+        )
+    )
 
 
 def thruster_series(
@@ -121,12 +208,11 @@ def thruster_series(
 def signal_series(result: RunResult) -> tuple[tuple[str, str, str], ...]:
     """Every series the recording may plot of the run (each drawn where its column is)."""
     position = _POSITION_SERIES if "x_cmd" in result.columns else ()
-    return (
-        *position,
-        *_SERIES_BEFORE_THRUSTERS,
-        *thruster_series(result.geometry, actuator_family(result)),
-        *_SERIES_AFTER_THRUSTERS,
-    )
+    if result.named_actuators:
+        actuators = tuple((a.entity, a.column, a.column) for a in actuator_plots(result))
+    else:
+        actuators = thruster_series(result.geometry, actuator_family(result))
+    return (*position, *_SERIES_BEFORE_THRUSTERS, *actuators, *_SERIES_AFTER_THRUSTERS)
 
 
 SERIES_IN_DEGREES = frozenset({"psi", "psi_cmd", "psi_hat", "phi", "theta", "theta_hat"})
@@ -199,6 +285,14 @@ MIN_SPAN = {
     "attitude": 1.0,
     # m: a tenth of the hull's 0.6 m diameter, about the fixes' noise.
     "navigation": 0.1,
+}
+# A named actuator's plot (`actuator_plots`), by the unit it shows: a fin's angle as the
+# attitude's (deg), a propeller's speed as the propellers' (rev/s), a thrust as the thrusters'
+# (N); the limit lines stretch these plots anyway.
+MIN_SPAN_BY_UNIT = {
+    "deg": MIN_SPAN["attitude"],
+    "rev/s": MIN_SPAN["propellers"],
+    "N": MIN_SPAN["thrusters"],
 }
 # Above and below the data, this fraction of its span, so no line runs along the frame.
 AXIS_PAD_FRACTION = 0.05
@@ -341,8 +435,11 @@ def follow_eye_of(result: RunResult, hull: Shape) -> tuple[np.ndarray, np.ndarra
 
 def series_values(result: RunResult, column: str) -> np.ndarray:
     """A trajectory column as its time series shows it: angles in degrees, heading from north
-    in [0, 360); depth as -z (deeper is lower); everything else as in trajectory.csv."""
+    in [0, 360); depth as -z (deeper is lower); a named actuator as its plot shows it
+    (`shown_values`: a fin's angle in degrees); everything else as in trajectory.csv."""
     values = result.column(column)
+    if result.named_actuators and column in result.actuator_columns:
+        return shown_values(values, result.actuator_units[result.actuator_columns.index(column)])
     if column in NEGATED:
         return -values
     if column in HEADINGS:
@@ -364,6 +461,10 @@ def panel_values(result: RunResult) -> dict[str, list[np.ndarray]]:
     for entity, column, _ in signal_series(result):
         if column in result.columns:
             out.setdefault(series_group(entity), []).append(series_values(result, column))
+    if result.named_actuators:
+        for a in actuator_plots(result):
+            out.setdefault(a.group, []).append(np.array(a.shown_limits))
+        return out
     _, limits = limit_series(result)
     out.setdefault(ACTUATOR_GROUPS[actuator_family(result)], []).append(np.array(limits))
     return out
@@ -372,18 +473,32 @@ def panel_values(result: RunResult) -> dict[str, list[np.ndarray]]:
 def plot_groups(result: RunResult) -> tuple[str, ...]:
     """The plots the blueprint shows, in `SERIES_GROUPS`' order: north and east for a run
     that holds a position, speed unless the vehicle is told thrusts and no speed, the one
-    actuator plot of the run's family, the LQ's outputs and the navigation where the run has
-    them."""
+    actuator plot of the run's family (or, for named actuators, one per actuator in the
+    model's order, where the propellers' would be), the LQ's outputs and the navigation
+    where the run has them."""
+    named = result.named_actuators
     shown = {
         "north": "x_cmd" in result.columns,
         "east": "y_cmd" in result.columns,
         "speed": not result.told_thrust or "u_cmd" in result.columns,
-        "propellers": not result.told_thrust,
+        "propellers": not result.told_thrust and not named,
         "thrusters": result.told_thrust,
         "lq": "uT1" in result.columns,
         "navigation": "x_hat" in result.columns,
     }
-    return tuple(g for g in SERIES_GROUPS if shown.get(g, True))
+    out: list[str] = []
+    for g in SERIES_GROUPS:
+        if g == "propellers" and named:
+            out.extend(a.group for a in actuator_plots(result))
+        if shown.get(g, True):
+            out.append(g)
+    return tuple(out)
+
+
+def min_spans(result: RunResult) -> dict[str, float]:
+    """The least height of each of the run's plots (`MIN_SPAN`, and a named actuator's by the
+    unit it shows: `MIN_SPAN_BY_UNIT`)."""
+    return {**MIN_SPAN, **{a.group: MIN_SPAN_BY_UNIT[a.shown_unit] for a in actuator_plots(result)}}
 
 
 def axis_range(
@@ -478,9 +593,10 @@ def default_blueprint(
         "lq": "LQ outputs u_T, P/S port/starboard",
         "attitude": "roll φ, pitch θ (deg)",
         "navigation": "navigation error |p − p̂| and 2σ (m)",
+        **{a.group: a.title for a in actuator_plots(result)},
     }
     values = panel_values(result) if series is None else series
-    ranges = {g: axis_range(values.get(g, []), MIN_SPAN[g]) for g in SERIES_GROUPS}
+    ranges = {g: axis_range(values.get(g, []), span) for g, span in min_spans(result).items()}
     plots = [
         rrb.TimeSeriesView(
             origin=f"{SERIES}/{g}",

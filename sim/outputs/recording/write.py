@@ -4,6 +4,12 @@ One row per control sample on the `sim_time` timeline. Whole series go in with `
 (one call per entity), about 50x faster than logging sample by sample. What is drawn where
 is the layout of sim/outputs/recording/layout.py; everything drawn is read from the
 `RunResult` (its table and its typed records), nothing recomputed from the simulator.
+
+A vehicle of named actuators (fins and propellers: the REMUS 100) is drawn from its MJCF's
+visual geoms (its spheroid, nose and propeller disc, as the Heavy's frame), each fin's boxes
+turned about the fin's rotation axis through its site by its logged deflection, an arrow per
+actuator (its force from the dynamics' law at the logged values) and one plot per actuator
+against its limits (a fin's angle in degrees, as the attitude's; the data stay in radians).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from sim.dynamics.fossen import actuator_force
 from sim.dynamics.fossen_data import FossenVehicle
 from sim.dynamics.hydro import ForceLaw, thruster_loads
 from sim.dynamics.kinematics import rotations_ned
@@ -52,13 +59,16 @@ from sim.outputs.recording.layout import (
     EVENT_LEVEL,
     EVENT_RGBA,
     EVENTS,
+    FINS,
     FRAME_BOXES,
     FRAME_CYLINDERS,
+    FRAME_ELLIPSOIDS,
     HULL,
     HULL_ENVELOPE_RGBA,
     HULL_RGBA,
     LIMIT_RGBA,
     MARKER_RADIUS_FRACTION,
+    NAMED,
     NAVIGATION_SERIES,
     OPEN_WATER_MARGIN_HULL_LENGTHS,
     OTHER_EVENT_RGBA,
@@ -79,6 +89,7 @@ from sim.outputs.recording.layout import (
     WORLD,
     WORLD_EVENTS,
     actuator_family,
+    actuator_plots,
     default_blueprint,
     default_eye,
     limit_series,
@@ -96,6 +107,7 @@ from sim.run.paper_checks import saturation_mask
 from sim.run.records import ForceArrows
 from sim.run.result import RunResult, thruster_columns
 from sim.run.setup import current_field
+from sim.run.warnings import actuator_value_text
 from sim.world.frames import FLIP, rotation_ned_from_mj
 from sim.world.tank import is_basin
 from sim.world.vehicle_model import Shape, VehicleGeometry, load_spec, vehicle_body
@@ -109,14 +121,21 @@ class SaturationInterval:
     """A stretch where one thruster sits at a limit; each sample holds for one period."""
 
     thruster: int  # 1..K
-    limit: str  # "n_min" or "n_max"; "T_min" or "T_max" for thrusters told a thrust
+    # "n_min" or "n_max"; "T_min" or "T_max" for thrusters told a thrust; "min" or "max" for
+    # named actuators (each in its own unit)
+    limit: str
     start_s: float
     end_s: float
 
 
 # The limits' names by actuator family (sim/outputs/recording/layout.py::actuator_family):
 # (lower, upper, unit).
-LIMIT_NAMES = {"n": ("n_min", "n_max", "rev/s"), "T": ("T_min", "T_max", "N")}
+# Named actuators have a unit each (RunResult.actuator_units), so none here.
+LIMIT_NAMES = {
+    "n": ("n_min", "n_max", "rev/s"),
+    "T": ("T_min", "T_max", "N"),
+    NAMED: ("min", "max", ""),
+}
 
 
 def saturation_intervals(
@@ -174,15 +193,19 @@ def collect_events(result: RunResult) -> list[_Event]:
     family = actuator_family(result)
     lo, hi = result.thruster_limits()
     _, upper, unit = LIMIT_NAMES[family]
-    n = _per_thruster(result, family)
+    n = actuator_values(result)
     for s in saturation_intervals(
         t, n, n_min=lo, n_max=hi, mask=saturation_mask(result), actuators=family
     ):
         value = (hi if s.limit == upper else lo)[s.thruster - 1]
-        text = (
-            f"saturation: thruster {s.thruster} at {s.limit} = {value:g} {unit} for "
-            f"{s.end_s - s.start_s:.1f} s ({s.start_s:.1f}-{s.end_s:.1f} s)"
-        )
+        if family == NAMED:
+            i = s.thruster - 1
+            said = actuator_value_text(value, result.actuator_units[i])
+            what = f"{result.actuator_columns[i]} at its {s.limit} {said}"
+        else:
+            what = f"thruster {s.thruster} at {s.limit} = {value:g} {unit}"
+        during = f"{s.end_s - s.start_s:.1f} s ({s.start_s:.1f}-{s.end_s:.1f} s)"
+        text = f"saturation: {what} for {during}"
         p = np.array([np.interp(s.start_s, t, pos[:, j]) for j in range(3)])
         out.append(_Event(s.start_s, "saturation", text, p))
     out.sort(key=lambda e: (e.t_s, e.kind, e.text))
@@ -272,6 +295,39 @@ def _per_thruster(result: RunResult, family: str) -> np.ndarray:
     return np.stack([result.column(c) for c in thruster_columns(family, result.thrusters)], axis=1)
 
 
+def actuator_values(result: RunResult) -> np.ndarray:
+    """(rows, K) what the actuators did, in their columns' units (`RunResult.actuator_columns`:
+    n1..nK, T1..TK, or each named actuator's)."""
+    return np.stack([result.column(c) for c in result.actuator_columns], axis=1)
+
+
+def _velocities(result: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """(nu, nu_r), each (rows, 6): the velocity over the ground and through the water (its
+    linear part u_r, v_r, w_r with a current; nu itself without one), body FRD."""
+    nu = np.stack([result.column(c) for c in ("u", "v", "w", "p", "q", "r")], axis=1)
+    nu_r = nu.copy()
+    if "u_r" in result.columns:
+        nu_r[:, :3] = np.stack([result.column(c) for c in ("u_r", "v_r", "w_r")], axis=1)
+    return nu, nu_r
+
+
+def named_actuator_forces(
+    result: RunResult, values: np.ndarray, nu: np.ndarray, nu_r: np.ndarray
+) -> np.ndarray:
+    """(..., K, 3) each named actuator's force (N, body FRD) at `values` (..., K), by the
+    dynamics' own law (sim/dynamics/fossen.py::actuator_force) with only that actuator
+    acting: a fin's lift and drag, a propeller's thrust, a thruster's push."""
+    model = result.vehicle.model
+    values = np.asarray(values, dtype=float)
+    K = values.shape[-1]
+    out = np.empty((*values.shape, 3))
+    for k in range(K):
+        alone = np.zeros_like(values)
+        alone[..., k] = values[..., k]
+        out[..., k, :] = actuator_force(model, alone, nu, nu_r)[..., :3]
+    return out
+
+
 def thruster_forces(result: RunResult, geometry: VehicleGeometry) -> np.ndarray:
     """(rows, K, 3): each thruster's surge force X_Ti (N, eq. 10) along its axis, FRD, times
     the emergence factor kT_i the run recorded (1 without surface effects).
@@ -279,9 +335,15 @@ def thruster_forces(result: RunResult, geometry: VehicleGeometry) -> np.ndarray:
     Thrusters told a thrust (the fossen family) log the thrust acting, T1..TK: it is the
     force along each axis as it is. A fault's thrust factor is in it already (the plant
     scales the command before the lag: sim/world/fossen_plant.py), so it is not applied
-    again."""
+    again.
+
+    Named actuators (fins and propellers) draw each one's force by the dynamics' law at the
+    logged values and velocities (`named_actuator_forces`)."""
     if result.told_thrust:
         return _per_thruster(result, "T")[:, :, None] * geometry.thruster_axes[None, :, :]
+    if result.named_actuators:
+        nu, nu_r = _velocities(result)
+        return named_actuator_forces(result, actuator_values(result), nu, nu_r)
     law = ForceLaw.from_params(result.vehicle.params)
     u = result.column("u")
     n = _per_thruster(result, "n")
@@ -296,7 +358,17 @@ def thruster_forces(result: RunResult, geometry: VehicleGeometry) -> np.ndarray:
 def arrow_metres_per_newton(result: RunResult, geometry: VehicleGeometry) -> float:
     """The arrow scale: one hull diameter at the bollard pull (n_max, u = 0); for thrusters
     told a thrust, one hull diameter at the largest thrust limit (forward or reverse) of
-    them all."""
+    them all; for named actuators, one hull diameter at the largest force any one of them
+    gives at rest at a limit (the propeller's bollard pull: fins give none at rest), or at
+    the vehicle's weight for a vehicle with no such force."""
+    if result.named_actuators:
+        lo, hi = result.thruster_limits()
+        zero = np.zeros((2, 6))
+        forces = named_actuator_forces(result, np.stack([lo, hi]), zero, zero)
+        largest = float(np.max(np.linalg.norm(forces, axis=-1)))
+        if largest == 0.0:
+            largest = float(result.vehicle.model.weight_N)
+        return ARROW_DIAMETERS_AT_BOLLARD * 2.0 * geometry.hull.radius / largest
     if result.told_thrust:
         lo, hi = result.thruster_limits()
         largest = float(np.max(np.abs(np.concatenate([lo, hi]))))
@@ -398,13 +470,15 @@ def _log_run(
     )
     t = result.column("t")
     times = [rr.TimeColumn(TIMELINE, duration=t)]
-    _log_scene(rec, result, geometry)
+    frame = frame_parts(result, geometry)
+    _log_scene(rec, result, geometry, frame)
     pos = np.stack([result.column(c) for c in ("x", "y", "z")], axis=1)
     quat = _quaternions_xyzw(result.column("phi"), result.column("theta"), result.column("psi"))
     rec.send_columns(
         VEHICLE, indexes=times, columns=rr.Transform3D.columns(translation=pos, quaternion=quat)
     )
     _log_trail(rec, TRAIL, t, pos, TRAIL_RGBA, TRAIL_RADIUS_FRACTION * geometry.hull.radius)
+    _log_fins(rec, result, frame, times)
     _log_thrusters(rec, result, geometry, times)
     _log_current(rec, result, geometry, times)
     _log_force_arrows(rec, result, geometry, times)
@@ -413,8 +487,11 @@ def _log_run(
     _log_events(rec, events, geometry, event_label_spacing(result, geometry))
 
 
-def _log_scene(rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeometry) -> None:
-    """Static: frame convention, basin, water surface, hull and shrouds."""
+def _log_scene(
+    rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeometry, frame: Frame
+) -> None:
+    """Static: frame convention, basin, water surface, hull, frame (`frame_parts`) and
+    shrouds."""
     # rerun takes a while to import; only the functions that record or read need it.
     import rerun as rr
 
@@ -457,7 +534,6 @@ def _log_scene(rec: rr.RecordingStream, result: RunResult, geometry: VehicleGeom
             static=True,
         )
     h = geometry.hull
-    frame = frame_parts(result, geometry)
     rec.log(
         HULL,
         rr.Capsules3D(
@@ -530,15 +606,51 @@ class FramePart:
 
 
 @dataclass(frozen=True)
+class FinParts:
+    """One fin as drawn: its MJCF boxes at zero deflection (body FRD), the line it turns about
+    (its site's position `pivot` and its rotation axis, FRD) and its trajectory column."""
+
+    name: str
+    column: str
+    pivot: np.ndarray
+    axis: np.ndarray
+    boxes: tuple[FramePart, ...]
+
+
+@dataclass(frozen=True)
 class Frame:
-    """What the recording draws of a vehicle's frame beside its hull and shrouds."""
+    """What the recording draws of a vehicle's frame beside its hull and shrouds: boxes,
+    cylinders that are no shroud, ellipsoids (and spheres), and the fins' boxes."""
 
     boxes: tuple[FramePart, ...] = ()
     cylinders: tuple[FramePart, ...] = ()
+    ellipsoids: tuple[FramePart, ...] = ()
+    fins: tuple[FinParts, ...] = ()
 
     @property
     def drawn(self) -> bool:
-        return bool(self.boxes or self.cylinders)
+        return bool(self.boxes or self.cylinders or self.ellipsoids or self.fins)
+
+
+# A box is a fin's plate when the fin's rotation axis lies in the plate: normal to the box's
+# thinnest side to within this (a cosine; decision: far above the rounding of an MJCF's
+# orientations, far below any real tilt).
+FIN_PLATE_TOLERANCE = 1e-6
+
+
+def fin_of_box(thin: np.ndarray, center: np.ndarray, fins: Sequence) -> int | None:
+    """Which fin (0..F-1) a box is a plate of: of the fins whose rotation axis lies in the
+    plate (normal to its thinnest direction `thin`, FRD), the one from whose site the box's
+    `center` stands out farthest along the axis (a rudder's blades above and below the hull,
+    the stern planes' to port and starboard); None for a box of no fin."""
+    best, farthest = None, 0.0
+    for i, fin in enumerate(fins):
+        if abs(float(np.asarray(thin) @ fin.axis)) > FIN_PLATE_TOLERANCE:
+            continue
+        along = abs(float((np.asarray(center) - fin.position_m) @ fin.axis))
+        if along > farthest:
+            best, farthest = i, along
+    return best
 
 
 def _rgba(rgba: np.ndarray) -> tuple[int, int, int, int]:
@@ -548,13 +660,17 @@ def _rgba(rgba: np.ndarray) -> tuple[int, int, int, int]:
 
 def frame_parts(result: RunResult, geometry: VehicleGeometry) -> Frame:
     """A vehicle folder's frame (models/<name>/, `FossenVehicle.mjcf_path`): its MJCF's box
-    geoms of the vehicle body, and its cylinders that are no shroud, in FRD. The paper's
-    vehicle has none (its MJCF is the hull capsule and the shrouds the geometry holds)."""
+    geoms of the vehicle body, its cylinders that are no shroud, its ellipsoids and spheres
+    (a sphere: an ellipsoid of equal half sizes), in FRD; a box that is a fin's plate
+    (`fin_of_box`) is drawn with its fin. The paper's vehicle has none (its MJCF is the hull
+    capsule and the shrouds the geometry holds)."""
     if not isinstance(result.vehicle, FossenVehicle):
         return Frame()
     model = load_spec(result.vehicle.mjcf_path).compile()
     body = vehicle_body(model)
-    boxes, cylinders = [], []
+    fins = result.vehicle.fins
+    boxes, cylinders, ellipsoids = [], [], []
+    fin_boxes: list[list[FramePart]] = [[] for _ in fins]
     for g in range(model.ngeom):
         kind = int(model.geom_type[g])
         if int(model.geom_bodyid[g]) != body or model.geom(g).name == "hull":
@@ -567,13 +683,29 @@ def frame_parts(result: RunResult, geometry: VehicleGeometry) -> Frame:
         size = model.geom_size[g].copy()
         xyzw, rgba = np.array([*wxyz[1:], wxyz[0]]), _rgba(model.geom_rgba[g])
         if kind == int(mujoco.mjtGeom.mjGEOM_BOX):
-            boxes.append(FramePart("box", size, center, xyzw, rgba))
+            part = FramePart("box", size, center, xyzw, rgba)
+            thin = FLIP * R.reshape(3, 3)[:, int(np.argmin(size))]
+            fin = fin_of_box(thin, center, fins)
+            (boxes if fin is None else fin_boxes[fin]).append(part)
         elif kind == int(mujoco.mjtGeom.mjGEOM_CYLINDER):
             axis = FLIP * R.reshape(3, 3)[:, 2]
             shape = Shape(model.geom(g).name, "cylinder", size[0], size[1], center, axis)
             if not holds_a_thruster(shape, geometry.thruster_positions):
                 cylinders.append(FramePart("cylinder", size, center, xyzw, rgba))
-    return Frame(tuple(boxes), tuple(cylinders))
+        elif kind == int(mujoco.mjtGeom.mjGEOM_ELLIPSOID):
+            ellipsoids.append(FramePart("ellipsoid", size, center, xyzw, rgba))
+        elif kind == int(mujoco.mjtGeom.mjGEOM_SPHERE):
+            ellipsoids.append(FramePart("ellipsoid", np.full(3, size[0]), center, xyzw, rgba))
+    # A fin's column follows the thrusters' in the model's order (FossenVehicle.actuator_columns).
+    first = len(result.vehicle.thrusters)
+    drawn_fins = tuple(
+        FinParts(
+            fin.name, result.actuator_columns[first + j], fin.position_m, fin.axis, tuple(parts)
+        )
+        for j, (fin, parts) in enumerate(zip(fins, fin_boxes, strict=True))
+        if parts
+    )
+    return Frame(tuple(boxes), tuple(cylinders), tuple(ellipsoids), drawn_fins)
 
 
 def _log_frame(rec: rr.RecordingStream, frame: Frame) -> None:
@@ -607,6 +739,89 @@ def _log_frame(rec: rr.RecordingStream, frame: Frame) -> None:
                 fill_mode=rr.components.FillMode.Solid,
             ),
             static=True,
+        )
+    if frame.ellipsoids:
+        e = frame.ellipsoids
+        rec.log(
+            FRAME_ELLIPSOIDS,
+            rr.Ellipsoids3D(
+                half_sizes=[p.size for p in e],
+                centers=[p.center for p in e],
+                quaternions=[p.quaternion for p in e],
+                colors=[p.rgba for p in e],
+                fill_mode=rr.components.FillMode.Solid,
+            ),
+            static=True,
+        )
+
+
+def fin_transforms(fin: FinParts, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(translations (n, 3), quaternions (n, 4) x, y, z, w): the fin's turn by each deflection
+    `delta` (rad) about its axis through its pivot, as the transform of its entity (body FRD):
+    x -> pivot + R (x - pivot), R the right-handed rotation about the axis by delta (a
+    positive angle turns the leading edge towards axis x e_x: sim/dynamics/fossen_actuators.py)."""
+    delta = np.asarray(delta, dtype=float)
+    a = np.asarray(fin.axis, dtype=float)
+    p = np.asarray(fin.pivot, dtype=float)
+    c, s = np.cos(delta)[:, None], np.sin(delta)[:, None]
+    # Rodrigues: R p = p cos + (a x p) sin + a (a . p)(1 - cos).
+    turned = p * c + np.cross(a, p) * s + a * float(a @ p) * (1.0 - c)
+    half = 0.5 * delta[:, None]
+    quaternions = np.concatenate([a * np.sin(half), np.cos(half)], axis=1)
+    return p - turned, quaternions
+
+
+def fin_colours(result: RunResult, fin: FinParts) -> tuple[np.ndarray, np.ndarray]:
+    """(rows k, colours (len(k), boxes, 4) RGBA): the fin's boxes in their MJCF colours, red
+    (SATURATED_RGBA) while the fin is at its angle limit; at the first sample and wherever
+    that changes."""
+    at_limit = saturation_mask(result)[:, result.actuator_columns.index(fin.column)]
+    own = np.array([b.rgba for b in fin.boxes])
+    colours = np.where(at_limit[:, None, None], np.array(SATURATED_RGBA), own[None]).astype(
+        np.uint8
+    )
+    changed = np.flatnonzero(at_limit[1:] != at_limit[:-1]) + 1
+    rows = np.concatenate([[0], changed]).astype(int)
+    return rows, colours[rows]
+
+
+def _log_fins(
+    rec: rr.RecordingStream, result: RunResult, frame: Frame, times: list[rr.TimeColumn]
+) -> None:
+    """Each fin under FINS/<name>: its boxes (static, body FRD at zero deflection), turned at
+    every sample by its logged deflection (`fin_transforms`), red while at its limit."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    t = result.column("t")
+    for fin in frame.fins:
+        entity = f"{FINS}/{fin.name}"
+        b = fin.boxes
+        rec.log(
+            entity,
+            rr.Boxes3D.from_fields(
+                centers=[p.center for p in b],
+                half_sizes=[p.size for p in b],
+                quaternions=[p.quaternion for p in b],
+                fill_mode=rr.components.FillMode.Solid,
+                labels=[fin.name] * len(b),
+                show_labels=False,
+            ),
+            static=True,
+        )
+        translations, quaternions = fin_transforms(fin, result.column(fin.column))
+        rec.send_columns(
+            entity,
+            indexes=times,
+            columns=rr.Transform3D.columns(translation=translations, quaternion=quaternions),
+        )
+        rows, colours = fin_colours(result, fin)
+        rec.send_columns(
+            entity,
+            indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
+            columns=rr.Boxes3D.columns(colors=colours.reshape(-1, 4)).partition(
+                [len(b)] * len(rows)
+            ),
         )
 
 
@@ -669,11 +884,14 @@ def _log_thrusters(
     colors = np.where(dead_thrusters(result)[:, :, None], np.array(DEAD_RGBA), colors)
     colors = colors.astype(np.uint8)
     radius = ARROW_RADIUS_FRACTION * geometry.hull.radius
+    labels = (
+        list(result.vehicle.actuator_names)
+        if result.named_actuators
+        else [f"T{i}" for i in range(1, K + 1)]
+    )
     rec.log(
         THRUSTERS,
-        rr.Arrows3D.from_fields(
-            labels=[f"T{i}" for i in range(1, K + 1)], show_labels=False, radii=[radius] * K
-        ),
+        rr.Arrows3D.from_fields(labels=labels, show_labels=False, radii=[radius] * K),
         static=True,
     )
     rec.send_columns(
@@ -804,10 +1022,13 @@ def _log_series(rec: rr.RecordingStream, result: RunResult, times: list[rr.TimeC
     # rerun takes a while to import; only the functions that record or read need it.
     import rerun as rr
 
+    named = {a.column: a.index for a in actuator_plots(result)}
     for entity, column, name in signal_series(result):
         if column not in result.columns:
             continue
-        if column[:1] in ("n", "T") and column[1:].isdigit():
+        if column in named:
+            color = thruster_rgba(named[column])
+        elif column[:1] in ("n", "T") and column[1:].isdigit():
             color = thruster_rgba(int(column[1:]) - 1)
         elif column.startswith("uT"):
             color = thruster_rgba(int(column[2:]) - 1)
@@ -824,6 +1045,9 @@ def _log_series(rec: rr.RecordingStream, result: RunResult, times: list[rr.TimeC
             entity, indexes=times, columns=rr.Scalars.columns(scalars=series_values(result, column))
         )
     t = result.column("t")
+    if named:
+        _log_actuator_limits(rec, result)
+        return
     family = actuator_family(result)
     entities, limits = limit_series(result)
     ends = [rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])]
@@ -848,6 +1072,37 @@ def _log_series(rec: rr.RecordingStream, result: RunResult, times: list[rr.TimeC
             entity,
             indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
             columns=rr.Scalars.columns(scalars=result.column(f"{family}{i + 1}")[rows]),
+        )
+
+
+def _log_actuator_limits(rec: rr.RecordingStream, result: RunResult) -> None:
+    """Each named actuator's plot: its two limit lines over the run and its saturated samples,
+    as its plot shows them (a fin's angle in degrees)."""
+    # rerun takes a while to import; only the functions that record or read need it.
+    import rerun as rr
+
+    t = result.column("t")
+    ends = [rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])]
+    mask = saturation_mask(result)
+    for a in actuator_plots(result):
+        lines = zip(a.limit_entities, a.shown_limits, LIMIT_NAMES[NAMED][:2], strict=True)
+        for entity, value, label in lines:
+            rec.log(entity, rr.SeriesLines(colors=[LIMIT_RGBA], names=[label]), static=True)
+            rec.send_columns(
+                entity, indexes=ends, columns=rr.Scalars.columns(scalars=[value, value])
+            )
+        rows = np.flatnonzero(mask[:, a.index])
+        if rows.size == 0:
+            continue
+        rec.log(
+            a.saturated_entity,
+            rr.SeriesPoints(colors=[SATURATED_RGBA], names=[f"{a.column} sat."]),
+            static=True,
+        )
+        rec.send_columns(
+            a.saturated_entity,
+            indexes=[rr.TimeColumn(TIMELINE, duration=t[rows])],
+            columns=rr.Scalars.columns(scalars=series_values(result, a.column)[rows]),
         )
 
 

@@ -4,10 +4,12 @@ in one place so that the loop (sim/run/loop.py) names none.
 A family is its vehicle files (found from `[vehicle] model`: `vehicle_files`), its `setup`
 (the vehicle loaded with the scenario's choices, its initial state, its water: a `Setup`-like
 object with `family`, `vehicle`, `tank`, `terms`, `eta0`, `nu0`, `field`, `current`,
-`command_limits()` and `surface_model(model)`) and its `build_plant(kind, setups)` (the
-plant on the Python or the plugin path and the compiled model). `jun2005` is the paper's law
-(DUSAUV: an MJCF and its coefficient file); `fossen` is Fossen's matrix model (a folder of
-models/ with a vehicle.toml, the BlueROV2 Heavy).
+`command_limits()`, `actuator_columns()` (the trajectory's columns of what its actuators do:
+n1..nK, T1..TK, or each by name) and `surface_model(model)`) and its
+`build_plant(kind, setups)` (the plant on the Python or the plugin path and the compiled
+model). `jun2005` is the paper's law (DUSAUV: an MJCF and its coefficient file); `fossen` is
+Fossen's matrix model (a folder of models/ with a vehicle.toml: the BlueROV2 Heavy, the
+REMUS 100).
 """
 
 from __future__ import annotations
@@ -31,8 +33,6 @@ class Family:
     name: str
     setup: Callable[[Scenario], Any]
     build_plant: Callable[[str, list[Any]], tuple[Plant, mujoco.MjModel]]
-    # The first letter of the columns of what its actuators do: n1..nK (rev/s) or T1..TK (N).
-    actuator_column: str
     # The vehicle a scenario's controller is designed for when it is not the simulated one.
     design_vehicle: Callable[[Scenario], Any]
     # The scenario's complete scene with the family's native plugin in it (`auvsim
@@ -48,7 +48,6 @@ FAMILIES: dict[str, Family] = {
             "jun2005",
             jun2005.setup,
             jun2005.build_plant,
-            "n",
             jun2005.design_vehicle,
             jun2005.scene_for_export,
             jun2005.PLUGIN,
@@ -57,7 +56,6 @@ FAMILIES: dict[str, Family] = {
             "fossen",
             fossen.setup,
             fossen.build_plant,
-            "T",
             fossen.design_vehicle,
             fossen.scene_for_export,
             fossen.PLUGIN,

@@ -75,7 +75,13 @@ class FossenSetup:
 
     @property
     def thruster_count(self) -> int:
-        return len(self.vehicle.thrusters)
+        """K, the vehicle's actuators (its thrusters, or its fins and propellers)."""
+        return len(self.vehicle.actuator_names)
+
+    def actuator_columns(self) -> tuple[str, ...]:
+        """What its actuators do, one trajectory column each: T1..TK (N) for thrusters told a
+        thrust, else each actuator by name: delta_<fin> (rad), n_<propeller> (rev/s)."""
+        return self.vehicle.actuator_columns
 
     def command_limits(self) -> tuple[float, float]:
         """The range of the thrust commands (N): the widest any thruster takes (each still
@@ -169,8 +175,9 @@ def setup(scenario: Scenario) -> FossenSetup:
 
 
 def _check_initial_thrust(scenario: Scenario, vehicle: FossenVehicle) -> None:
-    """`[initial] n_rps` and open-loop steps are thrusts (N) here: one per thruster, each in
-    its thruster's range."""
+    """`[initial] n_rps` and open-loop steps are what the actuators do here, in their units:
+    one per actuator, each in its range (a thrust in N within its curve's; a fin's angle in
+    rad or a propeller's speed in rev/s within its limits)."""
     given: list[tuple[str, list[float]]] = []
     if scenario.initial.n_rps is not None:
         given.append(("initial.n_rps", scenario.initial.n_rps))
@@ -178,19 +185,24 @@ def _check_initial_thrust(scenario: Scenario, vehicle: FossenVehicle) -> None:
         given += [
             (f"open_loop.steps[{i}].n_rps", s.n_rps) for i, s in enumerate(scenario.open_loop.steps)
         ]
-    K = len(vehicle.thrusters)
+    names, units = vehicle.actuator_names, vehicle.actuator_units
+    limits = vehicle.actuator_limits
+    K = len(names)
+    what, which = ("thrusts", "thrusters") if vehicle.told_thrust else ("values", "actuators")
     for key, values in given:
         if len(values) != K:
             raise InputError(
-                scenario.path, key, f"gives {len(values)} thrusts; the vehicle has {K} thrusters"
+                scenario.path, key, f"gives {len(values)} {what}; the vehicle has {K} {which}"
             )
-        for j, (f, t) in enumerate(zip(values, vehicle.thrusters, strict=True)):
-            lo, hi = t.curve.min_thrust_N, t.curve.max_thrust_N
+        for j, f in enumerate(values):
+            (lo, hi), unit = limits[j], units[j]
             if not (math.isfinite(f) and lo <= f <= hi):
+                kind = "thruster" if unit == "N" else "actuator"
                 raise InputError(
                     scenario.path,
                     f"{key}[{j}]",
-                    f"{f:g} N is outside thruster {t.name}'s range [{lo:.4g}, {hi:.4g}] N",
+                    f"{f:g} {unit} is outside {kind} {names[j]}'s range "
+                    f"[{lo:.4g}, {hi:.4g}] {unit}",
                 )
 
 
@@ -223,8 +235,8 @@ def scene_for_export(scenario: Scenario) -> mujoco.MjSpec:
     # each actuator's control in the model's order: the thrusters' are on their sites
     ctrl = np.zeros(len(spec.actuators))
     on_site = {a.target: i for i, a in enumerate(spec.actuators)}
-    for t, f in zip(s.vehicle.thrusters, f0[0], strict=True):
-        ctrl[on_site[t.site]] = f
+    for site, f in zip(s.vehicle.actuator_sites, f0[0], strict=True):
+        ctrl[on_site[site]] = f
     spec.add_key(
         name="initial",
         qpos=qpos.tolist(),

@@ -17,7 +17,7 @@ from pydantic_core import core_schema
 
 from sim.errors import InputError
 from sim.paths import MODELS_DIR
-from sim.run.sections.base import Section, Table
+from sim.run.sections.base import Finite, Section, Table
 from sim.world.tank import Tank
 
 # How long a Python controller's `entry` may be: a path and a name.
@@ -73,11 +73,13 @@ class ControllerSection(Table):
     "pid"`: its gains file plus per-scenario overrides of its tables, controllers/pid.py), a
     dynamic-positioning controller of a vehicle that holds a position (`type = "dp_pid"`,
     Fossen's nonlinear PID, or `"fossen_lq"`, the LQ with integral action, each with the thrust
-    allocation, controllers/station_keeping.py; `tuning` its file), or a user's own
+    allocation, controllers/station_keeping.py; `tuning` its file), the depth-and-heading
+    autopilot of a vehicle with fins (`type = "depth_heading"`, controllers/depth_heading.py:
+    PVS's REMUS 100 autopilot; `tuning` its file, `propeller_rps` its propeller), or a user's own
     controller (`type = "python"`: `entry` names it, `params` is handed to it;
     sim/run/user_controller.py, docs/controllers.md)."""
 
-    type: Literal["lq", "pid", "python", "dp_pid", "fossen_lq"] = "lq"
+    type: Literal["lq", "pid", "python", "dp_pid", "fossen_lq", "depth_heading"] = "lq"
     # type = "python": "FILE.py:NAME" (the file relative to the scenario) or
     # "package.module:NAME"; NAME(spec) returns the controller.
     entry: ControllerEntry | None = None
@@ -113,8 +115,15 @@ class ControllerSection(Table):
     pitch: dict[str, Any] = {}
     heading: dict[str, Any] = {}
     # type = "dp_pid" or "fossen_lq" (a vehicle that holds a position, controllers/
-    # station_keeping.py): the vehicle's tuning file (None: its folder's controllers.toml).
+    # station_keeping.py), or "depth_heading" (the REMUS 100's autopilot through its fins,
+    # controllers/depth_heading.py): the vehicle's tuning file (None: its folder's
+    # controllers.toml).
     tuning: str | None = None
+    # type = "depth_heading": the propeller's constant command (rev/s; None: the tuning
+    # file's `propeller_rps`).
+    propeller_rps: Finite | None = None
+    # type = "depth_heading": gains replacing the tuning file's (plain numbers, its units).
+    depth_heading: dict[str, Finite] = {}
 
 
 # The [controller] keys of each type (besides `type`); the others are errors. Every key
@@ -122,6 +131,7 @@ class ControllerSection(Table):
 _PYTHON_KEYS = ("entry", "params")
 _PID_KEYS = ("gains", "speed", "depth", "pitch", "heading")
 _STATION_KEEPING_KEYS = ("tuning",)
+_AUTOPILOT_KEYS = ("propeller_rps", "depth_heading")
 # The speed loop's reference and the vehicle the controller is built for: the LQ's and the PID's.
 _LQ_AND_PID_KEYS = ("speed_reference", "design_vehicle")
 
@@ -133,7 +143,9 @@ def _types_of(key: str) -> tuple[str, ...]:
     if key in _PID_KEYS:
         return ("pid",)
     if key in _STATION_KEEPING_KEYS:
-        return ("dp_pid", "fossen_lq")
+        return ("dp_pid", "fossen_lq", "depth_heading")
+    if key in _AUTOPILOT_KEYS:
+        return ("depth_heading",)
     if key == "design_vehicle":  # which coefficients it knows: every model-based design's
         return ("lq", "pid", "dp_pid", "fossen_lq")
     return ("lq", "pid") if key in _LQ_AND_PID_KEYS else ("lq",)

@@ -40,6 +40,16 @@ class CurrentVariationSection(Table):
     seed: int = Field(default=0, ge=0, strict=True)
 
 
+class CurrentChangeSection(Table):
+    """A scheduled change of the current (sim/dynamics/current.py::Change): from `t_s` its
+    speed and direction approach these with the time constant `tau_s` (0: at once)."""
+
+    t_s: NonNegative
+    speed_mps: NonNegative
+    direction_deg: Finite = Field(ge=-360.0, le=360.0)
+    tau_s: NonNegative = 0.0
+
+
 class CurrentSection(Table):
     """A current: the water's velocity in NED, as a horizontal speed toward a direction
     (degrees clockwise from north, where the water goes to) or as components, plus an
@@ -52,6 +62,7 @@ class CurrentSection(Table):
     down_mps: Finite | None = None
     profile: CurrentProfileSection = CurrentProfileSection()
     variation: CurrentVariationSection | None = None
+    changes: list[CurrentChangeSection] = Field(default_factory=list)
 
 
 class Reads(Protocol):
@@ -112,6 +123,9 @@ def check(sc: Reads, path: Path, tank: Tank) -> None:
                     f"current.profile.depths_m[{i}]",
                     f"depths must increase ({p.depths_m[i]} after {p.depths_m[i - 1]})",
                 )
+    for i in range(1, len(c.changes)):
+        if not c.changes[i].t_s > c.changes[i - 1].t_s:
+            raise InputError(path, f"current.changes[{i}].t_s", "changes must come in time order")
     v = c.variation
     if v is not None:
         for std, tau in (

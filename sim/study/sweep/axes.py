@@ -341,6 +341,35 @@ def _navigation_axes(spec: SweepSpec, base: Scenario) -> list[AxisPlan]:
     return axes
 
 
+def _current_axes(spec: SweepSpec, base: Scenario) -> list[AxisPlan]:
+    """Axes on the base's `[current]`, given as a speed and a direction: a speed's support
+    stays >= 0, a direction's within +-360 deg (the section's bounds)."""
+    given = [(k, a) for k, a in spec.current if a is not None]
+    if not given:
+        return []
+    c = base.current
+    if c is None or c.speed_mps is None or c.direction_deg is None:
+        raise InputError(
+            spec.path, "current", "the base scenario has no [current] speed_mps and direction_deg"
+        )
+    axes = []
+    for key, axis in given:
+        where = f"current.{key}"
+        plan = AxisPlan(where, where, ("current", key), axis, float(getattr(c, key)))
+        if axis.kind == "choice":
+            nums = [v for v in axis.values or () if isinstance(v, int | float)]
+            if len(nums) != len(axis.values or ()) or any(isinstance(v, bool) for v in nums):
+                raise InputError(spec.path, where, "is a number: give numbers")
+            lo, hi = float(min(nums)), float(max(nums))
+        else:
+            lo, hi = plan.support()
+        ok = lo >= 0.0 if key == "speed_mps" else -360.0 <= lo and hi <= 360.0
+        if not ok:
+            raise InputError(spec.path, where, f"can leave its range (support [{lo:g}, {hi:g}])")
+        axes.append(plan)
+    return axes
+
+
 def _check_masses(spec: SweepSpec, axes: Sequence[AxisPlan], params: dict[str, Any]) -> None:
     """No run may get a non-positive mass or inertia: m, I_x, I_y, I_z, the diagonal of
     M = M_RB + M_A and the rigid-body inertia tensor stay positive (definite) over every
@@ -390,7 +419,8 @@ def _check_masses(spec: SweepSpec, axes: Sequence[AxisPlan], params: dict[str, A
 
 def resolve_axes(spec: SweepSpec, base: Scenario) -> list[AxisPlan]:
     """The sweep's axes in order (coefficients, the start, Q and R, surface switches, the
-    instruments, the navigation), each with its nominal value from the base; bad input is an
+    instruments, the navigation, the current), each with its nominal value from the base; bad
+    input is an
     `InputError` naming the key."""
     axes: list[AxisPlan] = []
     if spec.coefficients or spec.pmm is not None:  # the paper's coefficient file's
@@ -405,4 +435,5 @@ def resolve_axes(spec: SweepSpec, base: Scenario) -> list[AxisPlan]:
         + _surface_axes(spec)
         + _sensor_axes(spec, base)
         + _navigation_axes(spec, base)
+        + _current_axes(spec, base)
     )

@@ -2,7 +2,8 @@
 
 A sweep names a base scenario and its axes: coefficient perturbations by name, one spread for
 every PMM coefficient, initial-state perturbations, Q and R weights, surface switches, the
-instruments' values and the navigation's keys; and how to sample them. Each axis is a
+instruments' values, the navigation's keys and the current's speed and direction; and how to
+sample them. Each axis is a
 distribution (uniform, normal truncated at `truncate_sd` standard deviations, log-uniform, or a
 list of values) and a mode that says how a draw d
 becomes the run's value from the base's nominal value v: `relative` v (1 + d), `absolute`
@@ -240,6 +241,14 @@ class NavigationAxes(_Table):
         return axis
 
 
+class CurrentAxes(_Table):
+    """Inputs of `[current]` (docs/scenarios.md): its horizontal speed (m/s) and direction
+    (deg, where the water goes to), on a base whose current is given by them."""
+
+    speed_mps: Axis | None = None
+    direction_deg: Axis | None = None
+
+
 class SweepSpec(_Table):
     """A validated sweep file; `path` is where it came from."""
 
@@ -262,6 +271,7 @@ class SweepSpec(_Table):
     sensors: dict[str, dict[str, Axis]] = {}
     navigation: NavigationAxes = NavigationAxes()
     vehicle: VehicleAxes = VehicleAxes()
+    current: CurrentAxes = CurrentAxes()
     path: str = ""
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
