@@ -10,10 +10,12 @@ says how to get it and exits 0; it never installs or copies PVS.
 - The manoeuvre: main.py's case 9 (`autopilot`: depth 30 m, heading 50 deg, 1525 rpm, a
   0.5 m/s current towards 170 deg; scenarios/remus100_autopilot.toml) or PVS's `stepInput`
   (`steps`: scenarios/remus100_steps.toml), 200 s from rest.
-- The reference both are measured against: PVS at 0.0005 s (tests/fixtures/pvs/
-  remus100_<manoeuvre>.npz, made by tests/fixtures/pvs/generate_remus100.py), on its 0.1 s
-  grid. The accuracy of a run is its largest position error over the run, max_t |p - p_ref|
-  (m, the NED position of the body origin).
+- The reference both are measured against: PVS's runs at 0.001 s and 0.0005 s
+  (tests/fixtures/pvs/remus100_<manoeuvre>.npz, made by tests/fixtures/pvs/
+  generate_remus100.py) extrapolated to h -> 0 (2 PVS(0.0005) - PVS(0.001), Richardson; the
+  finest run alone is up to 9 mm off it), on their 0.1 s grid. The accuracy of a run is its
+  largest position error over the run, max_t |p - p_ref| (m, the NED position of the body
+  origin).
 - PVS: its own calls in mainLoop.simulate's order (the control law, `dynamics`, then
   `gnc.attitudeEuler`) at each step h of `--pvs-steps`, without simulate's table, which
   grows by np.vstack every step (quadratic in the steps: at 0.02 s its 10 000 samples cost
@@ -89,9 +91,11 @@ def import_pvs(src: Path) -> dict[str, ModuleType]:
 
 
 def reference(manoeuvre: str) -> tuple[np.ndarray, np.ndarray]:
-    """PVS's finest run: (grid times, NED positions (T, 3))."""
+    """PVS's converged solution: (grid times, NED positions (T, 3)), the Richardson
+    extrapolation 2 PVS(0.0005) - PVS(0.001) of its two finest runs (first order: this
+    cancels their error's leading term, which for the finest run alone is up to 9 mm)."""
     with np.load(FIXTURES / f"remus100_{manoeuvre}.npz") as f:
-        return f["time"], f["eta"][-1][:, :3]
+        return f["time"], 2.0 * f["eta"][1][:, :3] - f["eta"][0][:, :3]
 
 
 def pvs_run(pvs: dict[str, ModuleType], manoeuvre: str, h: float) -> tuple[float, np.ndarray]:
@@ -148,7 +152,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--manoeuvre", choices=sorted(SCENARIOS), default="autopilot")
     parser.add_argument("--pvs-steps", default="0.02,0.01,0.005")
-    parser.add_argument("--our-steps", default="0.05,0.02,0.01")
+    parser.add_argument("--our-steps", default="0.05,0.04,0.025,0.02")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-batch", action="store_true")
     args = parser.parse_args()
@@ -181,7 +185,10 @@ def main() -> int:
                 errors["batch", h] = max(error_m(positions(r, grid), ref) for r in results)
     per_s = {k: statistics.median(v) / DURATION_S for k, v in walls.items()}
     print(f"manoeuvre: {args.manoeuvre}, {DURATION_S:g} s; PVS {src}")
-    print(f"reference: PVS at 0.0005 s ({FIXTURES.relative_to(ROOT)}); error = max |p - p_ref|")
+    print(
+        f"reference: PVS at 0.001 and 0.0005 s extrapolated ({FIXTURES.relative_to(ROOT)}); "
+        "error = max |p - p_ref|"
+    )
     print("| run | step (s) | error (m) | wall per simulated s (ms) |")
     print("|---|---|---|---|")
     for (who, h), s in sorted(per_s.items()):

@@ -277,10 +277,11 @@ def tune(
     out: str | Path | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> TuneResult:
-    """Search Q and R (the PID's gains, for a scenario of `type = "pid"`; log space,
-    differential evolution) for the largest smallest margin over the scenario's
-    `[[paper_checks]]` (sim/study/tune.py); with `out`, write the weights (gains) file, the
-    checks measured with it and the convergence plot there (sim/outputs/tune_files.py)."""
+    """Search Q and R (the PID's gains, for a scenario of `type = "pid"`; the autopilot's,
+    `depth_heading.<key>`, for `type = "depth_heading"`; log space, differential evolution)
+    for the largest smallest margin over the scenario's `[[paper_checks]]` or `[[statements]]`
+    (sim/study/tune.py); with `out`, write the weights (gains, tuning) file, the checks
+    measured with it and the convergence plot there (sim/outputs/tune_files.py)."""
     if out is not None:
         _tune_files.check_tune_target(out)  # before the search: a bad --out costs no simulation
     executor = _executors.make_executor(workers=workers)

@@ -1,9 +1,10 @@
 """`auvsim tune SCENARIO.toml [--budget N]`: search Q and R (log space, differential
-evolution) for the largest smallest margin over the scenario's `[[paper_checks]]`, or the
-PID's gains when the scenario's controller is the PID (`type = "pid"`). Writes
-DIR/weights.toml (the PID's: DIR/gains.toml; ready to use), DIR/tune.json (the checks
-measured with it) and DIR/convergence.png. Exit 0 when the weights found pass every check,
-1 when they do not, 2 on bad input.
+evolution) for the largest smallest margin over the scenario's `[[paper_checks]]` (or
+`[[statements]]`), or the PID's gains when the scenario's controller is the PID (`type =
+"pid"`), or the depth-and-heading autopilot's (`type = "depth_heading"`). Writes
+DIR/weights.toml (the PID's: DIR/gains.toml; the autopilot's: DIR/gains.toml, a tuning file;
+ready to use), DIR/tune.json (the checks measured with it) and DIR/convergence.png. Exit 0
+when the weights found pass every check, 1 when they do not, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -26,7 +27,9 @@ def _args(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="Q.u,...,R.uT",
         help="the weights to search, comma-separated (default: every nonzero Q weight and R); "
-        "for the PID its gains, heading.kp,...,depth.pitch_limit (default: every nonzero gain)",
+        "for the PID its gains, heading.kp,...,depth.pitch_limit (default: every nonzero gain); "
+        "for the depth-and-heading autopilot depth_heading.<key> (default: its nonzero Kp_z, "
+        "Kp_theta, Kd_theta, Ki_theta, K_w, lam, K_d and K_sigma)",
     )
     p.add_argument(
         "--decades",
@@ -79,8 +82,11 @@ def _tune(args: argparse.Namespace) -> int:
     if out is None:
         out = default_out_dir(f"{scenario.name}_tune", scenario.path)
     weights = None if args.weights is None else [w.strip() for w in args.weights.split(",")]
-    pid = scenario.controller is not None and scenario.controller.type == "pid"
-    everything = "the PID gains" if pid else "Q and R"
+    kind = None if scenario.controller is None else scenario.controller.type
+    gains = kind in ("pid", "depth_heading")
+    everything = {"pid": "the PID gains", "depth_heading": "the autopilot's gains"}.get(
+        kind, "Q and R"
+    )
     header = f"{scenario.name}: tuning {', '.join(weights) if weights else everything}"
     with writing(out, "--out"):
         result = tune(
@@ -101,7 +107,7 @@ def _tune(args: argparse.Namespace) -> int:
     print(
         f"  smallest normalised margin (dimensionless: the distance inside a statement's "
         f"bound over the bound, 0 at the bound): {result.start_margin:+.4f} with the "
-        f"scenario's {'gains' if pid else 'weights'} -> "
+        f"scenario's {'gains' if gains else 'weights'} -> "
         f"{result.best_margin:+.4f} with the best"
     )
     for c in summary.get("checks", []):
@@ -112,15 +118,17 @@ def _tune(args: argparse.Namespace) -> int:
             f"  [{verdict}] {c['statement']}: measured {measured}, normalised margin "
             f"{c['margin']:+.3f}"
         )
-    written = summary.get("gains_file", summary.get("weights_file"))
+    # tune.json names the file by its kind (sim/outputs/tune_files.py::FILE_KEYS)
+    files = ("weights_file", "gains_file", "tuning_file")
+    written = next((summary[k] for k in files if k in summary), None)
     print(f"  -> {written}, {out / 'tune.json'}, {summary.get('figure')}")
     return EXIT_OK if summary.get("passed") else EXIT_CHECK_FAILED
 
 
 COMMAND = Command(
     "tune",
-    "tune the LQ weights Q and R (or the PID's gains) by simulation for the largest margin "
-    "over [[paper_checks]]",
+    "tune the LQ weights Q and R (or the PID's or the depth-and-heading autopilot's gains) by "
+    "simulation for the largest margin over [[paper_checks]]",
     _args,
     _tune,
 )

@@ -3,7 +3,10 @@ checks measured on a run that reads that file, and the convergence plot.
 
     DIR/weights.toml      an `auvsim.lq/1` weights file: [controller] weights = "DIR/weights.toml"
                           (a PID's tune: DIR/gains.toml, an `auvsim.pid/1` gains file,
-                          [controller] type = "pid", gains = "DIR/gains.toml")
+                          [controller] type = "pid", gains = "DIR/gains.toml"; the
+                          depth-and-heading autopilot's: DIR/gains.toml, a tuning file with
+                          its `[depth_heading]` table, [controller] type = "depth_heading",
+                          tuning = "DIR/gains.toml")
     DIR/tune.json         start, bounds, best weights, the measured checks, each generation
     DIR/convergence.png   the best smallest margin against simulations run
 """
@@ -14,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from controllers.config import Q_KEYS
+from controllers.depth_heading import ACTUATORS
+from controllers.depth_heading import SECTION as DEPTH_HEADING
 from controllers.pid import PID_TABLES
 from sim.errors import shown_path
 from sim.outputs.atomic import atomic_target, check_target
@@ -28,7 +33,7 @@ from sim.outputs.sweep_files import json_text
 from sim.outputs.sweep_plots import convergence
 from sim.outputs.toml_text import dumps
 from sim.run.control import load_controller_config, load_pid_config
-from sim.study.tune import TuneResult
+from sim.study.tune import TuneResult, default_names, depth_heading_tuning
 from sim.tomlfile import read_toml
 
 _ENTRY = ("value", "unit", "source")
@@ -108,6 +113,61 @@ def gains_file_text(result: TuneResult) -> str:
     return head + dumps(tables, inline=_ENTRY)
 
 
+def tuning_file_text(result: TuneResult) -> str:
+    """The tuned depth-and-heading autopilot's gains as a tuning file: the scenario's tuning
+    file with its `[depth_heading]` table's tuned values replaced, each saying how it was
+    found (the command that reproduces the search, `--weights` left out when the search was
+    the default one; its margin), a value the scenario's `[controller.depth_heading]` gave
+    saying so, the others and the actuators' names as the file has them, and the file's
+    other tables (not the autopilot's) copied."""
+    sc = result.scenario
+    path, _ = depth_heading_tuning(sc)
+    raw = read_toml(path, what="controller tuning file")
+    shown = shown_path(sc.path)
+    command = (
+        f"auvsim tune {shown} --budget {result.budget} --population {result.population} "
+        f"--decades {result.decades:g} --seed {result.seed}"
+    )
+    if result.names != default_names(result):
+        command += f" --weights {','.join(result.names)}"
+    how = (
+        f"tuned by `{command}`: differential evolution over log10 of the gains searched, "
+        f"{result.evaluations} simulations; smallest normalised margin "
+        f"{result.best_margin:.4f} (from {result.start_margin:.4f})"
+    )
+    values = result.weights()[DEPTH_HEADING]
+    given = sc.controller.depth_heading
+    table: dict[str, Any] = {}
+    for key, entry in raw[DEPTH_HEADING].items():
+        if key == ACTUATORS:
+            table[key] = dict(entry)
+        elif f"{DEPTH_HEADING}.{key}" in result.names:
+            table[key] = {"value": values[key], "unit": entry["unit"], "source": how}
+        elif key in given:
+            # What the scenario's [controller.depth_heading] gave: the file holds it, so that a
+            # scenario naming the file without those overrides runs the gains the tune ran.
+            table[key] = {
+                "value": float(given[key]),
+                "unit": entry["unit"],
+                "source": f"not tuned: from {shown} [controller.{DEPTH_HEADING}] {key}",
+            }
+        else:
+            table[key] = dict(entry)
+    tables = {k: (table if k == DEPTH_HEADING else v) for k, v in raw.items()}
+    head = (
+        f"# The depth-and-heading autopilot's gains tuned by `auvsim tune` for {sc.name}\n"
+        f"# ({shown}), from {shown_path(path)}.\n"
+        f'# Use them: [controller] type = "depth_heading", tuning = "<path of this file>"\n'
+        f"# (a [controller.depth_heading] gain of the scenario would override the file's).\n"
+    )
+    return head + dumps(tables, inline=_ENTRY)
+
+
+# Each controller's file: its text, and the key tune.json names it by.
+_WRITERS = {"lq": weights_file_text, "pid": gains_file_text, "depth_heading": tuning_file_text}
+FILE_KEYS = {"lq": "weights_file", "pid": "gains_file", "depth_heading": "tuning_file"}
+
+
 def check_tune_target(out: str | Path) -> Path:
     """`out` if a tune may write its directory there, else `InputError` naming `--out`:
     checked before the search, so that a bad target costs no simulation."""
@@ -117,18 +177,17 @@ def check_tune_target(out: str | Path) -> Path:
 
 
 def write_tune(result: TuneResult, out: str | Path) -> dict[str, Any]:
-    """Write the weights file (a PID's: the gains file), tune.json (with the checks
-    `sim.study.tune.verify` measured with the best weights) and the convergence plot into
-    `out`, all or nothing: staged beside it and published whole (a previous tune's directory
-    there is replaced)."""
+    """Write the weights file (a PID's: the gains file; the depth-and-heading autopilot's: its
+    tuning file, also named gains.toml), tune.json (with the checks `sim.study.tune.verify`
+    measured with the best weights) and the convergence plot into `out`, all or nothing:
+    staged beside it and published whole (a previous tune's directory there is replaced)."""
     out = Path(out)
-    pid = result.controller == "pid"
-    name = GAINS_NAME if pid else WEIGHTS_NAME
+    name = WEIGHTS_NAME if result.controller == "lq" else GAINS_NAME
     weights_path = out / name
     with atomic_target(
         out, directory=True, option="--out", replaceable=is_tune_directory, what="tune directory"
     ) as tmp:
-        text = gains_file_text(result) if pid else weights_file_text(result)
+        text = _WRITERS[result.controller](result)
         (tmp / name).write_text(text, encoding="utf-8")
         summary = _summary(result, weights_path, out / PLOT_NAME)
         history = result.history
@@ -148,7 +207,7 @@ def _summary(result: TuneResult, weights_path: Path, plot: Path) -> dict[str, An
     return {
         "schema": "auvsim.tune/1",
         "scenario": result.scenario.path,
-        ("gains_file" if result.controller == "pid" else "weights_file"): str(weights_path),
+        FILE_KEYS[result.controller]: str(weights_path),
         "searched": list(result.names),
         "start": {n: result.start[n] for n in result.names},
         "bounds": {n: list(b) for n, b in result.bounds.items()},

@@ -1,20 +1,26 @@
 """Tuning Q and R by repeated simulation, as the paper's authors did (section 6), or the PID
-autopilot's gains the same way.
+autopilot's gains, or the REMUS 100's depth-and-heading autopilot's, the same way.
 
 `tune` searches the log10 of chosen LQ weights (by default every nonzero Q weight and R) or,
 when the scenario's controller is the PID (`type = "pid"`, controllers/pid.py), of its gains
-(by default every nonzero kp, ki and kd; the pitch limit only when named) within `decades` of
-the scenario's own, maximising the smallest normalised margin over the
-scenario's `[[paper_checks]]` (`sim.run.paper_checks.normalised_margin`: 0 is a check's
-bound, positive inside it, so a smallest margin >= 0 passes every check). The optimiser is
-scipy's `differential_evolution` with `vectorized=True`: each generation is one call, run as
-one batch (split over the executor's parallel slots). The first population is a Latin
-hypercube with the scenario's own weights as its first member. A run that diverges or cannot
-be built scores `FAILED_MARGIN`. `budget` counts simulations, the first population included.
+(by default every nonzero kp, ki and kd; the pitch limit only when named), or, for the
+depth-and-heading autopilot (`type = "depth_heading"`, controllers/depth_heading.py), of its
+gains as `depth_heading.<key>` (by default the depth loop's Kp_z, Kp_theta, Kd_theta,
+Ki_theta, K_w and the heading law's lam, K_d, K_sigma, those > 0; any other gain of its
+table when named), within `decades` of the scenario's own, maximising the smallest
+normalised margin over the scenario's `[[paper_checks]]` (or `[[statements]]`;
+`sim.run.paper_checks.normalised_margin`: 0 is a check's bound, positive inside it, so a
+smallest margin >= 0 passes every check). The optimiser is scipy's `differential_evolution`
+with `vectorized=True`: each generation is one call, run as one batch split over the
+executor's parallel slots (the autopilot's: each run a batch of its own, since the vehicles
+of a batch share its gains, sim/run/control.py). The first population is a Latin hypercube
+with the scenario's own values as its first member. A run that diverges or cannot be built
+scores `FAILED_MARGIN`. `budget` counts simulations, the first population included.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,13 +30,17 @@ from typing import Any
 import numpy as np
 
 from controllers.config import Q_KEYS
+from controllers.depth_heading import SECTION as DEPTH_HEADING
+from controllers.depth_heading import DepthHeadingGains, load_depth_heading_gains
 from controllers.pid import GAIN_NAMES, PID_TABLES
 from sim.errors import InputError
 from sim.lazy import lazy_import
-from sim.run.control import load_controller_config, load_pid_config
+from sim.run.control import load_controller_config, load_pid_config, tuning_path
+from sim.run.families.fossen import load_fossen_for
 from sim.run.paper_checks import normalised_margin
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario, standalone_content, with_overrides
+from sim.run.vehicle_files import vehicle_files
 from sim.study.executors import Executor
 from sim.study.sweep.chunks import Chunk, run_chunk
 
@@ -41,10 +51,26 @@ stats = lazy_import("scipy.stats")
 WEIGHT_NAMES = (*(f"Q.{k}" for k in Q_KEYS), "R.uT")
 # The PID's values a search may vary: its gains (the default, those > 0) and its pitch limit.
 PID_NAMES = (*GAIN_NAMES, "depth.pitch_limit")
+# The depth-and-heading autopilot's values a search may vary: every number of its table but
+# the propeller's command (a constant passed through, which `[controller] propeller_rps`
+# overrides), and those searched by default: the depth loop's gains and the heading law's.
+DEPTH_HEADING_NAMES = tuple(
+    f"{DEPTH_HEADING}.{f.name}"
+    for f in dataclasses.fields(DepthHeadingGains)
+    if f.name not in ("propeller_rps", "actuators", "provenance")
+)
+DEPTH_HEADING_GAINS = tuple(
+    f"{DEPTH_HEADING}.{k}"
+    for k in ("Kp_z", "Kp_theta", "Kd_theta", "Ki_theta", "K_w", "lam", "K_d", "K_sigma")
+)
+# What a search without `--weights` covers (those > 0), by controller type.
+DEFAULT_NAMES = {"lq": WEIGHT_NAMES, "pid": GAIN_NAMES, "depth_heading": DEPTH_HEADING_GAINS}
 # The [controller] tables the searched values go in, by controller type.
-TABLES = {"lq": ("Q", "R"), "pid": PID_TABLES}
+TABLES = {"lq": ("Q", "R"), "pid": PID_TABLES, "depth_heading": (DEPTH_HEADING,)}
 # The score of a run that diverged or could not be built, and the floor of any margin.
 FAILED_MARGIN = -1000.0
+# Where a PID scenario with every gain 0 is said to have nothing to search.
+_GAINS_KEY = "controller.gains"
 # Differential evolution needs at least this many members.
 MIN_POPULATION = 5
 # The widest search: a weight within this many decades of its start (10^±20 keeps every
@@ -80,7 +106,7 @@ class TuneResult:
     check_status: str = ""
     # What `sim.outputs.tune_files.write_tune` wrote (tune.json's content), once written.
     summary: dict[str, Any] | None = None
-    # The controller tuned: "lq" (Q and R) or "pid" (its gains).
+    # The controller tuned: "lq" (Q and R), "pid" or "depth_heading" (their gains).
     controller: str = "lq"
 
     @property
@@ -91,8 +117,9 @@ class TuneResult:
         return self.best_margin >= 0.0 and self.best_outputs.get("status") == "ok"
 
     def weights(self) -> dict[str, dict[str, float]]:
-        """The best Q and R tables (the PID: its gains' tables): the tuned values, the others
-        as the scenario had them."""
+        """The best Q and R tables (the PID: its gains' tables; the autopilot: its
+        `depth_heading` table's gains): the tuned values, the others as the scenario had
+        them."""
         out: dict[str, dict[str, float]] = {t: {} for t in TABLES[self.controller]}
         for name, value in {**self.start, **self.best}.items():
             table, key = name.split(".")
@@ -117,7 +144,12 @@ def _names(
     *,
     default: Sequence[str] = WEIGHT_NAMES,
     what: str = "weight",
+    nothing_key: str = "controller.weights",
+    zero_at: Callable[[str], tuple[str | Path | None, str]] | None = None,
 ) -> list[str]:
+    """The names searched: `weights` checked against `start`, else the `default` ones > 0.
+    `zero_at(name)`: the file and key that gave a value 0 (default: the scenario's
+    `controller.<name>`)."""
     if weights is None:
         names = [n for n in default if start[n] > 0.0]
         if not names:
@@ -125,7 +157,7 @@ def _names(
             # 0 (the LQ's R.uT is > 0 by the weights file's rule).
             raise InputError(
                 scenario.path,
-                "controller.gains" if what == "gain" else "controller.weights",
+                nothing_key,
                 f"nothing to search: every {what} ({', '.join(default)}) is 0, and a search "
                 f"in log space needs a {what} > 0",
             )
@@ -137,10 +169,45 @@ def _names(
         if n not in start:
             raise InputError(None, "--weights", f"unknown {what} {n!r} (known: {', '.join(start)})")
         if not start[n] > 0.0:
-            raise InputError(
-                scenario.path, f"controller.{n}", "is 0: a search in log space needs a weight > 0"
-            )
+            where, key = (scenario.path, f"controller.{n}") if zero_at is None else zero_at(n)
+            raise InputError(where, key, f"is 0: a search in log space needs a {what} > 0")
     return names
+
+
+def default_names(result: TuneResult) -> tuple[str, ...]:
+    """What a search of `result`'s controller and start covers without `--weights`."""
+    return tuple(n for n in DEFAULT_NAMES[result.controller] if result.start[n] > 0.0)
+
+
+def depth_heading_tuning(scenario: Scenario) -> tuple[Path, DepthHeadingGains]:
+    """The autopilot's tuning file for the scenario (`[controller] tuning`, else the vehicle
+    folder's controllers.toml) and its gains with the scenario's `[controller.depth_heading]`,
+    as a run of it reads them."""
+    if vehicle_files(scenario).family != "fossen":
+        raise InputError(
+            scenario.path,
+            "controller.type",
+            '"depth_heading" steers with fins: the vehicle is not of the fossen family',
+        )
+    path = tuning_path(scenario, load_fossen_for(scenario))
+    overrides = dict(scenario.controller.depth_heading)
+    return path, load_depth_heading_gains(path, overrides, overrides_source=scenario.path)
+
+
+def _depth_heading_start(
+    scenario: Scenario,
+) -> tuple[dict[str, float], Callable[[str], tuple[str | Path | None, str]]]:
+    """The autopilot's searchable gains as the scenario has them, and where each was given:
+    the scenario's `[controller.depth_heading]`, else the tuning file."""
+    path, gains = depth_heading_tuning(scenario)
+    start = {n: float(getattr(gains, n.split(".", 1)[1])) for n in DEPTH_HEADING_NAMES}
+    given = scenario.controller.depth_heading
+
+    def zero_at(name: str) -> tuple[str | Path | None, str]:
+        key = name.split(".", 1)[1]
+        return (scenario.path, f"controller.{name}") if key in given else (path, name)
+
+    return start, zero_at
 
 
 def tune(
@@ -166,7 +233,8 @@ def tune(
         raise InputError(
             scenario.path,
             "controller",
-            'tune needs the LQ [controller] (type = "lq") or the PID (type = "pid")',
+            'tune needs the LQ [controller] (type = "lq") or the PID (type = "pid") or the '
+            'depth-and-heading autopilot (type = "depth_heading")',
         )
     if not 0 < decades <= MAX_DECADES:
         raise InputError(
@@ -180,7 +248,20 @@ def tune(
     if kind == "pid":
         gains = load_pid_config(scenario).config
         start = {n: gains.value(n) for n in PID_NAMES}
-        names = _names(scenario, start, weights, default=GAIN_NAMES, what="gain")
+        names = _names(
+            scenario, start, weights, default=GAIN_NAMES, what="gain", nothing_key=_GAINS_KEY
+        )
+    elif kind == "depth_heading":
+        start, zero_at = _depth_heading_start(scenario)
+        names = _names(
+            scenario,
+            start,
+            weights,
+            default=DEPTH_HEADING_GAINS,
+            what="gain",
+            nothing_key=f"controller.{DEPTH_HEADING}",
+            zero_at=zero_at,
+        )
     else:
         config = load_controller_config(scenario).config
         start = {f"Q.{k}": float(getattr(config.Q, k)) for k in Q_KEYS}
@@ -228,7 +309,7 @@ def tune(
                 tables.setdefault(table, {})[key] = v
             over = {"controller": tables}
             runs.append((j, f"{scenario.name}_tune_{result.evaluations + j:05d}", over, values))
-        outputs = _run_generation(content, folder, runs, executor)
+        outputs = _run_generation(content, folder, runs, executor, batched=kind != "depth_heading")
         scores = np.array([smallest_margin(scenario, o) for o in outputs])
         if result.evaluations == 0:
             result.start_margin = float(scores[0])
@@ -300,9 +381,12 @@ def _run_generation(
     folder: str,
     runs: list[tuple[int, str, dict[str, Any], dict[str, float]]],
     executor: Executor,
+    *,
+    batched: bool = True,
 ) -> list[dict[str, Any]]:
-    """One generation's runs as one batch, split over the executor's parallel slots."""
-    size = math.ceil(len(runs) / max(1, executor.slots))
+    """One generation's runs as one batch, split over the executor's parallel slots (not
+    `batched`: each run a batch of its own)."""
+    size = math.ceil(len(runs) / max(1, executor.slots)) if batched else 1
     chunks = [
         Chunk(content, folder, tuple((j, name, over) for j, name, over, _ in runs[k : k + size]))
         for k in range(0, len(runs), size)

@@ -4,11 +4,13 @@ or nothing, into a directory that holds a tune's files or nothing."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
 
 from controllers.config import Q_KEYS, load_lq_config
+from controllers.depth_heading import load_depth_heading_gains
 from controllers.pid import load_pid_gains
 from sim.errors import InputError, shown_path
 from sim.outputs.tune_files import (
@@ -19,12 +21,24 @@ from sim.outputs.tune_files import (
     check_tune_target,
     gains_file_text,
     is_tune_directory,
+    tuning_file_text,
     weights_file_text,
     write_tune,
 )
 from sim.run.control import load_controller_config, load_pid_config
-from sim.study.tune import PID_NAMES, TuneResult
-from tests.conftest import short_tank_test
+from sim.run.scenario import load_scenario
+from sim.study.tune import (
+    DEPTH_HEADING_GAINS,
+    DEPTH_HEADING_NAMES,
+    PID_NAMES,
+    TuneResult,
+    default_names,
+    depth_heading_tuning,
+)
+from sim.tomlfile import read_toml
+from tests.conftest import SCENARIOS, short_tank_test
+
+REMUS_TUNING = SCENARIOS.parent / "models" / "remus100" / "controllers.toml"
 
 
 @pytest.fixture
@@ -174,8 +188,6 @@ def test_a_pid_tune_writes_a_gains_file_that_reads_back_to_the_best_gains(pid_re
 def test_the_convergence_plots_title_fits_with_every_weight_searched(result, tmp_path, monkeypatch):
     """A search of all ten LQ weights: the title write_tune gives the convergence plot names
     them all, and its rendered box lies inside the figure (on one line it would be cut off)."""
-    import dataclasses
-
     from sim.outputs import sweep_plots
 
     names = (*(f"Q.{k}" for k in Q_KEYS), "R.uT")
@@ -198,3 +210,123 @@ def test_the_convergence_plots_title_fits_with_every_weight_searched(result, tmp
     assert frame.y0 <= box.y0 and box.y1 <= frame.y1, (box, frame)
     text = ax.title.get_text()
     assert all(n in text for n in names) and text.startswith("auvsim tune tank_test")
+
+
+@pytest.fixture
+def autopilot_result() -> TuneResult:
+    """A search of the REMUS autopilot's Kp_z and lam on scenarios/remus100_tune.toml (Kp_z =
+    0.01 there) that found 0.2 and 0.15 (no simulation)."""
+    sc = load_scenario(SCENARIOS / "remus100_tune.toml")
+    _, gains = depth_heading_tuning(sc)
+    start = {n: getattr(gains, n.split(".")[1]) for n in DEPTH_HEADING_NAMES}
+    return TuneResult(
+        scenario=sc,
+        names=("depth_heading.Kp_z", "depth_heading.lam"),
+        start=start,
+        bounds={"depth_heading.Kp_z": (1e-4, 1.0), "depth_heading.lam": (1e-3, 10.0)},
+        best={"depth_heading.Kp_z": 0.2, "depth_heading.lam": 0.15},
+        best_margin=0.25,
+        best_outputs={"status": "ok"},
+        budget=12,
+        population=6,
+        seed=3,
+        decades=2.0,
+        evaluations=12,
+        start_margin=-2.887,
+        history=[
+            {
+                "generation": 0,
+                "evaluations": 12,
+                "best": 0.25,
+                "generation_median": -1.0,
+                "generation_best": 0.25,
+            }
+        ],
+        checks=[{"id": "c", "statement": "c", "measured": 0.75, "pass": True, "margin": 0.25}],
+        check_status="ok",
+        controller="depth_heading",
+    )
+
+
+def test_an_autopilot_tune_writes_a_tuning_file_that_reads_back_to_the_best_gains(
+    autopilot_result, tmp_path
+):
+    out = tmp_path / "tuned"
+    summary = write_tune(autopilot_result, out)
+    assert sorted(p.name for p in out.iterdir()) == sorted([GAINS_NAME, TUNE_NAME, PLOT_NAME])
+    assert summary["tuning_file"] == str(out / GAINS_NAME)
+    assert "gains_file" not in summary and "weights_file" not in summary
+    assert summary["start"] == {"depth_heading.Kp_z": 0.01, "depth_heading.lam": 0.1}
+    shipped = load_depth_heading_gains(REMUS_TUNING)
+    loaded = load_depth_heading_gains(out / GAINS_NAME)
+    assert loaded.Kp_z == 0.2 and loaded.lam == 0.15
+    assert loaded.actuators == shipped.actuators
+    untouched = ("wn_d", "zeta_d", "r_max", "phi_b", "K_d", "K_sigma", "K_nomoto", "T_nomoto")
+    untouched += ("wn_d_z", "T_z", "Kp_theta", "Kd_theta", "Ki_theta", "K_w", "propeller_rps")
+    for key in untouched:
+        assert getattr(loaded, key) == getattr(shipped, key), key
+        assert (
+            loaded.provenance[f"depth_heading.{key}"] == shipped.provenance[f"depth_heading.{key}"]
+        )
+    how = loaded.provenance["depth_heading.Kp_z"]
+    assert how == loaded.provenance["depth_heading.lam"]
+    where = shown_path(autopilot_result.scenario.path)  # as errors show it: portable
+    assert how.startswith(
+        f"tuned by `auvsim tune {where} --budget 12 --population 6 "
+        "--decades 2 --seed 3 --weights depth_heading.Kp_z,depth_heading.lam`"
+    )
+    assert how.endswith("12 simulations; smallest normalised margin 0.2500 (from -2.8870)")
+    # Units as the shipped file has them, and the file names where it came from.
+    raw = read_toml(out / GAINS_NAME)
+    assert raw["depth_heading"]["Kp_z"]["unit"] == "rad/m"
+    head = (out / GAINS_NAME).read_text().splitlines()[:2]
+    assert head == [
+        "# The depth-and-heading autopilot's gains tuned by `auvsim tune` for remus100_tune",
+        f"# ({where}), from {shown_path(REMUS_TUNING)}.",
+    ]
+    assert is_tune_directory(out)
+
+
+def test_a_gain_the_scenario_gave_but_the_search_left_is_written_as_given(
+    autopilot_result, tmp_path
+):
+    """Kp_z = 0.01 is the scenario's, not the shipped file's: a search of lam alone writes
+    Kp_z = 0.01 saying so, so that a scenario naming the file without the override runs what
+    the tune ran."""
+    only_lam = dataclasses.replace(
+        autopilot_result,
+        names=("depth_heading.lam",),
+        bounds={"depth_heading.lam": (1e-3, 10.0)},
+        best={"depth_heading.lam": 0.15},
+    )
+    path = tmp_path / GAINS_NAME
+    path.write_text(tuning_file_text(only_lam))
+    loaded = load_depth_heading_gains(path)
+    assert loaded.Kp_z == 0.01 and loaded.lam == 0.15
+    where = shown_path(only_lam.scenario.path)
+    assert loaded.provenance["depth_heading.Kp_z"] == (
+        f"not tuned: from {where} [controller.depth_heading] Kp_z"
+    )
+
+
+def test_a_default_autopilot_search_is_written_without_its_weights(autopilot_result, tmp_path):
+    """The eight default gains searched: the command in each source leaves --weights out (the
+    same command reproduces the same search)."""
+    names = default_names(autopilot_result)
+    assert names == DEPTH_HEADING_GAINS  # none of the eight is 0 in remus100_tune.toml
+    every = dataclasses.replace(
+        autopilot_result,
+        names=names,
+        bounds={n: (1e-3, 1e3) for n in names},
+        best={n: 2.0 * autopilot_result.start[n] for n in names},
+    )
+    path = tmp_path / GAINS_NAME
+    path.write_text(tuning_file_text(every))
+    loaded = load_depth_heading_gains(path)
+    where = shown_path(every.scenario.path)
+    assert loaded.provenance["depth_heading.K_w"] == (
+        f"tuned by `auvsim tune {where} --budget 12 --population 6 --decades 2 --seed 3`: "
+        "differential evolution over log10 of the gains searched, 12 simulations; smallest "
+        "normalised margin 0.2500 (from -2.8870)"
+    )
+    assert loaded.K_w == 10.0 and loaded.Kp_z == 0.02 and loaded.wn_d == 0.1

@@ -6,7 +6,11 @@ that a scenario can use.
 The tank test is shortened to 27 s with the statements that end by then (depth and heading
 hold over 15-20 s, speed at 20 s, all four saturated within 20-27 s, the speed dip over
 20-27 s instead of 20-30 s): R x 100 fails the depth hold (0.37 m against 0.05 m) and the
-speed at 20 s (0.36 m/s against 0.05 m/s)."""
+speed at 20 s (0.36 m/s against 0.05 m/s).
+
+The PID's gains and the REMUS 100's depth-and-heading autopilot's are searched the same way;
+the autopilot's on 20 s cuts of scenarios/remus100_autopilot.toml (a 5 m depth step), each
+run a batch of its own, its file a tuning file for `[controller] tuning`."""
 
 from __future__ import annotations
 
@@ -17,13 +21,21 @@ from pathlib import Path
 import pytest
 
 from controllers.config import load_lq_config
+from controllers.depth_heading import load_depth_heading_gains
 from controllers.pid import load_pid_gains
 from sim.cli import main
 from sim.errors import InputError, shown_path
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, with_overrides
 from sim.study.executors import InProcess
-from sim.study.tune import FAILED_MARGIN, PID_NAMES, smallest_margin, tune
+from sim.study.tune import (
+    DEPTH_HEADING_GAINS,
+    DEPTH_HEADING_NAMES,
+    FAILED_MARGIN,
+    PID_NAMES,
+    smallest_margin,
+    tune,
+)
 from tests.conftest import SCENARIOS, TUNE_CHECKS, scenario_with, short_tank_test, tune_scenario
 
 
@@ -231,3 +243,147 @@ def test_the_pids_default_search_is_every_nonzero_gain():
         "ki": 0.0,
         "pitch_limit": result.start["depth.pitch_limit"],
     }
+
+
+# --- the REMUS 100's depth-and-heading autopilot -----------------------------------------------
+REMUS_TUNING = SCENARIOS.parent / "models" / "remus100" / "controllers.toml"
+
+
+def _remus_short(folder: Path, gains: str, *, name: str = "remus_short", extra: str = "") -> Path:
+    """scenarios/remus100_autopilot.toml cut to 20 s: a 5 m depth step behind a fast setpoint
+    filter (wn_d_z = 1 rad/s, so that 5 m is reachable by 15 s), the depth held within 1 m
+    over 15-20 s; `gains` the [controller.depth_heading] lines. Measured with Kp_z = 0.01:
+    3.72 m (fails); with PVS's 0.1: 0.50 m (passes)."""
+    text = f'extends = "{SCENARIOS / "remus100_autopilot.toml"}"\nname = "{name}"\n'
+    text += extra
+    text += f"[controller.depth_heading]\nwn_d_z = 1.0\n{gains}\n[run]\nduration_s = 20.0\n"
+    text += "[[commands]]\nt_s = 0.0\ndepth_m = 5.0\nheading_deg = 50.0\nspeed_mps = 2.0\n"
+    text += '[[statements]]\nid = "depth"\nstatement = "Over 15-20 s the depth is within 1 m"\n'
+    text += 'kind = "max_error"\nsignal = "depth"\nwindow_s = [15.0, 20.0]\nlimit = 1.0\n'
+    path = folder / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_tune_searches_the_autopilots_gains_and_writes_a_tuning_file(tmp_path, capsys):
+    """From a depth loop 10x too slow (Kp_z = 0.01: 3.72 m against 1 m, margin -2.717), ten
+    simulations over log10 Kp_z find a gain that passes (measured: Kp_z = 0.0727, 0.356 m,
+    +0.644); the tuning file written holds it, and a scenario that names the file (without
+    the overrides) measures what tune.json says."""
+    out = tmp_path / "tuned"
+    path = _remus_short(tmp_path, "Kp_z = 0.01")
+    args = ["tune", str(path), "--budget", "10", "--population", "5", "--seed", "0"]
+    args += ["--weights", "depth_heading.Kp_z", "--workers", "1", "--out", str(out)]
+    code = main(args)
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    report = json.loads((out / "tune.json").read_text())
+    assert report["start"] == {"depth_heading.Kp_z": 0.01}
+    assert report["start_margin"] == pytest.approx(-2.7167, abs=1e-3)  # 3.7167 m against 1 m
+    assert report["passed"] and report["best_margin"] >= 0
+    assert report["bounds"]["depth_heading.Kp_z"] == pytest.approx([1e-4, 1.0])
+    assert report["tuning_file"] == str(out / "gains.toml") and "gains_file" not in report
+    assert sorted(p.name for p in out.iterdir()) == ["convergence.png", "gains.toml", "tune.json"]
+    assert "tuning depth_heading.Kp_z" in printed and f"-> {out / 'gains.toml'}" in printed
+    # The file: the gain found, the scenario's own override, the rest as shipped.
+    loaded = load_depth_heading_gains(out / "gains.toml")
+    shipped = load_depth_heading_gains(REMUS_TUNING)
+    best = report["best"]["depth_heading.Kp_z"]
+    assert loaded.Kp_z == best and 0.03 < best < 1.0
+    assert loaded.wn_d_z == 1.0 and shipped.wn_d_z == 0.02
+    assert loaded.lam == shipped.lam and loaded.actuators == shipped.actuators
+    assert loaded.provenance["depth_heading.Kp_z"].startswith(
+        f"tuned by `auvsim tune {shown_path(path)} --budget 10 --population 5 --decades 2 "
+        "--seed 0 --weights depth_heading.Kp_z`"
+    )
+    assert loaded.provenance["depth_heading.lam"] == shipped.provenance["depth_heading.lam"]
+    # A scenario that names the file, without [controller.depth_heading]: the same checks.
+    uses = tmp_path / "uses.toml"
+    text = path.read_text().replace("wn_d_z = 1.0\nKp_z = 0.01\n", "")
+    text = text.replace("[controller.depth_heading]\n", "")
+    text = text.replace('name = "remus_short"\n', 'name = "uses"\n')
+    uses.write_text(text + f'[controller]\ntuning = "{out / "gains.toml"}"\n')
+    sc = load_scenario(uses)
+    assert sc.controller.depth_heading == {}
+    result = run_scenario(sc)
+    assert [c["measured"] for c in result.paper_checks] == [c["measured"] for c in report["checks"]]
+    assert (1.0 - result.paper_checks[0]["measured"]) / 1.0 == pytest.approx(
+        report["best_margin"], rel=1e-12
+    )
+
+
+def test_an_autopilot_search_refuses_what_it_cannot_search(tmp_path):
+    """Bad input before any simulation: an unknown gain (the propeller's command is not one),
+    a gain of 0 named where it was given (the scenario's override, or the tuning file)."""
+    ex = InProcess()
+    sc = load_scenario(_remus_short(tmp_path, ""))
+    with pytest.raises(InputError, match=r"--weights: unknown gain 'depth_heading\.Kp' \(known: "):
+        tune(sc, executor=ex, budget=10, weights=["depth_heading.Kp"])
+    with pytest.raises(InputError, match=r"unknown gain 'depth_heading\.propeller_rps'"):
+        tune(sc, executor=ex, budget=10, weights=["depth_heading.propeller_rps"])
+    zero = load_scenario(_remus_short(tmp_path, "K_d = 0.0", name="zero"))
+    with pytest.raises(
+        InputError,
+        match=r"controller\.depth_heading\.K_d: is 0: a search in log space needs a gain",
+    ) as info:
+        tune(zero, executor=ex, budget=10, weights=["depth_heading.K_d"])
+    assert info.value.file == shown_path(zero.path)
+    # the same 0 in a tuning file the scenario names: the file and its key
+    text = REMUS_TUNING.read_text().replace("K_sigma = { value = 0.05,", "K_sigma = { value = 0.0,")
+    (tmp_path / "tuning.toml").write_text(text)
+    named = load_scenario(
+        _remus_short(tmp_path, "", name="named", extra='[controller]\ntuning = "tuning.toml"\n')
+    )
+    with pytest.raises(InputError, match=r"depth_heading\.K_sigma: is 0") as info:
+        tune(named, executor=ex, budget=10, weights=["depth_heading.K_sigma"])
+    assert info.value.file == shown_path(tmp_path / "tuning.toml")
+    assert info.value.key == "depth_heading.K_sigma"
+
+
+def test_the_autopilots_default_search_is_its_loops_nonzero_gains(tmp_path):
+    """Without --weights: the depth loop's five gains and the heading law's three, less a
+    gain set to 0; the reference models' and Nomoto's numbers stay as they are."""
+    sc = load_scenario(_remus_short(tmp_path, "K_w = 0.0"))
+    sc = with_overrides(sc, {"run": {"duration_s": 1.0}, "statements": [_ONE_SECOND]})
+    result = tune(sc, executor=InProcess(), budget=14, population=14, decades=0.5)
+    assert DEPTH_HEADING_GAINS == tuple(
+        f"depth_heading.{k}"
+        for k in ("Kp_z", "Kp_theta", "Kd_theta", "Ki_theta", "K_w", "lam", "K_d", "K_sigma")
+    )
+    assert result.names == tuple(n for n in DEPTH_HEADING_GAINS if n != "depth_heading.K_w")
+    assert "depth_heading.wn_d" in DEPTH_HEADING_NAMES and "depth_heading.wn_d" not in result.names
+    assert result.controller == "depth_heading" and result.evaluations == 14
+    table = result.weights()["depth_heading"]
+    assert set(table) == {n.split(".")[1] for n in DEPTH_HEADING_NAMES}
+    assert table["K_w"] == 0.0 and table["wn_d_z"] == 1.0  # not searched: the scenario's
+    assert table["Kp_z"] == result.best["depth_heading.Kp_z"]
+    for n in result.names:
+        lo, hi = result.bounds[n]
+        assert lo == pytest.approx(result.start[n] / 10**0.5) and lo <= result.best[n] <= hi
+
+
+# A statement a 1 s run can be judged on: the depth within 1 m over its last half second.
+_ONE_SECOND = {
+    "id": "depth",
+    "statement": "d",
+    "kind": "max_error",
+    "signal": "depth",
+    "window_s": [0.5, 1.0],
+    "limit": 1.0,
+}
+
+
+def test_the_autopilots_tune_starts_from_a_failing_depth_loop():
+    """scenarios/remus100_tune.toml (Kp_z = 0.01, PVS's / 10) fails the depth statement by
+    what the file and docs/sweeps.md say (3.887 m against 1 m), and holds the heading."""
+    sc = load_scenario(SCENARIOS / "remus100_tune.toml")
+    assert sc.controller.depth_heading == {"Kp_z": 0.01}
+    by_id = {c["id"]: c for c in run_scenario(sc).paper_checks}
+    depth, heading = by_id["depth_reached"], by_id["heading_held"]
+    assert not depth["pass"] and depth["measured"] == pytest.approx(3.887, abs=5e-4)
+    assert heading["pass"] and heading["measured"] == pytest.approx(0.360, abs=5e-4)
+    quoted = f"{depth['measured']:.3f} m against 1 m over 170–200 s"
+    assert quoted in " ".join((SCENARIOS.parent / "docs" / "sweeps.md").read_text().split())
+    assert f"depth_reached {depth['measured']:.3f} m against its 1 m bound" in " ".join(
+        (SCENARIOS / "remus100_tune.toml").read_text().replace("#", "").split()
+    )
