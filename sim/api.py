@@ -6,6 +6,7 @@ over these functions).
     result.column("z"), result.as_dict(), result.paper_checks
     write_outputs(result, "out/tank")
     run_scenario(scenario, overrides={"run": {"duration_s": 5.0}})  # a variant, re-validated
+    check_scenario(scenario, overrides=...), sweep(..., overrides=...)  # the same, over the base
     table = sweep("scenarios/tank_montecarlo.toml", out="out/mc")  # pyarrow.Table, one row a run
 """
 
@@ -30,11 +31,12 @@ from sim.outputs.files import (
     is_exported_mjcf,
     read_trajectory,
     summary,
+    with_overrides_recorded,
     write_outputs,
     write_vehicle_json,
 )
 from sim.outputs.recording import read_recording, record_run
-from sim.run.checks import check_scenario, static_check
+from sim.run import checks as _checks
 from sim.run.families import family_of, scene_for_export
 from sim.run.families import setup as family_setup
 from sim.run.loop import Loop
@@ -47,6 +49,7 @@ from sim.run.scenario import (
 )
 from sim.run.scenario import load_scenario as _load_scenario_file
 from sim.run.warnings import run_warnings
+from sim.world.clearance import ClearanceReport
 from sim.world.scene import scene_xml
 from sim.world.vehicle_description import VehicleDescription, describe
 
@@ -133,22 +136,50 @@ def run_scenario(
     `run_scenario(sc, overrides={"run": {"duration_s": 5.0}, "controller": {"R": {"uT": 2.0}},
     "vehicle": {"perturbations": {"damping": {"Z_w": -0.1}}}})`. Bad overrides are an
     `InputError` naming the key. `[vehicle.perturbations]` change the simulated vehicle only
-    (sim/run/perturbed.py). `progress(t, duration)` is called after every control sample."""
+    (sim/run/perturbed.py). The result's summary.json records them (`overrides`).
+    `progress(t, duration)` is called after every control sample."""
     if overrides:
         scenario = with_overrides(scenario, overrides)
-    return run_batch([scenario], controller=controller, progress=progress)[0]
+    result = run_batch([scenario], controller=controller, progress=progress)[0]
+    return with_overrides_recorded(result, dict(overrides or {}))
+
+
+def check_scenario(
+    scenario: Scenario, *, overrides: Mapping[str, Any] | None = None
+) -> ClearanceReport:
+    """Run `scenario` (with `overrides`, as `run_scenario` takes them) and report its minimum
+    clearances against `[checks]`, with every event of the run: what `auvsim check` does."""
+    if overrides:
+        scenario = with_overrides(scenario, overrides)
+    return _checks.check_scenario(scenario)
+
+
+def static_check(
+    scenario: Scenario, *, overrides: Mapping[str, Any] | None = None
+) -> ClearanceReport:
+    """The initial pose, every commanded depth and every waypoint of `scenario` (with
+    `overrides`) against the basin's margins, without running (sim.run.checks.static_check):
+    what `auvsim check --static` does."""
+    if overrides:
+        scenario = with_overrides(scenario, overrides)
+    return _checks.static_check(scenario)
 
 
 def run_file(
-    path: str | Path, out_dir: str | Path | None = None, *, recording: bool = True
+    path: str | Path,
+    out_dir: str | Path | None = None,
+    *,
+    recording: bool = True,
+    overrides: Mapping[str, Any] | None = None,
 ) -> RunResult:
-    """Load, run and (if `out_dir` is given) write a scenario: what `auvsim run` does. The
-    output directory is checked before the run (`check_run_targets`)."""
+    """Load, run (with `overrides`, as `run_scenario` takes them) and (if `out_dir` is given)
+    write a scenario: what `auvsim run` does. The output directory is checked before the run
+    (`check_run_targets`)."""
     scenario = load_scenario(path)
     if out_dir is not None:  # fixed before user code runs: it may change the directory
         out_dir = Path(out_dir).absolute()
         check_run_targets(out_dir)
-    result = run_scenario(scenario)
+    result = run_scenario(scenario, overrides=overrides)
     if out_dir is not None:
         write_outputs(result, out_dir, recording=recording)
     return result
@@ -209,12 +240,19 @@ def plot_runs(
 
 
 def sweep_plan(
-    sweep_file: str | Path, *, checking: Callable[[int, int], None] | None = None
+    sweep_file: str | Path,
+    *,
+    checking: Callable[[int, int], None] | None = None,
+    overrides: Mapping[str, Any] | None = None,
 ) -> SweepPlan:
     """A sweep file resolved against its base: its axes, each run's inputs, overrides and
     scenario (`plan.scenario(i)`), without running anything. `checking(done, total)` as
-    every run is checked to be a valid scenario."""
-    return _plan.plan_sweep(_spec.load_sweep(sweep_file), checking=checking)
+    every run is checked to be a valid scenario. `overrides` change the base scenario (as
+    `run_scenario` takes them) before the runs' own: bad ones are an `InputError` naming the
+    base's file and the key."""
+    return _plan.plan_sweep(
+        _spec.load_sweep(sweep_file), checking=checking, overrides=dict(overrides or {})
+    )
 
 
 def sweep(
@@ -230,6 +268,7 @@ def sweep(
     as_numpy: bool = False,
     progress: Callable[[int, int], None] | None = None,
     checking: Callable[[int, int], None] | None = None,
+    overrides: Mapping[str, Any] | None = None,
 ) -> pa.Table | dict[str, np.ndarray]:
     """Run a sweep (docs/sweeps.md) and return its table, one row per run sorted by run
     index: a `pyarrow.Table`, or with `as_numpy` a dict of numpy arrays.
@@ -239,13 +278,15 @@ def sweep(
     `workers` local processes (default: every core; 1 runs in this process), or `dask` the
     address of a `distributed` scheduler (`dask_tls`: the certificates for a `tls://` one; the
     cluster must be trusted: rows come back through Dask's serialization). `progress(done,
-    total)` after each chunk; `checking(done, total)` before, as the runs are checked."""
+    total)` after each chunk; `checking(done, total)` before, as the runs are checked.
+    `overrides` change the base scenario before the runs' own (`sweep_plan`); summary.json's
+    `sweep.overrides` records them."""
     if resume and out is None:
         raise InputError(None, "--resume", "needs the output directory (--out) to resume")
     store = None if out is None else _sweep_files.SweepDir(out)
     if store is not None:
         store.check()  # before any work: a bad --out costs nothing
-    plan = sweep_plan(sweep_file, checking=checking)
+    plan = sweep_plan(sweep_file, checking=checking, overrides=overrides)
     _executors.check_chunk_size(chunk_size)
     executor = _executors.make_executor(
         workers=workers, dask=dask, dask_timeout_s=dask_timeout_s, dask_tls=dask_tls

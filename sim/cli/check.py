@@ -1,6 +1,7 @@
-"""`auvsim check SCENARIO [--static] [--json FILE]`: will the manoeuvre stay inside the basin,
-off the floor, below the surface? Exit 0 when every `[checks]` margin holds, 1 when one is
-violated (printing which one, when and by how much), 2 on bad input, 3 if the run diverged.
+"""`auvsim check SCENARIO [--static] [--json FILE] [--set KEY=VALUE ...] [--duration S]`: will
+the manoeuvre stay inside the basin, off the floor, below the surface? Exit 0 when every
+`[checks]` margin holds, 1 when one is violated (printing which one, when and by how much), 2
+on bad input, 3 if the run diverged.
 """
 
 from __future__ import annotations
@@ -9,8 +10,17 @@ import argparse
 import json
 from pathlib import Path
 
-from sim.api import check_scenario, load_scenario, static_check
-from sim.cli.base import EXIT_CHECK_FAILED, EXIT_DIVERGED, EXIT_OK, Command, writing
+from sim.api import check_scenario, load_scenario, static_check, with_overrides
+from sim.cli.base import (
+    EXIT_CHECK_FAILED,
+    EXIT_DIVERGED,
+    EXIT_OK,
+    Command,
+    add_variant_args,
+    blaming,
+    variant,
+    writing,
+)
 from sim.outputs.atomic import atomic_target, check_target
 from sim.outputs.files import with_units
 
@@ -36,17 +46,27 @@ def _args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--json", type=Path, default=None, metavar="FILE", help="also write the report as JSON"
     )
+    add_variant_args(p)
 
 
 def _check(args: argparse.Namespace) -> int:
+    given = variant(args)
     scenario = load_scenario(args.scenario)
+    with blaming(given):  # before anything else: bad overrides cost nothing
+        varied = with_overrides(scenario, given.table) if given else scenario
     target = {"option": "--json", "replaceable": is_check_report, "what": "check report"}
     # Fixed before any user code runs (a controller's factory may change the current
     # directory).
     report_file = None if args.json is None else args.json.absolute()
     if report_file is not None:  # before the run: bad input writes nothing and costs nothing
         check_target(report_file, **target)
-    report = static_check(scenario) if args.static else check_scenario(scenario)
+    with blaming(given):
+        check = static_check if args.static else check_scenario
+        report = check(scenario, overrides=given.table)
+    if given:
+        print(f"overrides: {given.text}")
+        for note in varied.dropped:
+            print(f"left out: {note}")
     for line in report.lines():
         print(line)
     if report_file is not None:

@@ -1,4 +1,5 @@
-"""`auvsim run SCENARIO [--out DIR] [--rrd FILE | --no-rrd]`."""
+"""`auvsim run SCENARIO [--out DIR] [--rrd FILE | --no-rrd] [--set KEY=VALUE ...] [--duration
+S]`."""
 
 from __future__ import annotations
 
@@ -12,9 +13,18 @@ from sim.api import (
     default_run_dir,
     load_scenario,
     run_scenario,
+    with_overrides,
     write_outputs,
 )
-from sim.cli.base import EXIT_DIVERGED, EXIT_OK, Command, writing
+from sim.cli.base import (
+    EXIT_DIVERGED,
+    EXIT_OK,
+    Command,
+    add_variant_args,
+    blaming,
+    variant,
+    writing,
+)
 from sim.outputs.recording import RRD_NAME
 from sim.run.paper_checks import describe
 from sim.run.warnings import completed_line, run_warnings
@@ -57,23 +67,30 @@ def _run_args(p: argparse.ArgumentParser) -> None:
     rrd.add_argument(
         "--no-rrd", action="store_true", help="write no Rerun recording (faster for batch runs)"
     )
+    add_variant_args(p)
 
 
 def _run(args: argparse.Namespace) -> int:
+    given = variant(args)
     scenario = load_scenario(args.scenario)
-    out = args.out if args.out is not None else default_run_dir(scenario)
+    # The variant is validated before anything else: bad overrides cost nothing. It names
+    # the default directory (`--set name=...`).
+    with blaming(given):
+        varied = with_overrides(scenario, given.table) if given else scenario
+    out = args.out if args.out is not None else default_run_dir(varied)
     # Where the outputs go is fixed before any user code runs (a controller's factory may
     # change the current directory): absolute paths, shown as given.
     out_dir = out.absolute()
     rrd = None if args.rrd is None else args.rrd.absolute()
     # The targets are checked before the run: bad input costs nothing and writes nothing.
     check_run_targets(out_dir, None if args.no_rrd else rrd)
-    result = run_scenario(scenario, progress=_progress_printer())
+    with blaming(given):  # what the run refuses before it starts, named by its option
+        result = run_scenario(scenario, overrides=given.table, progress=_progress_printer())
     with writing(out_dir, "--out"):
         write_outputs(result, out_dir, recording=not args.no_rrd, rrd=rrd)
     final = result.as_dict()
     print(
-        f"{scenario.name}: {result.status}, {result.table.shape[0]} rows, {result.steps} steps, "
+        f"{varied.name}: {result.status}, {result.table.shape[0]} rows, {result.steps} steps, "
         f"{result.wall_time_s:.2f} s wall; final depth {final['z'][-1]:.3f} m, "
         f"speed {final['u'][-1]:.3f} m/s -> {out}"
     )
@@ -82,7 +99,9 @@ def _run(args: argparse.Namespace) -> int:
     if result.designs:
         made = ", ".join(f"{p.kind} {p.source} ({p.digest[:12]})" for p in result.designs)
         print(f"  designs: {made}")
-    for note in scenario.dropped:
+    if given:
+        print(f"  overrides: {given.text}")
+    for note in varied.dropped:
         print(f"  left out: {note}")
     for chk in result.paper_checks or []:
         print(f"  {describe(chk)}")

@@ -1,11 +1,12 @@
-"""`auvsim sweep SWEEP.toml [--out DIR] [--workers N | --dask ADDRESS] [--resume]`: many runs
-of one base scenario (docs/sweeps.md). Writes DIR/results.parquet (one row per run),
-DIR/summary.json, DIR/figures and DIR/worst; prints the runs by status and each check's pass
-rate. Exit 0 when the sweep ran (failing checks and failed runs are results, not errors), 2 on
-bad input (a write that fails, a full disk included, is bad input naming --out: nothing is
-published), 3 when it stopped short (a worker process died, or the statistics or figures
-failed: nothing is published, the finished runs are kept), 130 on Ctrl-C and 143 on SIGTERM
-(the finished runs are kept: --resume finishes the rest).
+"""`auvsim sweep SWEEP.toml [--out DIR] [--workers N | --dask ADDRESS] [--resume] [--set KEY=VALUE
+...] [--duration S]`: many runs of one base scenario (docs/sweeps.md), the overrides applied to the
+base (summary.json's `sweep.overrides`). Writes DIR/results.parquet (one row per run),
+DIR/summary.json, DIR/figures and DIR/worst; prints the runs by status and each check's pass rate.
+Exit 0 when the sweep ran (failing checks and failed runs are results, not errors), 2 on bad input
+(a write that fails, a full disk included, is bad input naming --out: nothing is published), 3 when
+it stopped short (a worker process died, or the statistics or figures failed: nothing is published,
+the finished runs are kept), 130 on Ctrl-C and 143 on SIGTERM (the finished runs are kept: --resume
+finishes the rest).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim.api import sweep
+from sim.api import load_scenario, sweep, with_overrides
 from sim.cli.base import (
     EXIT_DIVERGED,
     EXIT_INTERRUPTED,
@@ -27,6 +28,10 @@ from sim.cli.base import (
     EXIT_TERMINATED,
     Command,
     Terminated,
+    Variant,
+    add_variant_args,
+    blaming,
+    variant,
     writing,
 )
 from sim.errors import InputError
@@ -80,6 +85,7 @@ def _args(p: argparse.ArgumentParser) -> None:
         "--chunk-size", type=int, default=None, metavar="N", help="runs per batch (default: auto)"
     )
     p.add_argument("--resume", action="store_true", help="finish an interrupted sweep in --out DIR")
+    add_variant_args(p, "the base scenario")
 
 
 def _duration(s: float | None) -> str:
@@ -167,8 +173,18 @@ def _tls(args: argparse.Namespace) -> DaskTLS | None:
     return _executors.DaskTLS(args.dask_tls_ca, args.dask_tls_cert, args.dask_tls_key)
 
 
+def _again(args: argparse.Namespace, out: Path, given: Variant) -> str:
+    """The command line that finishes the sweep: the same overrides, or it is another sweep."""
+    again = f"auvsim sweep {args.sweep} --out {out} --resume"
+    return f"{again} {given.text}" if given else again
+
+
 def _sweep(args: argparse.Namespace) -> int:
+    given = variant(args)
     spec = _spec.load_sweep(args.sweep)
+    if given:  # the base with the overrides, before anything else: bad ones cost nothing
+        with blaming(given):
+            with_overrides(load_scenario(spec.resolve(spec.base)), given.table)
     out = args.out if args.out is not None else default_out_dir(spec.name, spec.path)
     # Where it is now: the runs' user code may change the current directory.
     written = Path(os.path.abspath(out))
@@ -185,24 +201,26 @@ def _sweep(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=progress_printer(),
                 checking=checking_printer(),
+                overrides=given.table,
             )
     except _drive.SweepInterrupted as exc:
         what = "terminated" if isinstance(exc.signal, Terminated) else "interrupted"
         print(
             f"\nauvsim: {what}: {exc.done} of {exc.total} runs kept in {exc.out}; finish "
-            f"them with: auvsim sweep {args.sweep} --out {exc.out} --resume",
+            f"them with: {_again(args, exc.out, given)}",
             file=sys.stderr,
         )
         return EXIT_TERMINATED if isinstance(exc.signal, Terminated) else EXIT_INTERRUPTED
     except _drive.SweepUnfinished as exc:
         print(
-            f"auvsim: error: {exc}; finish them with: auvsim sweep {args.sweep} --out "
-            f"{exc.out} --resume",
+            f"auvsim: error: {exc}; finish them with: {_again(args, exc.out, given)}",
             file=sys.stderr,
         )
         return EXIT_STOPPED_SHORT
     summary = json.loads((written / SWEEP_SUMMARY_NAME).read_text(encoding="utf-8"))
     _report(summary)
+    if given:
+        print(f"  overrides of the base: {given.text}")
     print(f"  -> {out}")
     return EXIT_OK
 

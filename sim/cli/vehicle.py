@@ -1,7 +1,10 @@
 """`auvsim vehicle describe MODEL [--json FILE]`: a vehicle's data, checked and described (mass,
 weight and buoyancy, centres, the eigenvalues of M, the thrust-configuration matrix and its
-rank, the largest force and moment per degree of freedom); `--json` writes what a reader needs
-to re-derive its dynamics (docs/vehicles.md)."""
+rank, the largest force and moment per degree of freedom) with its sanity checks (the hull's
+volume against m / rho, actuator sites the force law does not use, the paper's lever-arm
+note: printed as `warning: FILE: KEY: ...` lines, never an exit status of their own);
+`--json` writes what a reader needs to re-derive its dynamics, the checks in `volumes` and
+`warnings` (docs/vehicles.md)."""
 
 from __future__ import annotations
 
@@ -32,7 +35,8 @@ def _vehicle(args: argparse.Namespace) -> int:
 COMMAND = Command(
     "vehicle",
     "describe a vehicle from its data: mass and buoyancy, M's eigenvalues, the thrust "
-    "configuration, its rank and the force each degree of freedom can get",
+    "configuration, its rank and the force each degree of freedom can get, and warnings of "
+    "a hull volume off m / rho or an actuator site the force law ignores",
     _args,
     _vehicle,
 )

@@ -13,6 +13,10 @@ A vehicle of named actuators (fins and propellers: the REMUS 100) has its actuat
 in `final_state` with their units from the vehicle (`delta_rudder_rad`, `n_propeller_rps`), and
 an `actuators` list: each one's name, kind, column, site, place and axis, and its limits in its
 `unit`.
+
+A run of a scenario with overrides (`auvsim run --set KEY=VALUE`, `--duration S`, the API's
+`overrides=`) records them under `overrides`: the merged table as given (`{"run":
+{"duration_s": 5}}`); a run without has no such key.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from __future__ import annotations
 import io
 import json
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +41,7 @@ from sim.outputs.kinds import (  # a run directory's names (re-exported for the 
     is_run_directory,
 )
 from sim.outputs.recording import is_recording_file, write_recording
+from sim.run.records import Record
 from sim.run.result import UNIT_SUFFIXES, RunResult, key_with_unit
 from sim.run.scenario import Scenario
 from sim.run.vehicle_files import vehicle_files
@@ -48,6 +54,28 @@ from sim.world.vehicle_description import fossen_description
 CSV_FLOAT_FORMAT = "%.12g"
 # Where `auvsim run` writes by default: out/<scenario name>.
 DEFAULT_OUT = Path("out")
+
+
+# summary.json's key of the overrides a run was given.
+OVERRIDES_KEY = "overrides"
+
+
+@dataclass(frozen=True)
+class OverridesRecord(Record):
+    """The overrides a run's scenario was given (a table as a variant file holds it)."""
+
+    table: dict[str, Any]
+
+    def as_json(self) -> dict[str, Any]:
+        return self.table
+
+
+def with_overrides_recorded(result: RunResult, overrides: dict[str, Any]) -> RunResult:
+    """`result` with `overrides` among its records, so that summary.json says what the run's
+    scenario was given beyond its file; nothing changes without overrides."""
+    if overrides:
+        result.records = {**result.records, OVERRIDES_KEY: OverridesRecord(dict(overrides))}
+    return result
 
 
 def check_run_targets(out_dir: str | Path, rrd: str | Path | None = None) -> None:

@@ -44,8 +44,15 @@ from sim.outputs.kinds import (  # a sweep directory's names (re-exported)
     WORST_DIR,
     is_sweep_directory,
 )
-from sim.outputs.sweep_plots import check_scatter, clearance_histograms
+from sim.outputs.sweep_plots import (
+    categorical_inputs,
+    check_scatter,
+    clearance_histograms,
+    colouring_input,
+    scatter_driver,
+)
 from sim.outputs.toml_text import dumps
+from sim.run.scenario import deep_merge
 from sim.study.sweep.drive import IDENTITY_KEY
 from sim.study.sweep.plan import SweepPlan
 from sim.study.sweep.stats import check_columns, columns
@@ -312,10 +319,11 @@ class SweepDir:
         drawn = [clearance_histograms(values, plan.margins(), folder / "clearance_histograms.png")]
         related = {c["id"]: c.get("related_inputs") or [] for c in summary["checks"]}
         checks = {c.id: c for c in plan.checks}
+        categories = categorical_inputs(cols)
         for chk in check_columns(plan, cols):
-            if chk.passed.all() or not related[chk.id]:
+            top = scatter_driver(related[chk.id])
+            if chk.passed.all() or top is None:
                 continue
-            top = related[chk.id][0]
             if chk.kind == "paper":
                 spec = checks[chk.id]
                 bounds = list(spec.range) if spec.range else []
@@ -336,6 +344,7 @@ class SweepDir:
                     bounds=bounds,
                     path=folder / f"scatter_{chk.id}.png",
                     check=checks.get(chk.id),
+                    colour_by=colouring_input(categories, chk.passed),
                 )
             )
         return [self.given / FIGURES_DIR / p.name for p in drawn]
@@ -343,7 +352,8 @@ class SweepDir:
 
 def run_scenario_text(plan: SweepPlan, run: int, path: Path, *, note: str = "") -> str:
     """Run `run` of the sweep as the text of a scenario file at `path`: it `extends` the base
-    with exactly that run's overrides, so `auvsim run FILE` reproduces the run alone."""
+    with exactly that run's overrides (and the base's, `auvsim sweep --set`), so `auvsim run
+    FILE` reproduces the run alone."""
     name = plan.run_name(run)
     base = Path(plan.base.path).resolve()
     try:
@@ -354,7 +364,9 @@ def run_scenario_text(plan: SweepPlan, run: int, path: Path, *, note: str = "") 
         f"# Run {run} of sweep {plan.spec.name} ({plan.spec.path}){': ' + note if note else ''}.",
         f"# Reproduce it alone: {shlex.join(['auvsim', 'run', str(path)])}",
     ]
-    body = dumps({"name": name, "extends": extends, **plan.overrides(run)})
+    # What `--set` gave the base comes first: the run's own overrides apply over it.
+    over = deep_merge(plan.base_overrides, plan.overrides(run))
+    body = dumps({"name": name, "extends": extends, **over})
     return "\n".join(head) + "\n" + body
 
 

@@ -6,7 +6,9 @@ checks measured on a run that reads that file, and the convergence plot.
                           [controller] type = "pid", gains = "DIR/gains.toml"; the
                           depth-and-heading autopilot's: DIR/gains.toml, a tuning file with
                           its `[depth_heading]` table, [controller] type = "depth_heading",
-                          tuning = "DIR/gains.toml")
+                          tuning = "DIR/gains.toml"; a Python controller's: DIR/gains.toml,
+                          a scenario that extends the one tuned with the best
+                          [controller.params]: run it, or copy that table into yours)
     DIR/tune.json         start, bounds, best weights, the measured checks, each generation
     DIR/convergence.png   the best smallest margin against simulations run
 """
@@ -33,10 +35,12 @@ from sim.outputs.sweep_files import json_text
 from sim.outputs.sweep_plots import convergence
 from sim.outputs.toml_text import dumps
 from sim.run.control import load_controller_config, load_pid_config
-from sim.study.tune import TuneResult, default_names, depth_heading_tuning
+from sim.study.tune import PARAMS, TuneResult, default_names, depth_heading_tuning
 from sim.tomlfile import read_toml
 
 _ENTRY = ("value", "unit", "source")
+# What the scenario a Python controller's tune writes is named: the tuned one's name and this.
+TUNED_SUFFIX = "_tuned"
 
 
 def weights_file_text(result: TuneResult) -> str:
@@ -163,9 +167,61 @@ def tuning_file_text(result: TuneResult) -> str:
     return head + dumps(tables, inline=_ENTRY)
 
 
+def params_scenario_text(result: TuneResult) -> str:
+    """A Python controller's tuned `[controller.params]` as a scenario that `extends` the one
+    tuned (its file, by its absolute path) with the values found: `auvsim run` it as it is, or
+    copy its table into a scenario of one's own. Its header says how they were found (the
+    command that reproduces the search, `--weights` left out when the search was the default
+    one; the margin) and each value's start and bounds. The params not searched stay as the
+    scenario has them (a table of `extends` merges key by key)."""
+    sc = result.scenario
+    shown = shown_path(sc.path)
+    command = (
+        f"auvsim tune {shown} --budget {result.budget} --population {result.population} "
+        f"--seed {result.seed}"
+    )
+    if result.names != default_names(result):
+        command += f" --weights {','.join(result.names)}"
+    values = result.weights()[PARAMS]
+    lines = [
+        f"# [controller.params] of {sc.name} ({shown}) tuned by\n",
+        f"#   {command}\n",
+        f"# differential evolution over the bounds of its [tune.params], {result.evaluations} "
+        f"simulations;\n",
+        f"# smallest normalised margin {result.best_margin:.4f} (from "
+        f"{result.start_margin:.4f}).\n",
+    ]
+    for name in result.names:
+        low, high = result.bounds[name]
+        lines.append(
+            f"#   {name.split('.', 1)[1]}: {result.start[name]:.6g} -> {result.best[name]:.6g} "
+            f"(searched in [{low:g}, {high:g}], {result.scales.get(name, 'log')} scale)\n"
+        )
+    lines.append(
+        "# Run it (auvsim run <this file>), or copy its [controller.params] into your scenario.\n"
+    )
+    content = {
+        "extends": str(Path(sc.path).resolve()),
+        "name": f"{sc.name}{TUNED_SUFFIX}",
+        "description": f"{sc.name} with the [controller.params] auvsim tune found",
+        "controller": {PARAMS: values},
+    }
+    return "".join(lines) + dumps(content)
+
+
 # Each controller's file: its text, and the key tune.json names it by.
-_WRITERS = {"lq": weights_file_text, "pid": gains_file_text, "depth_heading": tuning_file_text}
-FILE_KEYS = {"lq": "weights_file", "pid": "gains_file", "depth_heading": "tuning_file"}
+_WRITERS = {
+    "lq": weights_file_text,
+    "pid": gains_file_text,
+    "depth_heading": tuning_file_text,
+    "python": params_scenario_text,
+}
+FILE_KEYS = {
+    "lq": "weights_file",
+    "pid": "gains_file",
+    "depth_heading": "tuning_file",
+    "python": "scenario_file",
+}
 
 
 def check_tune_target(out: str | Path) -> Path:
@@ -224,4 +280,6 @@ def _summary(result: TuneResult, weights_path: Path, plot: Path) -> dict[str, An
         "optimizer": result.message,
         "history": history,
         "figure": str(plot),
+        # A Python controller's bounds are its own, each on its scale ("log" or "linear").
+        **({"scales": result.scales} if result.controller == "python" else {}),
     }

@@ -6,6 +6,11 @@ recordings are served to this machine only. The viewer is the `rerun` binary shi
 rerun-sdk wheel (`rerun_cli/rerun`), run directly rather than through its Python wrapper so
 that stopping it stops the server. On Linux the server is also told to die with `auvsim`
 (`PR_SET_PDEATHSIG`), so that even a killed `auvsim` leaves no server running.
+
+Stopping is quick: the viewer gets SIGINT's default disposition whatever `auvsim` inherited
+(a shell starts background jobs with SIGINT ignored, and an ignored signal stays ignored
+across `exec`), and waiting for it is a poll, not `Popen.wait()`, which on a Ctrl-C first
+waits another quarter of a second for the child by itself.
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import quote
 
@@ -30,6 +36,8 @@ BIND_ADDRESS = "127.0.0.1"
 _START_TIMEOUT_S = 30.0
 _STOP_TIMEOUT_S = 10.0
 _POLL_S = 0.05
+# The viewer stops within milliseconds of its SIGINT: a finer poll while it does.
+_STOP_POLL_S = 0.005
 
 
 def rerun_executable() -> str:
@@ -56,17 +64,34 @@ _PR_SET_PDEATHSIG = 1
 
 
 def _die_with_parent() -> None:
-    """In the viewer's process, before it runs: SIGKILL when its parent (auvsim) dies."""
+    """In the viewer's process, before it runs: SIGKILL when its parent (auvsim) dies, and
+    SIGINT's default disposition (an ignored one is inherited, and would make our stop a
+    no-op)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     try:
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     except (OSError, AttributeError):
         pass
 
 
+def _restore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _popen(cmd: list[str], **kwargs) -> subprocess.Popen:
     if sys.platform.startswith("linux"):
         kwargs["preexec_fn"] = _die_with_parent
+    elif os.name != "nt":
+        kwargs["preexec_fn"] = _restore_sigint
     return subprocess.Popen(cmd, **kwargs)
+
+
+def wait(proc: subprocess.Popen) -> int:
+    """`proc`'s exit code once it exits. A poll, so that a KeyboardInterrupt (Ctrl-C, or
+    SIGTERM in the CLI) leaves at once: `Popen.wait()` would first wait 0.25 s more."""
+    while proc.poll() is None:
+        time.sleep(_POLL_S)
+    return int(proc.returncode)
 
 
 def free_port() -> int:
@@ -152,10 +177,13 @@ def view(files: Sequence[str | Path]) -> int:
     cmd = viewer_command(checked)
     proc = _popen(cmd)
     try:
-        return proc.wait()
+        return wait(proc)
     except KeyboardInterrupt:
         _stop(proc)
         return 0
+    finally:
+        if proc.poll() is None:
+            _stop(proc)
 
 
 def _listening(port: int) -> bool:
@@ -168,25 +196,22 @@ def _stop(proc: subprocess.Popen) -> int:
     """Ask the viewer to stop (SIGINT, as Ctrl-C would), then insist."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT if os.name != "nt" else signal.SIGTERM)
-        try:
-            proc.wait(_STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
+        deadline = time.monotonic() + _STOP_TIMEOUT_S
+        while proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(_STOP_POLL_S)
+        if proc.poll() is None:
             proc.kill()
             proc.wait()
     return int(proc.returncode)
 
 
-def serve_web(
-    files: Sequence[str | Path],
-    *,
-    web_port: int = 0,
-    grpc_port: int = 0,
-    on_ready: Callable[[str], None] | None = None,
-) -> int:
-    """Serve `files` to a browser on 127.0.0.1 until Ctrl-C (or the server exits).
-
-    Port 0 picks a free port. `on_ready(url)` is called once both servers listen. Returns 0
-    after a clean stop on Ctrl-C, else the server's exit code."""
+@contextmanager
+def web_server(
+    files: Sequence[str | Path], *, web_port: int = 0, grpc_port: int = 0
+) -> Iterator[tuple[str, subprocess.Popen]]:
+    """Serve `files` to a browser on 127.0.0.1 for the block: yields the page's URL, once
+    both servers listen, and the server's process; stopped when the block ends, however it
+    ends. Port 0 picks a free port."""
     paths = _checked(files)
     web_port = web_port or free_port()
     grpc_port = grpc_port or free_port()
@@ -212,12 +237,27 @@ def serve_web(
             if time.monotonic() > deadline:
                 raise InputError(None, "--web", "the web viewer did not start listening")
             time.sleep(_POLL_S)
-        if on_ready is not None:
-            on_ready(web_url(web_port, grpc_port))
-        return proc.wait()
-    except KeyboardInterrupt:
-        _stop(proc)
-        return 0
+        yield web_url(web_port, grpc_port), proc
     finally:
         if proc.poll() is None:
             _stop(proc)
+
+
+def serve_web(
+    files: Sequence[str | Path],
+    *,
+    web_port: int = 0,
+    grpc_port: int = 0,
+    on_ready: Callable[[str], None] | None = None,
+) -> int:
+    """Serve `files` to a browser on 127.0.0.1 until Ctrl-C (or the server exits).
+
+    Port 0 picks a free port. `on_ready(url)` is called once both servers listen. Returns 0
+    after a clean stop on Ctrl-C, else the server's exit code."""
+    try:
+        with web_server(files, web_port=web_port, grpc_port=grpc_port) as (url, proc):
+            if on_ready is not None:
+                on_ready(url)
+            return wait(proc)
+    except KeyboardInterrupt:
+        return 0

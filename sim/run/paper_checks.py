@@ -109,7 +109,67 @@ def _bounds(check: PaperCheck) -> dict[str, Any]:
     return {"limit": check.limit}
 
 
-def evaluate(check: PaperCheck, result: RunResult) -> dict[str, Any]:
+class CheckedStatement(dict):
+    """One statement checked on a run: summary.json's entry (this dict, whose keys are the
+    JSON's: `c["pass"]`, `c["measured"]`) with the same values as attributes: `passed`,
+    `measured` (None where the run stopped before it applies), `limit`, `unit`,
+    `statement`, `id`, and, where its kind has them, `range`, `target`, `t_s`, `start_s`,
+    `note`. `as_dict()` is the plain JSON dict."""
+
+    @property
+    def passed(self) -> bool:
+        return bool(self["pass"])
+
+    @property
+    def measured(self) -> float | None:
+        return self["measured"]
+
+    @property
+    def limit(self) -> float | None:
+        return self.get("limit")
+
+    @property
+    def unit(self) -> str:
+        return self["unit"]
+
+    @property
+    def statement(self) -> str:
+        return self["statement"]
+
+    @property
+    def id(self) -> str:
+        return self["id"]
+
+    @property
+    def range(self) -> list[float] | None:
+        return self.get("range")
+
+    @property
+    def target(self) -> float | None:
+        return self.get("target")
+
+    @property
+    def t_s(self) -> float | None:
+        return self.get("t_s")
+
+    @property
+    def start_s(self) -> float | None:
+        return self.get("start_s")
+
+    @property
+    def note(self) -> str | None:
+        return self.get("note")
+
+    def as_dict(self) -> dict[str, Any]:
+        """summary.json's form: a plain dict of JSON values."""
+        return dict(self)
+
+    def __repr__(self) -> str:
+        verdict = "pass" if self.passed else "FAIL"
+        return f"CheckedStatement({self.id!r}, {verdict}, measured={self.measured!r} {self.unit})"
+
+
+def evaluate(check: PaperCheck, result: RunResult) -> CheckedStatement:
     """One statement on the run: its measured value, its bound and pass or fail. A run that
     stopped (diverged) before the statement's window or time has no value there: `measured` is
     None and the statement fails."""
@@ -125,7 +185,7 @@ def evaluate(check: PaperCheck, result: RunResult) -> dict[str, Any]:
         out.update(measured=None, **_bounds(check))
         out["note"] = f"the run stopped at t = {float(t[-1]):g} s, before the statement applies"
         out["pass"] = False
-        return out
+        return CheckedStatement(out)
     if check.kind == "max_error":
         measured = float(np.abs(_error(result, check.signal)[win]).max())
         ok = measured <= check.limit
@@ -158,10 +218,10 @@ def evaluate(check: PaperCheck, result: RunResult) -> dict[str, Any]:
     else:  # pragma: no cover - the schema allows no other kind
         raise ValueError(check.kind)
     out["pass"] = bool(ok) and not result.partial
-    return out
+    return CheckedStatement(out)
 
 
-def evaluate_all(result: RunResult) -> list[dict[str, Any]]:
+def evaluate_all(result: RunResult) -> list[CheckedStatement]:
     return [evaluate(c, result) for c in result.scenario.paper_checks]
 
 

@@ -49,13 +49,26 @@ class ForceArrows:
     force_N: np.ndarray
 
 
-class Record:
+class JsonRecord:
+    """A typed result a user reads of a run (its fields are attributes); `as_dict()` gives
+    summary.json's form of it, `as_json()`."""
+
+    def as_json(self) -> Any:
+        raise NotImplementedError
+
+    def as_dict(self) -> Any:
+        """`as_json()`: summary.json's form (JSON values, keys with their units' suffixes)."""
+        return self.as_json()
+
+
+class Record(JsonRecord):
     """A feature's record of one vehicle's run, in `RunResult.records` under its summary.json
     key (the part that makes it puts it there in its `finish`)."""
 
     def as_json(self) -> Any:
         """summary.json's form of the record (JSON values, keys with their units' suffixes)."""
         raise NotImplementedError
+
 
     def warnings(self) -> list[dict[str, Any]]:
         """What the record has to warn of (`warning(...)` dicts), after the run's own kinds
@@ -68,7 +81,7 @@ class Record:
 
 
 @dataclass(frozen=True)
-class FaultsRecord:
+class FaultsRecord(JsonRecord):
     """A vehicle's thruster faults (`entries`, as the scenario gives them; `schedule`, the
     one-vehicle schedule they make), whether its LQ reconfigures, and what each of the
     controller's designs knows of the thrusters (None without a reconfigurable LQ)."""
@@ -99,7 +112,7 @@ class FaultsRecord:
 
 
 @dataclass(frozen=True)
-class KalmanRecord:
+class KalmanRecord(JsonRecord):
     """The LQG's filter of a vehicle: the sensors grade its measurement noise is designed for,
     that noise (1-sigma of each state's reading) and the states it estimates."""
 
@@ -112,7 +125,7 @@ class KalmanRecord:
 
 
 @dataclass(frozen=True)
-class SensingRecord:
+class SensingRecord(JsonRecord):
     """A vehicle's instruments: their grade, the file and values they came from with each
     value's provenance, and the estimator between them and the controller."""
 
@@ -165,7 +178,7 @@ NAV_COLUMNS = (
 
 
 @dataclass(frozen=True)
-class NavigationRecord:
+class NavigationRecord(JsonRecord):
     """A vehicle's navigation (sim/run/parts/navigation.py): the filter's kind and settings,
     the acoustic instrument's values with their provenance, what its fixes did, the
     instruments' calibration residuals drawn for the run (the truth the filter had to find),
@@ -270,7 +283,7 @@ class NavigationRecord:
 
 
 @dataclass(frozen=True)
-class WaypointStatus:
+class WaypointStatus(JsonRecord):
     """One waypoint (NED, m; depth None: the schedule's) and when it was reached (None: not)."""
 
     index: int
@@ -284,7 +297,7 @@ class WaypointStatus:
 
 
 @dataclass(frozen=True)
-class GuidanceRecord:
+class GuidanceRecord(JsonRecord):
     """The waypoint guidance's progress: each waypoint, and whether the last was reached."""
 
     waypoints: tuple[WaypointStatus, ...]
@@ -295,7 +308,7 @@ class GuidanceRecord:
 
 
 @dataclass(frozen=True)
-class SurfaceRecord:
+class SurfaceRecord(JsonRecord):
     """The surface effects switched on, and the surface laws' parameters with provenance."""
 
     switches: dict[str, bool]

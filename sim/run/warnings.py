@@ -29,23 +29,28 @@ counts are `count`). Pure: the same result gives the same list.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
 import numpy as np
 
+from sim.errors import InputError
 from sim.events import Contact, ContactEnd
 from sim.run.paper_checks import describe, longest_run, saturation_mask
 from sim.run.records import rounded as _r
 from sim.run.records import warning as _warning
 from sim.run.result import RunResult
+from sim.run.vehicle_files import vehicle_files
 from sim.world.tank import BASIN_GEOMS
+from sim.world.vehicle_description import vehicle_warnings
 
 # Contacts closer together than this (s, from one contact's end to the next one's start)
 # belong to one episode: a hull held against a wall leaves and touches it again every few
 # physics steps, and a bounce comes back within a second or so.
 CONTACT_EPISODE_GAP_S = 1.0
 KINDS = (
+    "vehicle",
     "contact",
     "margin",
     "saturation",
@@ -374,9 +379,32 @@ def mujoco_messages(result: RunResult) -> list[dict[str, Any]]:
     ]
 
 
+@functools.lru_cache(maxsize=64)
+def _vehicle_warnings(data: str, stamp: int) -> tuple[dict[str, Any], ...]:
+    """sim/world/vehicle_sanity.py's warnings of a vehicle file, once per version of it (a
+    sweep's runs share their vehicle)."""
+    try:
+        return tuple(vehicle_warnings(data))
+    except InputError:  # a file describe cannot read as a whole (the run read what it needs)
+        return ()
+
+
+def vehicle_sanity(result: RunResult) -> list[dict[str, Any]]:
+    """The vehicle's sanity warnings (a hull whose volume misses m / rho, an actuator site the
+    force law does not use: sim/world/vehicle_sanity.py), kind `vehicle_<what>`: none for the
+    shipped vehicles, so their runs' summaries carry none."""
+    data = vehicle_files(result.scenario).data
+    try:
+        stamp = data.stat().st_mtime_ns
+    except OSError:
+        return []
+    return [dict(w) for w in _vehicle_warnings(str(data), stamp)]
+
+
 def run_warnings(result: RunResult) -> list[dict[str, Any]]:
     """Every warning of a run, in the order of `KINDS`, each kind's by time."""
     return [
+        *vehicle_sanity(result),
         *contact_episodes(result),
         *margin_violations(result),
         *saturation(result),

@@ -16,6 +16,12 @@ executor's parallel slots (the autopilot's: each run a batch of its own, since t
 of a batch share its gains, sim/run/control.py). The first population is a Latin hypercube
 with the scenario's own values as its first member. A run that diverges or cannot be built
 scores `FAILED_MARGIN`. `budget` counts simulations, the first population included.
+
+A user's Python controller (`type = "python"`, sim/run/user_controller.py) is searched over
+the `[controller.params]` numbers its scenario's `[tune.params]` names (sim/run/sections/
+tune.py), as `params.<key>`, within the bounds given there and on each one's scale (log10 of
+the value, or the value itself), each member's values going into `[controller.params]`; each
+run is a batch of its own (a batch's vehicles share one controller and its params).
 """
 
 from __future__ import annotations
@@ -65,8 +71,15 @@ DEPTH_HEADING_GAINS = tuple(
 )
 # What a search without `--weights` covers (those > 0), by controller type.
 DEFAULT_NAMES = {"lq": WEIGHT_NAMES, "pid": GAIN_NAMES, "depth_heading": DEPTH_HEADING_GAINS}
+# The [controller] table of a Python controller's values: its `params`, searched by name.
+PARAMS = "params"
 # The [controller] tables the searched values go in, by controller type.
-TABLES = {"lq": ("Q", "R"), "pid": PID_TABLES, "depth_heading": (DEPTH_HEADING,)}
+TABLES = {
+    "lq": ("Q", "R"),
+    "pid": PID_TABLES,
+    "depth_heading": (DEPTH_HEADING,),
+    "python": (PARAMS,),
+}
 # The score of a run that diverged or could not be built, and the floor of any margin.
 FAILED_MARGIN = -1000.0
 # Where a PID scenario with every gain 0 is said to have nothing to search.
@@ -106,8 +119,11 @@ class TuneResult:
     check_status: str = ""
     # What `sim.outputs.tune_files.write_tune` wrote (tune.json's content), once written.
     summary: dict[str, Any] | None = None
-    # The controller tuned: "lq" (Q and R), "pid" or "depth_heading" (their gains).
+    # The controller tuned: "lq" (Q and R), "pid" or "depth_heading" (their gains), "python"
+    # (a user's controller: the [controller.params] its [tune.params] names).
     controller: str = "lq"
+    # Each name's scale: "log" (searched as log10 of the value) or "linear".
+    scales: dict[str, str] = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -122,7 +138,7 @@ class TuneResult:
         them."""
         out: dict[str, dict[str, float]] = {t: {} for t in TABLES[self.controller]}
         for name, value in {**self.start, **self.best}.items():
-            table, key = name.split(".")
+            table, key = name.split(".", 1)
             out[table][key] = value
         return out
 
@@ -176,6 +192,8 @@ def _names(
 
 def default_names(result: TuneResult) -> tuple[str, ...]:
     """What a search of `result`'s controller and start covers without `--weights`."""
+    if result.controller == "python":
+        return tuple(f"{PARAMS}.{k}" for k in result.scenario.tune.params)
     return tuple(n for n in DEFAULT_NAMES[result.controller] if result.start[n] > 0.0)
 
 
@@ -210,6 +228,30 @@ def _depth_heading_start(
     return start, zero_at
 
 
+def _python_names(scenario: Scenario, weights: Sequence[str] | None) -> list[str]:
+    """A Python controller's names searched: `weights` (each `params.<key>` of its
+    `[tune.params]`), else every one [tune.params] names."""
+    if scenario.tune is None:
+        raise InputError(
+            scenario.path,
+            "tune.params",
+            'missing: tuning a type = "python" controller needs the bounds of the '
+            "[controller.params] it searches",
+        )
+    known = [f"{PARAMS}.{k}" for k in scenario.tune.params]
+    if weights is None:
+        return known
+    names = list(dict.fromkeys(weights))
+    if not names:
+        raise InputError(None, "--weights", "names no param")
+    for n in names:
+        if n not in known:
+            raise InputError(
+                None, "--weights", f"unknown param {n!r} (its [tune.params]: {', '.join(known)})"
+            )
+    return names
+
+
 def tune(
     scenario: Scenario,
     *,
@@ -234,7 +276,8 @@ def tune(
             scenario.path,
             "controller",
             'tune needs the LQ [controller] (type = "lq") or the PID (type = "pid") or the '
-            'depth-and-heading autopilot (type = "depth_heading")',
+            'depth-and-heading autopilot (type = "depth_heading") or a Python controller '
+            '(type = "python") with its [tune.params]',
         )
     if not 0 < decades <= MAX_DECADES:
         raise InputError(
@@ -262,6 +305,10 @@ def tune(
             nothing_key=f"controller.{DEPTH_HEADING}",
             zero_at=zero_at,
         )
+    elif kind == "python":
+        names = _python_names(scenario, weights)
+        # The section's check holds each searched value a number of [controller.params].
+        start = {n: float(scenario.controller.params[n.split(".", 1)[1]]) for n in names}
     else:
         config = load_controller_config(scenario).config
         start = {f"Q.{k}": float(getattr(config.Q, k)) for k in Q_KEYS}
@@ -275,8 +322,19 @@ def tune(
         raise InputError(
             None, "--budget", f"must be at least the population ({size}), got {budget}"
         )
-    x0 = np.log10([start[n] for n in names])
-    lo, hi = x0 - decades, x0 + decades
+    if kind == "python":
+        given = {n: scenario.tune.params[n.split(".", 1)[1]] for n in names}
+        scales = {n: b.scale for n, b in given.items()}
+        x0 = np.array([_to_search(start[n], scales[n]) for n in names])
+        lo = np.array([_to_search(given[n].low, scales[n]) for n in names])
+        hi = np.array([_to_search(given[n].high, scales[n]) for n in names])
+        # As the scenario gives them (10**log10(b) need not be b).
+        bounds = {n: (given[n].low, given[n].high) for n in names}
+    else:
+        scales = dict.fromkeys(names, "log")
+        x0 = np.log10([start[n] for n in names])
+        lo, hi = x0 - decades, x0 + decades
+        bounds = {n: (float(10**a), float(10**b)) for n, a, b in zip(names, lo, hi, strict=True)}
     init = lo + stats.qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(size) * (
         hi - lo
     )
@@ -285,7 +343,7 @@ def tune(
         scenario=scenario,
         names=tuple(names),
         start=start,
-        bounds={n: (float(10**a), float(10**b)) for n, a, b in zip(names, lo, hi, strict=True)},
+        bounds=bounds,
         best={n: start[n] for n in names},
         best_margin=-math.inf,
         best_outputs={},
@@ -294,6 +352,7 @@ def tune(
         seed=seed,
         decades=decades,
         controller=kind,
+        scales=scales,
     )
     content = standalone_content(scenario)
     folder = str(Path(scenario.path).parent)
@@ -302,14 +361,15 @@ def tune(
         members = np.atleast_2d(x.T)  # (S, d)
         runs = []
         for j, member in enumerate(members):
-            values = {n: float(10.0**v) for n, v in zip(names, member, strict=True)}
+            values = {n: _from_search(v, scales[n]) for n, v in zip(names, member, strict=True)}
             tables: dict[str, Any] = {t: {} for t in ("Q", "R")} if kind == "lq" else {}
             for n, v in values.items():
-                table, key = n.split(".")
+                table, key = n.split(".", 1)
                 tables.setdefault(table, {})[key] = v
             over = {"controller": tables}
             runs.append((j, f"{scenario.name}_tune_{result.evaluations + j:05d}", over, values))
-        outputs = _run_generation(content, folder, runs, executor, batched=kind != "depth_heading")
+        batched = kind not in ("depth_heading", "python")
+        outputs = _run_generation(content, folder, runs, executor, batched=batched)
         scores = np.array([smallest_margin(scenario, o) for o in outputs])
         if result.evaluations == 0:
             result.start_margin = float(scores[0])
@@ -354,6 +414,16 @@ def tune(
     result.message = str(res.message)
     verify(result)
     return result
+
+
+def _to_search(value: float, scale: str) -> float:
+    """A value as the search sees it: its log10 on the log scale."""
+    return float(np.log10(value)) if scale == "log" else float(value)
+
+
+def _from_search(x: float, scale: str) -> float:
+    """A point of the search as the value it stands for."""
+    return float(10.0**x) if scale == "log" else float(x)
 
 
 def weights_overrides(result: TuneResult) -> dict[str, Any]:

@@ -9,7 +9,10 @@ A vehicle is named as a scenario's `[vehicle] model` names it: a folder of model
 ("bluerov2_heavy"), a vehicle folder or its vehicle.toml by path, or the paper's DUSAUV
 ("dusauv": models/dusauv/dusauv.toml and models/dusauv/dusauv.xml, the `jun2005` family). The
 loaders refuse bad data with an `InputError` naming the key: an M that is not positive
-definite, a missing actuator site, an axis that is not a unit vector.
+definite, a missing actuator site, an axis that is not a unit vector. `describe` also runs the
+sanity checks of sim/world/vehicle_sanity.py (the hull's volume against m / rho, actuator sites
+the force law does not use, the paper's lever-arm note): printed, in the JSON's `volumes` and
+`warnings`, never an error; `vehicle_warnings` gives the warnings in a run's form.
 """
 
 from __future__ import annotations
@@ -37,7 +40,13 @@ from sim.dynamics.vehicle import load_vehicle, physical_problem
 from sim.errors import InputError
 from sim.paths import MODELS_DIR
 from sim.tomlfile import read_toml
-from sim.world.vehicle_model import apply_vehicle_params, load_spec, thruster_sites
+from sim.world.vehicle_model import (
+    apply_vehicle_params,
+    load_spec,
+    thruster_names,
+    thruster_sites,
+)
+from sim.world.vehicle_sanity import SanityReport, check_vehicle, report_text
 
 # The paper's law (the DUSAUV files: coefficients beside their MJCF, no family key).
 JUN2005 = "jun2005"
@@ -86,6 +95,9 @@ class VehicleDescription:
     propellers: tuple[dict[str, Any], ...] = ()
     hull: dict[str, Any] = field(default_factory=dict)
     formulation: dict[str, Any] = field(default_factory=dict)
+    # The sanity checks (`describe` runs them; None where a description is built for a run's
+    # files, whose JSON stays as it was).
+    sanity: SanityReport | None = None
 
     @property
     def M(self) -> np.ndarray:
@@ -145,6 +157,8 @@ class VehicleDescription:
             )
         for name in self.hull:
             lines.append(f"  hull term {name}: on")
+        if self.sanity is not None:
+            lines += report_text(self.sanity)
         if not self.thrusters:
             return "\n".join(lines)
         lines.append(
@@ -196,6 +210,9 @@ class VehicleDescription:
             out["propellers"] = [dict(p) for p in self.propellers]
             out["hull"] = dict(self.hull)
             out["formulation"] = dict(self.formulation)
+        if self.sanity is not None:
+            out["volumes"] = self.sanity.volumes_json()
+            out["warnings"] = [f.as_dict() for f in self.sanity.findings]
         if self.D_linear is None:
             out["damping_note"] = (
                 "the paper's eq. (1) damping and lift (sim/dynamics/hydro.py) are not of the "
@@ -244,15 +261,37 @@ def _family_of(path: Path) -> str:
 
 
 def describe(ref: str | Path) -> VehicleDescription:
-    """The description of the vehicle `ref` names (`vehicle_files`), its data checked."""
+    """The description of the vehicle `ref` names (`vehicle_files`), its data checked and its
+    sanity checks run (`VehicleDescription.sanity`)."""
     family, path = vehicle_files(ref)
     if family == FOSSEN:
         return _fossen(path)
     return _jun2005(path)
 
 
+def vehicle_warnings(ref: str | Path) -> list[dict[str, Any]]:
+    """The sanity warnings (not the notes) of the vehicle `ref` names, each in the form of a
+    run's warnings (`SanityFinding.as_run_warning`); empty for the shipped vehicles."""
+    sanity = describe(ref).sanity
+    return [] if sanity is None else [f.as_run_warning() for f in sanity.warnings]
+
+
 def _fossen(path: Path) -> VehicleDescription:
-    return fossen_description(load_fossen_vehicle(path))
+    v = load_fossen_vehicle(path)
+    m = v.model
+    g = m.weight_N / m.mass_kg
+    sanity = check_vehicle(
+        paper=False,
+        path=v.path,
+        mjcf_path=v.mjcf_path,
+        mass_kg=m.mass_kg,
+        rho=m.rho,
+        g=g,
+        displaced_m3=m.buoyancy_N / (m.rho * g),
+        volume_key="rigid_body.volume",
+        used_sites=v.actuator_sites,
+    )
+    return dataclasses.replace(fossen_description(v), sanity=sanity)
 
 
 def fossen_description(v: FossenVehicle) -> VehicleDescription:
@@ -338,6 +377,18 @@ def _jun2005(path: Path) -> VehicleDescription:
     at_min = thruster_loads(law, 0.0, np.full(len(sites.axes), thrust.n_min))[0]
     p = vehicle.params
     weight = p.rigid_body.m * p.constants.g
+    sanity = check_vehicle(
+        paper=True,
+        path=path,
+        mjcf_path=mjcf,
+        mass_kg=p.rigid_body.m,
+        rho=p.constants.rho,
+        g=p.constants.g,
+        displaced_m3=p.rigid_body.m * p.rigid_body.B_over_W / p.constants.rho,
+        volume_key="rigid_body.B_over_W",
+        # The paper's law acts at its four thrusters' sites (eq. 10 has four).
+        used_sites=thruster_names(model)[: len(law.thruster_axes)],
+    )
     return VehicleDescription(
         name=p.name,
         family=JUN2005,
@@ -356,4 +407,5 @@ def _jun2005(path: Path) -> VehicleDescription:
             Thruster(f"T{k + 1}", sites.positions[k], sites.axes[k], min(lo, hi), max(lo, hi))
             for k, (lo, hi) in enumerate(zip(at_min.tolist(), at_max.tolist(), strict=True))
         ),
+        sanity=sanity,
     )

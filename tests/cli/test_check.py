@@ -7,6 +7,7 @@ import json
 
 import pytest
 
+from sim import api
 from sim.cli import main
 from sim.run.checks import check_scenario
 from sim.run.scenario import load_scenario
@@ -126,3 +127,56 @@ def test_a_relative_json_is_where_it_was_checked_whatever_the_controller_does(
     assert main(["check", "s.toml", "--json", "report.json"]) == 0, capsys.readouterr()
     assert json.loads((tmp_path / "report.json").read_text())["scenario"] == "wander"
     assert not (tmp_path / "elsewhere" / "report.json").exists()
+
+
+# --- quick variants: --set KEY=VALUE and --duration S -----------------------------------------
+def _first_contact_time(out: str) -> float:
+    hit = [line for line in out.splitlines() if line.strip().startswith("contact:")]
+    assert hit and "east wall" in hit[0], out
+    return float(hit[0].split("t = ")[1].split(" s")[0])
+
+
+def test_a_shorter_run_ends_before_the_wall_and_passes(capsys, tmp_path):
+    # The wall margin is broken from 14.75 s, the wall struck at 15.75 s: 10 s stay clear.
+    report_file = tmp_path / "report.json"
+    assert main(["check", str(WALL_STRIKE), "--duration", "10", "--json", str(report_file)]) == 0
+    out = capsys.readouterr().out
+    assert "contact:" not in out and out.strip().endswith("PASS")
+    assert out.splitlines()[0] == "overrides: --duration 10"
+    # At 10 s the bow is 47 - 1.25 - (30 + 10) = 5.75 m from the east wall.
+    east = {c["geom"]: c for c in json.loads(report_file.read_text())["clearances"]}
+    assert east["basin_wall_east"]["min_m"] == pytest.approx(5.75, abs=0.01)
+    assert east["basin_wall_east"]["t_s"] == pytest.approx(10.0)
+    # The same from Python, as the API's keyword.
+    report = api.check_scenario(load_scenario(WALL_STRIKE), overrides={"run": {"duration_s": 10}})
+    assert report.passed and report.events == []
+    by_api = {c["geom"]: c["min_m"] for c in report.as_dict()["clearances"]}
+    assert by_api == {g: c["min_m"] for g, c in east.items()}
+
+
+def test_a_start_moved_by_set_moves_the_contact_by_as_much(capsys):
+    # Four metres nearer the wall: the bow reaches it 4 s sooner, at 11.75 s, and the margin
+    # is broken 1 s before.
+    assert main(["check", str(WALL_STRIKE), "--set", "initial.y_m=34.0"]) == 1
+    out = capsys.readouterr().out
+    assert _first_contact_time(out) == pytest.approx(15.75 - 4.0, abs=0.1)
+    first = float(out.split("below the margin from t = ")[1].split(" s")[0])
+    assert first == pytest.approx(15.75 - 4.0 - 1.0, abs=0.02)
+
+
+@pytest.mark.parametrize(
+    ("given", "needle"),
+    [
+        (["--set", "checks.wall_m=-1.0"], "--set checks.wall_m: "),
+        (["--set", "checks.walls_m=1.0"], "--set checks.walls_m: unknown key"),
+        (["--duration", "x y"], "--duration: 'x y' is not a TOML value"),
+    ],
+)
+def test_bad_overrides_exit_2_naming_the_option_and_write_no_report(
+    capsys, tmp_path, given, needle
+):
+    report_file = tmp_path / "report.json"
+    assert main(["check", str(WALL_STRIKE), "--static", "--json", str(report_file), *given]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and needle in err, err
+    assert not report_file.exists()

@@ -411,3 +411,103 @@ def test_a_real_signal_inside_a_controller_interrupts_the_run(tmp_path, signum, 
     err = proc.stderr.read()
     assert ("terminated" if signum == signal.SIGTERM else "interrupted") in err, err
     assert "failed" not in err and not out.exists()
+
+
+# --- quick variants: --set KEY=VALUE and --duration S -----------------------------------------
+CRUISE = str(SCENARIOS / "open_loop_cruise.toml")
+
+
+def test_duration_cuts_the_run_and_the_summary_records_it(tmp_path, capsys):
+    full, short = tmp_path / "full", tmp_path / "short"
+    assert run_cli("run", CRUISE, "--out", str(full), "--no-rrd") == 0
+    assert run_cli("run", CRUISE, "--out", str(short), "--no-rrd", "--duration", "5") == 0
+    traj = read_trajectory(short / "trajectory.csv")
+    assert traj["t"][-1] == 5.0 and traj["t"].size == 51
+    # The first 5 s of the 30 s run, to the byte: only the end moved.
+    full_lines = (full / "trajectory.csv").read_text().splitlines()
+    assert (short / "trajectory.csv").read_text().splitlines() == full_lines[:52]
+    summary = json.loads((short / "summary.json").read_text())
+    assert summary["overrides"] == {"run": {"duration_s": 5}}
+    assert summary["parameters"]["run"]["duration_s"] == 5.0
+    assert summary["steps"] == 500
+    # Without overrides the summary has no such key (its bytes are as before).
+    assert "overrides" not in json.loads((full / "summary.json").read_text())
+    assert "  overrides: --duration 5" in capsys.readouterr().out.splitlines()
+
+
+def test_duration_leaves_out_what_falls_after_the_end_as_extends_does(tmp_path, capsys):
+    out = tmp_path / "o"
+    scenario = str(SCENARIOS / "tank_test.toml")
+    assert run_cli("run", scenario, "--out", str(out), "--no-rrd", "--duration", "3") == 0
+    printed = capsys.readouterr().out.splitlines()
+    left = [line for line in printed if line.startswith("  left out: ")]
+    summary = json.loads((out / "summary.json").read_text())
+    # The heading step at 20 s, the surface margin from 10 s and the 8 paper checks.
+    assert len(left) == 10 and len(summary["scenario"]["left_out"]) == 10
+    assert "commands[1] (from tank_test.toml) at t = 20 s: after the run's end" in left[0]
+    assert "paper_checks" not in summary
+
+
+def test_set_changes_the_run_exactly_as_a_file_with_that_value(tmp_path):
+    variant = tmp_path / "variant.toml"
+    variant.write_text(
+        f'extends = "{SCENARIOS / "tank_test.toml"}"\nname = "tank_test"\n'
+        "[controller.R]\nuT = 2.0\n[run]\nduration_s = 3.0\n"
+    )
+    by_file, by_set, plain = tmp_path / "file", tmp_path / "set", tmp_path / "plain"
+    scenario = str(SCENARIOS / "tank_test.toml")
+    assert run_cli("run", str(variant), "--out", str(by_file), "--no-rrd") == 0
+    args = ("--no-rrd", "--duration", "3")
+    assert (
+        run_cli("run", scenario, "--out", str(by_set), *args, "--set", "controller.R.uT=2.0") == 0
+    )
+    assert run_cli("run", scenario, "--out", str(plain), *args) == 0
+    csv = (by_set / "trajectory.csv").read_bytes()
+    assert csv == (by_file / "trajectory.csv").read_bytes()
+    # ... and the weight matters: twice the cost on the thrusters moves the propellers.
+    a = read_trajectory(by_set / "trajectory.csv")
+    b = read_trajectory(plain / "trajectory.csv")
+    assert np.max(np.abs(a["n1"] - b["n1"])) > 0.01
+    summary = json.loads((by_set / "summary.json").read_text())
+    assert summary["overrides"] == {"controller": {"R": {"uT": 2.0}}, "run": {"duration_s": 3}}
+    assert summary["scenario"]["content"]["controller"]["R"] == {"uT": 2.0}
+
+
+@pytest.mark.parametrize(
+    ("given", "needle"),
+    [
+        (["--set", "run.duration_s=abc"], "--set run.duration_s: Input should be a valid number"),
+        (["--set", "run.duration_sec=5"], "--set run.duration_sec: unknown key"),
+        (["--set", "run.duration_s=-1"], "--set run.duration_s: "),
+        (["--set", "run.duration_s"], "--set: 'run.duration_s': expected KEY=VALUE"),
+        (["--set", "initial.n_rps=[1.0,"], "--set initial.n_rps: '[1.0,' is not a TOML value"),
+        (["--set", "name=true"], "--set name: Input should be a valid string"),
+        (["--set", "run..x=1"], "--set run..x: a key is names"),
+        (
+            ["--duration", "5", "--set", "run.duration_s=4"],
+            "--duration: given twice (also by --set run.duration_s)",
+        ),
+        (["--set", "run=1", "--set", "run.seed=2"], "--set run.seed: run is given a value"),
+        (["--duration", "soon"], "--duration: Input should be a valid number"),
+    ],
+)
+def test_bad_overrides_exit_2_naming_the_option_and_write_nothing(tmp_path, capsys, given, needle):
+    out = tmp_path / "out"
+    assert run_cli("run", CRUISE, "--out", str(out), *given) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and needle in err, err
+    assert not out.exists()
+
+
+def test_set_values_are_toml_and_a_bare_word_is_a_string(tmp_path):
+    out = tmp_path / "o"
+    given = ["--set", "name=quick_cruise", "--set", 'description="a b"', "--set", "run.seed=7"]
+    assert run_cli("run", CRUISE, "--out", str(out), "--no-rrd", *given, "--duration", "1.5") == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"]["name"] == "quick_cruise"
+    assert summary["overrides"] == {
+        "name": "quick_cruise",
+        "description": "a b",
+        "run": {"seed": 7, "duration_s": 1.5},
+    }
+    assert read_trajectory(out / "trajectory.csv")["t"][-1] == 1.5

@@ -288,3 +288,51 @@ def test_a_relative_out_is_where_it_was_checked_whatever_the_controller_does(
     assert summary["files"] == {"results": f"runs/s/{RESULTS_NAME}"}
     assert all(f.startswith("runs/s/figures/") for f in summary["figures"])
     assert not (tmp_path / "elsewhere" / "runs").exists()
+
+
+# --- quick variants of the base: --set KEY=VALUE and --duration S -----------------------------
+def test_set_and_duration_change_the_base_of_every_run_and_the_worst_files_keep_them(
+    sweep_dir, sweep_reference, tmp_path, capsys
+):
+    out = tmp_path / "variant"
+    given = ("--duration", "3.5", "--set", "checks.surface_from_s=1.0")
+    args = ["sweep", str(sweep_dir / "mc.toml"), "--out", str(out), "--workers", "1"]
+    assert main([*args, *given]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert "  overrides of the base: --set checks.surface_from_s=1.0 --duration 3.5" in printed
+    table = pq.read_table(out / RESULTS_NAME).to_pydict()
+    assert table["t_end_s"] == [3.5] * 4
+    summary = json.loads((out / SUMMARY_NAME).read_text(encoding="utf-8"))
+    assert summary["sweep"]["overrides"] == {
+        "checks": {"surface_from_s": 1.0},
+        "run": {"duration_s": 3.5},
+    }
+    # Both paper checks of the base look past 3.5 s: left out, as an `extends` leaves them.
+    geoms = ("floor", "wall_south", "wall_north", "wall_west", "wall_east")
+    expected = [*(f"clearance.basin_{g}" for g in geoms), "clearance.water_surface"]
+    assert [c["id"] for c in summary["checks"]] == expected
+    # The worst run's file reproduces it alone, the base's overrides included.
+    worst = summary["worst"][0]
+    surface = worst["values"]["clearance.water_surface"]["value"]
+    alone = tmp_path / "alone"
+    worst_file = out / "worst" / f"mc_{worst['run']:05d}.toml"
+    assert main(["run", str(worst_file), "--out", str(alone), "--no-rrd"]) == 0
+    run = json.loads((alone / "summary.json").read_text(encoding="utf-8"))
+    assert run["scenario"]["content"]["run"]["duration_s"] == 3.5
+    by_geom = {c["geom"]: c["min_m"] for c in run["clearance"]["clearances"]}
+    assert by_geom["water_surface"] == pytest.approx(surface, abs=1e-9)  # summary.json rounds
+    # Without --set the sweep's summary has no overrides key.
+    reference, _ = sweep_reference
+    assert "overrides" not in json.loads((reference / SUMMARY_NAME).read_text())["sweep"]
+
+
+def test_a_bad_override_of_the_base_exits_2_naming_it_and_writes_nothing(
+    sweep_dir, tmp_path, capsys
+):
+    out = tmp_path / "bad"
+    args = ["sweep", str(sweep_dir / "mc.toml"), "--out", str(out), "--workers", "1"]
+    assert main([*args, "--set", "run.duration_s=[1]"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert "short.toml: --set run.duration_s: Input should be a valid number" in err
+    assert not out.exists()

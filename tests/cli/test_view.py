@@ -174,3 +174,137 @@ def _alive(pid: int) -> bool:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return False
+
+
+# --- stopping: both viewers within 1 s of SIGINT or SIGTERM, foreground or background ------
+
+STOP_WITHIN_S = 1.0
+
+
+def _start(cmd: list[str], tmp_path, env: dict[str, str], background: bool) -> subprocess.Popen:
+    """`cmd` in its own process group, with SIGINT's default disposition, or ignored as a
+    shell leaves it for a job started with `&`."""
+    disposition = signal.SIG_IGN if background else signal.SIG_DFL
+    return subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=(tmp_path / "stderr.txt").open("w"),
+        text=True,
+        env=env,
+        cwd=ROOT,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, disposition),
+        start_new_session=True,
+    )
+
+
+def _stop_time(proc: subprocess.Popen, signum: int) -> tuple[float, int | None]:
+    """Seconds from `signum` until `proc` exits (capped a little above the limit), and its
+    exit code (None if it did not exit)."""
+    sent = time.monotonic()
+    proc.send_signal(signum)
+    try:
+        code = proc.wait(timeout=STOP_WITHIN_S + 4.0)
+    except subprocess.TimeoutExpired:
+        code = None
+    return time.monotonic() - sent, code
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)  # whatever is left of the group
+    except ProcessLookupError:
+        pass
+    proc.wait()
+
+
+SIGNALS = pytest.mark.parametrize(
+    "signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"]
+)
+PLACES = pytest.mark.parametrize("background", [False, True], ids=["foreground", "background"])
+
+
+@linux_only
+@SIGNALS
+@PLACES
+def test_the_web_viewer_stops_within_1_s(rrd, tmp_path, signum, background):
+    cmd = [sys.executable, "-m", "sim.cli", "view", "--web", str(rrd)]
+    proc = _start(cmd, tmp_path, viewer_env(tmp_path), background)
+    try:
+        assert URL.search(read_line(proc, timeout_s=60.0))
+        server = process_tree(proc.pid) - {proc.pid}
+        assert server
+        took, code = _stop_time(proc, signum)
+        assert not any(_alive(pid) for pid in server)
+    finally:
+        _kill(proc)
+    assert code == 0, (tmp_path / "stderr.txt").read_text()[-2000:]
+    assert took < STOP_WITHIN_S
+    assert "web viewer stopped" in (tmp_path / "stderr.txt").read_text()
+
+
+@linux_only
+@SIGNALS
+@PLACES
+def test_the_native_viewer_stops_within_1_s(rrd, tmp_path, signum, background):
+    """The native viewer (here a stand-in that waits as a window would: the machine has no
+    display) and auvsim stop together."""
+    stand_in = tmp_path / "rerun"
+    stand_in.write_text("#!/bin/sh\nexec sleep 600\n")
+    stand_in.chmod(0o755)
+    env = {**viewer_env(tmp_path), "RERUN_CLI_PATH": str(stand_in), "DISPLAY": ":99"}
+    proc = _start([sys.executable, "-m", "sim.cli", "view", str(rrd)], tmp_path, env, background)
+    try:
+        deadline = time.monotonic() + 60.0
+        viewer = set()
+        while not viewer and time.monotonic() < deadline and proc.poll() is None:
+            viewer = {p for p in process_tree(proc.pid) - {proc.pid} if _is_sleep(p)}
+            time.sleep(0.05)
+        assert viewer, (tmp_path / "stderr.txt").read_text()[-2000:]
+        took, code = _stop_time(proc, signum)
+        assert not any(_alive(pid) for pid in viewer)
+    finally:
+        _kill(proc)
+    assert code == 0
+    assert took < STOP_WITHIN_S
+
+
+def _is_sleep(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/comm") as f:
+            return f.read().strip() == "sleep"
+    except OSError:
+        return False
+
+
+# --- --screenshot's options --------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--wait", "3"], "--wait: applies to a screenshot: add --screenshot FILE.png"),
+        (["--size", "800x600"], "--size: applies to a screenshot: add --screenshot FILE.png"),
+        (["--screenshot", "a.png", "--size", "800"], "'800' is not WIDTHxHEIGHT (1600x1000)"),
+        (["--screenshot", "a.png", "--size", "100x600"], "100x600: each side must be 200 to"),
+        (["--screenshot", "a.png", "--wait", "-1"], "-1: must be a finite number of seconds"),
+        (["--screenshot", "a.png", "--wait", "soon"], "'soon' is not a number of seconds"),
+    ],
+    ids=["wait-alone", "size-alone", "size-one-side", "size-small", "wait-negative", "wait-word"],
+)
+def test_bad_screenshot_options_exit_2(rrd, tmp_path, capsys, args, needle):
+    args = [str(tmp_path / a) if a == "a.png" else a for a in args]
+    assert _view(*args, str(rrd)) == 2
+    assert needle in capsys.readouterr().err
+    assert not (tmp_path / "a.png").exists()
+
+
+def test_a_screenshot_without_chromium_is_one_line_exit_2(rrd, tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("AUVSIM_CHROMIUM", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path))  # no browser on it
+    out = tmp_path / "shot.png"
+    assert _view("--screenshot", str(out), str(rrd)) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert err.startswith("auvsim: error: --screenshot: needs headless Chromium")
+    assert "AUVSIM_CHROMIUM" in err
+    assert not out.exists()

@@ -16,6 +16,7 @@ import pytest
 import sim.cli.run as cli_run
 import sim.outputs.files as files
 from controllers.servo import HAT_COLUMNS
+from sim import api
 from sim.cli import main
 from sim.errors import shown_path
 from sim.run.parts.sensing import MEAS_COLUMNS
@@ -534,3 +535,23 @@ def test_a_vehicle_of_numbered_thrusters_lists_no_named_actuators(tmp_path):
         "n3_rps",
         "n4_rps",
     ]
+
+
+def test_the_summary_records_the_overrides_a_run_was_given_and_only_then(tmp_path):
+    """`overrides=` (the API's, and `auvsim run --set`'s) are in summary.json's `overrides`:
+    the table as given; a run without has no such key, so its bytes are as they were."""
+    sc = api.load_scenario(SCENARIOS / "open_loop_cruise.toml")
+    over = {"run": {"duration_s": 2.0}, "initial": {"u_mps": 0.5}}
+    varied = api.run_scenario(sc, overrides=over)
+    plain = api.run_scenario(api.with_overrides(sc, over))
+    assert files.summary(varied)["overrides"] == over
+    assert "overrides" not in files.summary(plain)
+    # The record is the only difference: the same run otherwise, to the last number.
+    assert {k: v for k, v in files.summary(varied).items() if k != "overrides"} == files.summary(
+        plain
+    )
+    assert varied.table[-1, 0] == 2.0
+    assert varied.table[0, varied.columns.index("u")] == pytest.approx(0.5, abs=1e-12)
+    files.write_outputs(varied, tmp_path / "run", recording=False)
+    written = json.loads((tmp_path / "run" / files.SUMMARY_NAME).read_text(encoding="utf-8"))
+    assert written["overrides"] == over

@@ -21,6 +21,7 @@ from sim.outputs.tune_files import (
     check_tune_target,
     gains_file_text,
     is_tune_directory,
+    params_scenario_text,
     tuning_file_text,
     weights_file_text,
     write_tune,
@@ -330,3 +331,85 @@ def test_a_default_autopilot_search_is_written_without_its_weights(autopilot_res
         "normalised margin 0.2500 (from -2.8870)"
     )
     assert loaded.K_w == 10.0 and loaded.Kp_z == 0.02 and loaded.wn_d == 0.1
+
+
+# --- a user's Python controller: a scenario extending the one tuned ----------------------------
+@pytest.fixture
+def python_result() -> TuneResult:
+    """A search of the user autopilot's k_psi (log) and k_z (linear) on
+    scenarios/tank_test_autopilot_tune.toml that found 49.7 and 0.45 (no simulation)."""
+    sc = load_scenario(SCENARIOS / "tank_test_autopilot_tune.toml")
+    return TuneResult(
+        scenario=sc,
+        names=("params.k_psi", "params.k_z"),
+        start={"params.k_psi": 4.0, "params.k_z": 0.8},
+        bounds={"params.k_psi": (1.0, 100.0), "params.k_z": (0.1, 5.0)},
+        best={"params.k_psi": 49.7, "params.k_z": 0.45},
+        best_margin=0.43,
+        best_outputs={"status": "ok"},
+        budget=12,
+        population=6,
+        seed=2,
+        decades=2.0,
+        evaluations=12,
+        start_margin=-3.35,
+        history=[
+            {
+                "generation": 0,
+                "evaluations": 12,
+                "best": 0.43,
+                "generation_median": -1.0,
+                "generation_best": 0.43,
+            }
+        ],
+        checks=[{"id": "c", "statement": "c", "measured": 0.02, "pass": True, "margin": 0.43}],
+        check_status="ok",
+        controller="python",
+        scales={"params.k_psi": "log", "params.k_z": "linear"},
+    )
+
+
+def test_a_python_controllers_tune_writes_a_scenario_that_runs_the_best_params(
+    python_result, tmp_path
+):
+    out = tmp_path / "tuned"
+    summary = write_tune(python_result, out)
+    assert sorted(p.name for p in out.iterdir()) == sorted([GAINS_NAME, TUNE_NAME, PLOT_NAME])
+    assert summary["scenario_file"] == str(out / GAINS_NAME)
+    assert not {"gains_file", "weights_file", "tuning_file"} & set(summary)
+    assert summary["scales"] == {"params.k_psi": "log", "params.k_z": "linear"}
+    assert summary["bounds"] == {"params.k_psi": [1.0, 100.0], "params.k_z": [0.1, 5.0]}
+    tuned = load_scenario(out / GAINS_NAME)
+    assert tuned.name == "tank_test_autopilot_tune_tuned"
+    assert tuned.extends == str((SCENARIOS / "tank_test_autopilot_tune.toml").resolve())
+    # The searched params as found, the others (and the controller) as the scenario has them.
+    assert tuned.controller.params == {
+        "k_psi": 49.7, "k_r": 6.0, "k_z": 0.45, "k_theta": 12.0, "k_q": 6.0,
+    }  # fmt: skip
+    assert tuned.controller.type == "python" and str(tuned.controller.entry).endswith(
+        "autopilot.py:make"
+    )
+    assert tuned.tune == python_result.scenario.tune
+    text = (out / GAINS_NAME).read_text()
+    shown = shown_path(python_result.scenario.path)
+    # Not the default search (k_theta left out): the command names the params searched.
+    assert (
+        f"#   auvsim tune {shown} --budget 12 --population 6 --seed 2 "
+        "--weights params.k_psi,params.k_z\n" in text
+    )
+    assert "#   k_z: 0.8 -> 0.45 (searched in [0.1, 5], linear scale)\n" in text
+    assert "smallest normalised margin 0.4300 (from -3.3500)" in text
+
+
+def test_a_default_python_search_is_written_without_its_weights(python_result, tmp_path):
+    names = ("params.k_psi", "params.k_theta", "params.k_z")
+    assert default_names(python_result) == names
+    full = dataclasses.replace(
+        python_result,
+        names=names,
+        start={**python_result.start, "params.k_theta": 12.0},
+        best={**python_result.best, "params.k_theta": 60.0},
+        bounds={**python_result.bounds, "params.k_theta": (1.0, 100.0)},
+    )
+    text = params_scenario_text(full)
+    assert "--seed 2\n" in text and "--weights" not in text

@@ -197,6 +197,26 @@ def test_each_kind_measures_what_its_statement_says(checked):
     assert c["together"]["unit"] == "s" and c["heading"]["unit"] == "deg"
 
 
+def test_checked_statements_are_typed_and_give_summary_json_as_dict(checked):
+    """Issue 28: `c.passed` where `c["pass"]` was; `as_dict()` is summary.json's entry."""
+    r, c = checked
+    for check in r.paper_checks:
+        assert check.passed is check["pass"]
+        assert check.measured == check["measured"] and check.unit == check["unit"]
+        assert check.statement == check["statement"] and check.id == check["id"]
+        assert check.limit == check.get("limit")
+        plain = check.as_dict()
+        assert type(plain) is dict and plain == check
+        assert json.loads(json.dumps(plain)) == json.loads(json.dumps(check))
+    assert c["slowest"].range == [0.0, 0.3] and c["slowest"].limit is None
+    assert c["roll"].target == 8.4 and c["together"].start_s == c["together"]["start_s"]
+    assert "pass" in repr(c["together"]) and "s)" in repr(c["together"])
+    # every other record of the run has the same two forms
+    for record in (r.sensors, r.guidance, r.navigation, r.faults, r.surface_effects):
+        if record is not None:
+            assert record.as_dict() == record.as_json()
+
+
 def test_the_longest_run_of_a_mask_and_when_it_starts():
     t = np.arange(10) * 0.1
     mask = np.array([0, 1, 1, 0, 1, 1, 1, 0, 0, 1], dtype=bool)

@@ -124,6 +124,7 @@ def test_alos_survey_reaches_every_waypoint_with_its_errors_reported():
     assert result.status == "ok"
     g = result.guidance
     assert g is not None and g.finished
+    assert g.as_dict() == g.as_json() and g.as_dict()["finished"] is True
     assert all(w.reached_s is not None for w in g.waypoints)
     # the survey's errors as summary.json reports them (measured: docs/vehicles.md)
     assert g.cross_track_rms_m < 8.0

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import shutil
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,15 +15,17 @@ import pytest
 
 from sim.cli import main
 from sim.events import Contact, ContactEnd
+from sim.paths import MODELS_DIR
 from sim.run.paper_checks import saturation_mask
 from sim.run.runner import run_scenario
-from sim.run.scenario import load_scenario
+from sim.run.scenario import load_scenario, parse_scenario
 from sim.run.warnings import (
     CONTACT_EPISODE_GAP_S,
     actuator_range_text,
     actuator_value_text,
     contact_episodes,
     run_warnings,
+    vehicle_sanity,
 )
 from tests.conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
 from tests.outputs.remus_runs import CONTROL_DT_S, DURATION_S, RUDDER_STEP_S, remus_run
@@ -322,3 +325,30 @@ def test_a_named_actuators_limits_in_words():
     assert actuator_range_text(0.0, 30.0, "rev/s") == "0 .. 30 rev/s"
     assert actuator_value_text(math.radians(-15.0), "rad") == "-15 deg (-0.2618 rad)"
     assert actuator_value_text(51.4, "N") == "51.4 N"
+
+
+def test_a_hand_edited_vehicle_warns_in_its_runs(tmp_path):
+    """Issue 28: a vehicle whose volume misses m / rho by more than the tolerance warns in
+    every run of it (kind vehicle_*), naming the file and the key; a shipped one does not."""
+    folder = tmp_path / "heavy"
+    shutil.copytree(MODELS_DIR / "bluerov2_heavy", folder)
+    toml = folder / "vehicle.toml"
+    text = toml.read_text()
+    old = "volume = { value = 0.0134,"
+    assert old in text
+    toml.write_text(text.replace(old, "volume = { value = 0.0120,", 1))
+    raw = {
+        "schema": "auvsim.scenario/1",
+        "name": "edited",
+        "vehicle": {"model": str(folder)},
+        "initial": {"x_m": 5.0, "y_m": 5.0, "z_m": 1.0},
+        "open_loop": {"steps": [{"t_s": 0.0, "n_rps": [0.0] * 8}]},
+        "run": {"duration_s": 0.2, "physics": "python"},
+    }
+    result = run_scenario(parse_scenario(raw, tmp_path / "edited.toml"))
+    found = [w for w in run_warnings(result) if w["kind"].startswith("vehicle_")]
+    assert len(found) == 1 and found[0]["key"] == "rigid_body.volume"
+    assert "vehicle.toml" in found[0]["message"]
+    shipped = run_scenario(parse_scenario({**raw, "vehicle": {"model": "bluerov2_heavy"}},
+                                          tmp_path / "shipped.toml"))  # fmt: skip
+    assert vehicle_sanity(shipped) == []

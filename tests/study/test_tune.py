@@ -199,7 +199,8 @@ def test_a_pid_search_refuses_what_it_cannot_search():
     python = short_tank_test(
         3.0, paper_checks=SHORT_CHECKS, controller={"type": "python", "entry": "a.py:f"}
     )
-    with pytest.raises(InputError, match=r'tune needs the LQ \[controller\] \(type = "lq"\) or'):
+    # A Python controller is searched within its [tune.params]: without them, nothing to search.
+    with pytest.raises(InputError, match=r"tune\.params: missing: tuning a type = \"python\""):
         tune(python, executor=ex, budget=12)
 
 
@@ -387,3 +388,104 @@ def test_the_autopilots_tune_starts_from_a_failing_depth_loop():
     assert f"depth_reached {depth['measured']:.3f} m against its 1 m bound" in " ".join(
         (SCENARIOS / "remus100_tune.toml").read_text().replace("#", "").split()
     )
+
+
+# --- a user's Python controller: its [controller.params] within its [tune.params] ------------
+AUTOPILOT_TUNE = SCENARIOS / "tank_test_autopilot_tune.toml"
+
+
+def test_a_user_controllers_params_are_tuned_from_failing_to_passing(tmp_path, capsys):
+    """The shipped example (scenarios/tank_test_autopilot_tune.toml: the 20-line autopilot
+    with k_psi = 4 on the tank test's first 20 s): two generations of six over k_psi, k_theta
+    and k_z find params that pass the three hold statements, and the scenario written runs
+    them."""
+    out = tmp_path / "tuned"
+    args = ["tune", str(AUTOPILOT_TUNE), "--budget", "12", "--population", "6"]
+    assert main([*args, "--workers", "1", "--out", str(out)]) == 0, capsys.readouterr()
+    report = json.loads((out / "tune.json").read_text())
+    names = ["params.k_psi", "params.k_theta", "params.k_z"]
+    assert report["searched"] == names and report["evaluations"] == 12
+    assert report["start"] == {"params.k_psi": 4.0, "params.k_theta": 12.0, "params.k_z": 0.8}
+    assert report["bounds"] == dict(zip(names, [[1, 100], [1, 100], [0.1, 5]], strict=True))
+    assert report["scales"] == dict.fromkeys(names, "log")
+    # From k_psi = 4: the heading hold fails by 3.35 of its bound (8.70 deg against 2 deg).
+    assert report["start_margin"] == pytest.approx(-3.352, abs=1e-3)
+    assert report["passed"] and report["best_margin"] == pytest.approx(0.430, abs=1e-3)
+    assert all(c["pass"] for c in report["checks"]) and len(report["checks"]) == 3
+    for n, (low, high) in report["bounds"].items():
+        assert low <= report["best"][n] <= high
+    # The file is a scenario extending the example with the params found: its run passes too.
+    assert report["scenario_file"] == str(out / "gains.toml")
+    tuned = load_scenario(out / "gains.toml")
+    assert tuned.name == "tank_test_autopilot_tune_tuned"
+    params = tuned.controller.params
+    assert {f"params.{k}": params[k] for k in ("k_psi", "k_theta", "k_z")} == report["best"]
+    assert (params["k_r"], params["k_q"]) == (6.0, 6.0)  # not searched: as the example has them
+    run = run_scenario(tuned)
+    assert [c["measured"] for c in run.paper_checks] == [c["measured"] for c in report["checks"]]
+
+
+def _python_scenario(folder: Path, tune_table: str | None) -> Path:
+    """The user autopilot on a 3 s tank test with one depth statement (over 1-3 s within
+    0.5 m), and `tune_table` as its [tune] (None: no [tune])."""
+    text = f'extends = "{SCENARIOS / "tank_test_autopilot.toml"}"\nname = "user_3s"\n'
+    text += "[run]\nduration_s = 3.0\n" + (tune_table or "")
+    text += '\n[[paper_checks]]\nid = "depth"\nstatement = "d"\nkind = "max_error"\n'
+    text += 'signal = "depth"\nwindow_s = [1.0, 3.0]\nlimit = 0.5\n'
+    path = folder / "user.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+class _Recording(InProcess):
+    """The in-process executor, keeping each run's overrides."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.overrides: list[dict] = []
+
+    def run(self, fn, chunks, take):
+        self.overrides += [over for chunk in chunks for _, _, over in chunk.runs]
+        return super().run(fn, chunks, take)
+
+
+def test_a_linear_scale_is_searched_within_its_bounds_and_each_member_is_a_params_override(
+    tmp_path,
+):
+    """One generation of five over k_z on the linear scale in [0.2, 1.4]: each member runs
+    with its value as a [controller.params] override alone (a batch of its own), the first the
+    scenario's own 0.8, the other four the Latin hypercube's, one in each of four of the
+    range's five equal strata (on the log scale they would crowd its low end)."""
+    table = '[tune.params]\nk_z = { low = 0.2, high = 1.4, scale = "linear" }\nk_q = [1.0, 36.0]\n'
+    sc = load_scenario(_python_scenario(tmp_path, table))
+    ex = _Recording()
+    result = tune(sc, executor=ex, budget=5, population=5, weights=["params.k_z"])
+    assert result.controller == "python" and result.names == ("params.k_z",)
+    assert result.bounds == {"params.k_z": (0.2, 1.4)} and result.scales == {"params.k_z": "linear"}
+    assert result.start == {"params.k_z": 0.8} and result.evaluations == 5
+    values = [o["controller"]["params"]["k_z"] for o in ex.overrides]
+    assert ex.overrides == [{"controller": {"params": {"k_z": v}}} for v in values]  # k_z alone
+    assert values[0] == 0.8 and all(0.2 <= v <= 1.4 for v in values)
+    strata = {int((v - 0.2) / 0.24) for v in values[1:]}
+    assert len(strata) == 4
+    # The best member's checks are those of a run with its value as the override.
+    over = {"controller": {"params": {"k_z": result.best["params.k_z"]}}}
+    again = run_scenario(with_overrides(sc, over))
+    assert [c["measured"] for c in result.checks] == [c["measured"] for c in again.paper_checks]
+    assert result.weights() == {"params": {"k_z": result.best["params.k_z"]}}
+
+
+def test_a_user_controllers_search_refuses_what_it_cannot_search(tmp_path, capsys):
+    ex = InProcess()
+    bare = load_scenario(_python_scenario(tmp_path, None))
+    with pytest.raises(InputError, match=r"tune\.params: missing: tuning a type = \"python\""):
+        tune(bare, executor=ex, budget=10)
+    sc = load_scenario(_python_scenario(tmp_path, "[tune.params]\nk_z = [0.1, 5.0]\n"))
+    with pytest.raises(InputError, match=r"--weights: unknown param 'params\.k_psi'"):
+        tune(sc, executor=ex, budget=10, weights=["params.k_psi"])
+    with pytest.raises(InputError, match=r"--weights: names no param"):
+        tune(sc, executor=ex, budget=10, weights=[])
+    code = main(["tune", str(sc.path), "--decades", "3", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--decades: a Python controller is searched within" in err
+    assert not (tmp_path / "o").exists()

@@ -1,7 +1,8 @@
 """`auvsim vehicle describe` (sim/world/vehicle_description.py): the thrust configuration and
 its rank, the largest force per degree of freedom against the thrust limits in closed form,
-a JSON from which an independent reader re-derives the `fossen` dynamics, and bad input
-refused naming the key, nothing written."""
+a JSON from which an independent reader re-derives the `fossen` dynamics, the sanity checks in
+the text and the JSON (not in a run's files), and bad input refused naming the key, nothing
+written."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from sim.dynamics.fossen import accelerations
 from sim.dynamics.fossen_data import load_fossen_vehicle
 from sim.dynamics.kinematics import rotation_ned
 from sim.errors import InputError
+from sim.world.vehicle_description import fossen_description
 from tests.conftest import ROOT
 
 HEAVY = ROOT / "models" / "bluerov2_heavy"
@@ -100,3 +102,21 @@ def test_a_previous_description_is_replaced_anything_else_is_not(tmp_path):
     with pytest.raises(InputError, match="--json"):
         write_vehicle_description("dusauv", mine)
     assert mine.read_text(encoding="utf-8") == '{"mine": 1}\n'
+
+
+def test_describe_carries_the_sanity_checks_a_runs_files_do_not(tmp_path):
+    """describe's JSON: `volumes` (the REMUS's spheroid 0.0302431 m^3 = m / rho) and
+    `warnings` (DUSAUV's one lever-arm note, the REMUS's none); the text states the
+    tolerance. The description a run's files hold (`fossen_description`) is as before."""
+    remus = write_vehicle_description("remus100", tmp_path / "remus.json")
+    data = json.loads(remus.read_text(encoding="utf-8"))
+    assert data["warnings"] == [] and data["volumes"]["hull_geoms"] == ["spheroid"]
+    assert data["volumes"]["hull_m3"] == pytest.approx(data["volumes"]["m_over_rho_m3"], rel=1e-12)
+    assert data["volumes"]["rtol"] == 0.01
+    dusauv = describe_vehicle("dusauv")
+    (note,) = dusauv.as_json()["warnings"]
+    assert note["kind"] == "lever_arms" and note["severity"] == "note"
+    assert note["key"] == "sites thruster_1, thruster_2, thruster_3, thruster_4"
+    assert "tolerance 1 % of m / rho" in dusauv.text() and "not lever arms" in dusauv.text()
+    run_files = fossen_description(load_fossen_vehicle(HEAVY)).as_json()
+    assert "warnings" not in run_files and "volumes" not in run_files

@@ -49,6 +49,10 @@ class WaterPart(Part):
         self.plant = plant
         self.keep_history = keep_history
         self._processes = [None if f is None else BaseProcess(f, sample_s) for f in fields]
+        # The depth profile's factor: 0 without a current, 1 for a uniform one (the same at
+        # every depth), looked up per sample for the vehicles with a profile (`_profiled`).
+        self._factors = np.array([0.0 if f is None else 1.0 for f in fields])
+        self._profiled = [i for i, f in enumerate(fields) if f is not None and not f.uniform]
         self._knots: dict[int, np.ndarray] = {}  # b_k, each (N, 3)
         self._next = 0  # the next sample whose knot the processes give
         self._k = 0
@@ -90,9 +94,11 @@ class WaterPart(Part):
         self._k = k
         t_k = k * self.sample_s
         start, end = self._knot(k), self._knot(k + 1)
-        return np.array(
-            [sample_inputs(a, b, t_k, self.sample_s) for a, b in zip(start, end, strict=True)]
-        )
+        if len(start) == 1:
+            return sample_inputs(start[0], end[0], t_k, self.sample_s)[None, :]
+        # sample_inputs for every vehicle at once: the same elementwise arithmetic
+        rate = (end - start) / self.sample_s
+        return np.concatenate([start, rate, np.full((len(start), 1), float(t_k))], axis=1)
 
     def restart(self, which: np.ndarray, seeds: np.ndarray) -> None:
         """The vehicles `which` start their runs again at the next sample: there each one's
@@ -137,12 +143,9 @@ class WaterPart(Part):
         """(N, 3) v_c = R^T f(z) b_k for every vehicle at sample k (body FRD, m/s), for the
         NED depths z (N,) and body-to-NED rotations R_ned (N, 3, 3)."""
         b = self._knot(k)
-        factor = np.array(
-            [
-                0.0 if f is None else f.profile.factor(float(zi))[0]
-                for f, zi in zip(self.fields, z, strict=True)
-            ]
-        )
+        factor = self._factors.copy()
+        for i in self._profiled:
+            factor[i] = self.fields[i].profile.factor(float(z[i]))[0]  # type: ignore[union-attr]
         c = factor[:, None] * b
         return np.einsum("nji,nj->ni", R_ned, c)
 

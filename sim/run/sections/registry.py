@@ -27,6 +27,7 @@ from sim.run.sections import (
     sensors,
     surface,
     tank,
+    tune,
     vehicle,
 )
 from sim.run.sections.base import Section
@@ -49,6 +50,7 @@ SECTIONS: tuple[Section, ...] = (
     faults.SECTION,
     disturbances.SECTION,
     run.SECTION,
+    tune.SECTION,
 )
 CHECKS: tuple[str, ...] = (
     "open_loop",
@@ -61,6 +63,7 @@ CHECKS: tuple[str, ...] = (
     "current",
     "checks",
     "paper_checks",
+    "tune",
 )
 
 

@@ -37,6 +37,7 @@ from sim.run.scenario import (
     Scenario,
     load_scenario,
     standalone_content,
+    with_overrides,
 )
 from sim.run.sections.paper_checks import PaperCheck
 from sim.run.setup import load_vehicle_for, margins_of
@@ -104,6 +105,8 @@ class SweepPlan:
     axes: list[AxisPlan]
     unit: np.ndarray
     inputs: dict[str, list[Any]] = field(default_factory=dict)
+    # What the base was given beyond its file (`auvsim sweep --set`), as a variant holds it.
+    base_overrides: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -211,6 +214,7 @@ class SweepPlan:
 
     def describe(self) -> dict[str, Any]:
         s = self.spec
+        given = {"overrides": self.base_overrides} if self.base_overrides else {}
         return {
             "name": s.name,
             "file": s.path,
@@ -221,6 +225,7 @@ class SweepPlan:
             "run_seed": s.sampling.run_seed,
             "controller_model": s.controller_model,
             "axes": [a.describe() for a in self.axes],
+            **given,
             "spec_hash": self.spec_hash(),
         }
 
@@ -231,12 +236,19 @@ def _put(out: dict[str, Any], target: tuple[str, ...], value: Any) -> None:
     out[target[-1]] = value
 
 
-def plan_sweep(spec: SweepSpec, *, checking: Callable[[int, int], None] | None = None) -> SweepPlan:
-    """Resolve a sweep against its base scenario and sample it. Bad input (an unknown
-    coefficient, a spread that can make a mass or an inertia non-positive, a run that is not
-    a valid scenario) is an `InputError` naming the key. `checking(done, total)` as the runs
-    are checked (`check_runs`)."""
+def plan_sweep(
+    spec: SweepSpec,
+    *,
+    checking: Callable[[int, int], None] | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> SweepPlan:
+    """Resolve a sweep against its base scenario (with `overrides`, `with_overrides`) and
+    sample it. Bad input (an unknown coefficient, a spread that can make a mass or an inertia
+    non-positive, a run that is not a valid scenario) is an `InputError` naming the key.
+    `checking(done, total)` as the runs are checked (`check_runs`)."""
     base = load_scenario(spec.resolve(spec.base))
+    if overrides:
+        base = with_overrides(base, overrides)
     # What a run refuses before its first sample (the controller's weights or gains, the
     # instruments, faults against the vehicle) is refused for the base before any run, not
     # found in every run: the base's own loop, built and not stepped.
@@ -248,7 +260,8 @@ def plan_sweep(spec: SweepSpec, *, checking: Callable[[int, int], None] | None =
     inputs = {f"input.{a.name}": a.values(unit[:, j]) for j, a in enumerate(axes)}
     if spec.sampling.run_seed == "per_run":
         inputs["input.run.seed"] = [run_seed(spec.sampling.seed, i) for i in range(len(unit))]
-    plan = SweepPlan(spec, base, standalone_content(base), axes, unit, inputs)
+    content = standalone_content(base)
+    plan = SweepPlan(spec, base, content, axes, unit, inputs, dict(overrides or {}))
     check_runs(plan, checking=checking)
     return plan
 
