@@ -1,7 +1,7 @@
 """Throughput of the Gymnasium environments (sim/envs) against `run_batch` doing the same work:
 N vehicles, one episode of the tank test's first `--duration` seconds each.
 
-    python benchmarks/env.py [--sizes 1,64,1024] [--duration 10] [--repeat 5]
+    python benchmarks/env.py [--sizes 1,16,64,1024] [--duration 10] [--repeat 5]
 
 Rows, for each N in `--sizes` (the scenarios of benchmarks/batch.py's physics rows: N tank
 tests, LQ servo, each started 0.01 deg of heading from the next):
@@ -18,9 +18,15 @@ tests, LQ servo, each started 0.01 deg of heading from the next):
 - `env (gymnasium.make), scenario policy` (N = 1 only): the one-vehicle env, wrapped as
   `gymnasium.make` wraps it (order enforcing, the passive checker).
 
-vehicle-steps/s counts physics steps (dt = 0.01 s) of one vehicle, as benchmarks/batch.py;
-env steps/s counts control samples of the whole batch (`step` calls); both from the wall
-time. `x run_batch` is the row's throughput over the baseline's, from the wall time and, beside
+Three rates, each from the wall time, each of a different step:
+
+- `env steps/s`: environment transitions, one per vehicle and control sample (0.1 s): N per
+  `step` call, what a learning library counts as its timesteps (stable-baselines3's
+  `total_timesteps`, its fps). The figure to compare with an RL training's.
+- `step calls/s`: `step` calls of the whole batch (each advances all N vehicles one sample).
+- `vehicle-steps/s`: physics steps (dt = 0.01 s, ten per sample) of one vehicle, as
+  benchmarks/batch.py and the README's physics tables count them.
+ `x run_batch` is the row's throughput over the baseline's, from the wall time and, beside
 it, from the process's CPU time (all its threads), which a machine busy with other work moves
 less. Each figure is the best of `--repeat` runs (one for N > 64), the rows of one N run in
 turn. Prints a table; asserts nothing (not a test).
@@ -74,14 +80,15 @@ class Row:
 
     def line(self) -> str:
         vehicle_steps = self.n * self.samples * self.substeps / self.wall_s
-        env_steps = self.samples / self.wall_s
+        env_steps = self.n * self.samples / self.wall_s
+        calls = self.samples / self.wall_s
         ratio = ""
         if self.baseline is not None:
             wall, cpu = self.baseline
             ratio = f"{wall / self.wall_s:.2f}x (CPU {cpu / self.cpu_s:.2f}x)"
         return (
-            f"{self.name:<42} {self.n:>5} {vehicle_steps:>16,.0f} {env_steps:>12,.1f} "
-            f"{self.wall_s:>9.3f} {self.cpu_s:>8.3f}  {ratio}"
+            f"{self.name:<42} {self.n:>5} {env_steps:>12,.0f} {calls:>13,.1f} "
+            f"{vehicle_steps:>16,.0f} {self.wall_s:>9.3f} {self.cpu_s:>8.3f}  {ratio}"
         )
 
 
@@ -99,7 +106,7 @@ def _vector(scenarios: list[Scenario], *, policy: bool) -> None:
     steps = scenarios[0].run.samples
     obs, info = envs.reset()
     act = scenario_policy(envs) if policy else None
-    fixed = np.full((len(scenarios), 4), 2.6)
+    fixed = np.full((len(scenarios), 4), 2.6, dtype=np.float32)
     for k in range(steps):
         obs, _, terminated, truncated, info = envs.step(
             act(obs, info) if act is not None else fixed
@@ -152,15 +159,15 @@ def rows_for(n: int, duration_s: float, repeat: int) -> list[Row]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", default="1,64,1024", help="batch sizes N")
+    ap.add_argument("--sizes", default="1,16,64,1024", help="batch sizes N")
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds per episode")
     ap.add_argument("--repeat", type=int, default=5, help="runs per figure (1 for N > 64)")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",") if s]
     print(f"tank test, {args.duration:g} s episodes, dt = 0.01 s, control 0.1 s")
     print(
-        f"{'row':<42} {'N':>5} {'vehicle-steps/s':>16} {'env steps/s':>12} {'wall (s)':>9} "
-        f"{'CPU (s)':>8}  x run_batch"
+        f"{'row':<42} {'N':>5} {'env steps/s':>12} {'step calls/s':>13} "
+        f"{'vehicle-steps/s':>16} {'wall (s)':>9} {'CPU (s)':>8}  x run_batch"
     )
     for n in sizes:
         for row in rows_for(n, args.duration, args.repeat if n <= 64 else 1):

@@ -11,7 +11,7 @@ says how to get it and exits 0; it never installs or copies PVS.
   0.5 m/s current towards 170 deg; scenarios/remus100_autopilot.toml) or PVS's `stepInput`
   (`steps`: scenarios/remus100_steps.toml), 200 s from rest.
 - The reference both are measured against: PVS's runs at 0.001 s and 0.0005 s
-  (tests/fixtures/pvs/remus100_<manoeuvre>.npz, made by tests/fixtures/pvs/
+  (tests/fixtures/pvs/remus100_steps.npz and remus100_autopilot.npz, made by tests/fixtures/pvs/
   generate_remus100.py) extrapolated to h -> 0 (2 PVS(0.0005) - PVS(0.001), Richardson; the
   finest run alone is up to 9 mm off it), on their 0.1 s grid. The accuracy of a run is its
   largest position error over the run, max_t |p - p_ref| (m, the NED position of the body

@@ -134,7 +134,7 @@ def sb3_vec_env(envs: gymnasium.vector.VectorEnv) -> Any:
     vehicle in the step that ends its episode (handing the last observation over in
     `terminal_observation`); the environment does so at the next step. All episodes here last
     the same 20 s and start together, so they end together, and a `reset()` then is exact;
-    where one ends early (a contact, a broken margin), the others are cut there too, as
+    where one ends early (a contact, a divergence), the others are cut there too, as
     truncated (PPO bootstraps their values), and all start again."""
     from gymnasium import spaces
     from stable_baselines3.common.vec_env import VecEnv

@@ -25,6 +25,7 @@ from sim.cli.base import (
     variant,
     writing,
 )
+from sim.outputs.printout import navigation_summary_line
 from sim.outputs.recording import RRD_NAME
 from sim.run.paper_checks import describe
 from sim.run.warnings import completed_line, run_warnings
@@ -105,6 +106,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  left out: {note}")
     for chk in result.paper_checks or []:
         print(f"  {describe(chk)}")
+    if (nav := navigation_summary_line(result)) is not None:
+        print(f"  {nav}")
     warnings = run_warnings(result)
     for w in warnings:
         print(f"  warning: {w['message']}")

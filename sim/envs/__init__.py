@@ -16,7 +16,9 @@ Importing the package registers `auvsim/Scenario-v0` (`ENV_ID`):
 reward the tank task (sim/envs/reward.py; station keeping for a vehicle told a position, as the
 BlueROV2 Heavy's scenarios: observations `POSITION_OBSERVATION_NAMES`, actions its eight
 thrusts in N) and can be driven by the scenario's own controller (`scenario_policy`,
-sim/envs/policy.py).
+sim/envs/policy.py). Spaces are float32; an episode ends at a contact or divergence, a
+`[checks]` margin is a penalty unless `terminate_on_margin=True`. scenarios/tasks/ holds the
+learning tasks (depth hold, heading hold, waypoints: docs/controllers.md, "Task scenarios").
 """
 
 from __future__ import annotations

@@ -22,6 +22,11 @@ holds station, the commands part's `positions`) x_cmd, y_cmd, z_cmd, psi_cmd
 thruster of the vehicle's model, each clipped to that thruster's range: propeller speeds
 (rev/s) for the paper's family, thrusts (N) for the `fossen` family
 (`FossenThruster.thrust_limits_N`).
+
+An episode ends (`terminated`) at a contact or divergence; a `[checks]` margin is a penalty
+of the reward at every sample the hull is inside it (`inside_margins`), unless the
+environment is told `terminate_on_margin=True`, where a broken margin ends the episode and
+its penalty is paid once (the behaviour before issue 28).
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ from sim.run.loop import Loop
 from sim.run.result import STATE_COLUMNS
 from sim.run.scenario import Scenario, load_scenario, with_overrides
 from sim.world import frames
-from sim.world.clearance import rounded
+from sim.world.clearance import ClearanceTracker, rounded
 
 OBSERVATION_NAMES = (*MEASURED, *COMMANDED)
 # A vehicle told positions: the position, the depth and the heading it is told.
@@ -66,8 +71,13 @@ OBSERVATION_UNITS: dict[str, str] = {
 _UNITS = {**OBSERVATION_UNITS, **dict.fromkeys(POSITION_COMMANDED, "m")}
 # info["state"]: the true state, trajectory.csv's state columns.
 STATE_NAMES = ("t", *STATE_COLUMNS)
-# Why an episode was terminated, in the order they are looked at.
+# Why an episode was terminated, in the order they are looked at ("margin" only where the
+# environment is told `terminate_on_margin=True`).
 CAUSES = ("diverged", "contact", "margin")
+# The slack of a margin's window start, as the clearance tracker compares it (s).
+_WINDOW_SLACK_S = 1e-9
+# The decimals a clearance is compared with its margin at, as the tracker's reports keep it.
+_CLEARANCE_DIGITS = 6
 
 _MEAS = len(MEASURED)
 # The tracking errors' columns: of the state (u, z, psi) and of the commands.
@@ -153,6 +163,28 @@ def actions_of(action: Any, shape: tuple[int, ...], what: str, unit: str = "rev/
     return a.astype(np.float64, copy=False)
 
 
+def check_flag(value: Any, key: str) -> bool:
+    """A keyword that is true or false (a bool, not a number)."""
+    if not isinstance(value, bool):
+        raise InputError(None, key, f"must be true or false, got {value!r}")
+    return value
+
+
+def inside_margins(tracker: ClearanceTracker, run_time: np.ndarray, qpos: np.ndarray) -> np.ndarray:
+    """(N,) bool: whether each vehicle's hull, at the free-joint poses qpos (N, 7) (MuJoCo's)
+    and the times run_time (N,) in its run, is nearer than its `[checks]` margin to a face
+    whose margin window has begun: the comparison the tracker makes at every step
+    (sim/world/clearance.py, `ClearanceTracker.update`), of this pose alone."""
+    pos = frames.FLIP * qpos[:, :3]
+    R = frames.rotation_ned_from_mj(frames.rotation_mj_from_quat(qpos[:, 3:7]))
+    ends = pos[:, None, :] + np.einsum("nij,ej->nei", R, tracker._ends)  # (N, 2, 3)
+    d = (ends @ tracker._normals.T + tracker._offsets).min(axis=1) - tracker._radius  # (N, G)
+    inwin = run_time[:, None] >= tracker._from0 - _WINDOW_SLACK_S
+    with np.errstate(invalid="ignore"):  # an unchecked face's margin is NaN: never below it
+        below = np.round(d, _CLEARANCE_DIGITS) < tracker._margin
+    return (inwin & below).any(axis=1)
+
+
 def check_seed(seed: Any, key: str = "seed") -> int:
     """A run seed: an int in [0, 2**63)."""
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
@@ -165,8 +197,9 @@ def check_seed(seed: Any, key: str = "seed") -> int:
 @dataclass
 class Outcome:
     """What one step came to, per vehicle (N,): its reward, whether the episode ended (a
-    contact, a broken margin, divergence: `cause`, '' otherwise) or reached the scenario's
-    duration, and the events of the step (None when no vehicle had any)."""
+    contact, divergence, a broken margin where that ends it: `cause`, '' otherwise) or
+    reached the scenario's duration, and the events of the step (None when no vehicle had
+    any)."""
 
     reward: np.ndarray
     terminated: np.ndarray
@@ -180,7 +213,9 @@ class Episodes:
     shares: the time grid, the basin, the physics path, the kind of controller). `reward`:
     weights replacing the scenarios' `[reward]`; `normalized`: actions in [-1, 1] for each
     thruster's range (`lo`, `hi`: [n_min, n_max] rev/s, or a `fossen` thruster's thrust limits
-    in N); `keep_rows`: keep vehicle 0's rows (the episode's table)."""
+    in N); `keep_rows`: keep vehicle 0's rows (the episode's table); `terminate_on_margin`:
+    a broken `[checks]` margin ends the episode (else it is a penalty at every sample inside
+    it)."""
 
     def __init__(
         self,
@@ -189,11 +224,10 @@ class Episodes:
         reward: Mapping[str, Any] | None = None,
         normalized: bool = False,
         keep_rows: bool = False,
+        terminate_on_margin: bool = False,
     ) -> None:
-        if not isinstance(normalized, bool):
-            raise InputError(
-                None, "normalized_actions", f"must be true or false, got {normalized!r}"
-            )
+        check_flag(normalized, "normalized_actions")
+        self.terminate_on_margin = check_flag(terminate_on_margin, "terminate_on_margin")
         self.weights = reward_weights(scenarios, reward)
         try:
             self.loop = loop = Loop(list(scenarios), log=False)
@@ -228,6 +262,10 @@ class Episodes:
             if self.family == "jun2005"
             else np.maximum(np.abs(self._lo), np.abs(self._hi))
         )
+        # The ranges as the float32 action space holds them: an action at a float32 bound
+        # means the thruster's limit itself.
+        self._lo32 = self._lo.astype(np.float32).astype(np.float64)
+        self._hi32 = self._hi.astype(np.float32).astype(np.float64)
         self._mid = 0.5 * (self._lo + self._hi)
         self._half = 0.5 * (self._hi - self._lo)
         commands = loop.part("commands")
@@ -276,6 +314,7 @@ class Episodes:
         self._tracked = -1
         self._flags = (np.zeros(N, dtype=bool), np.zeros(N, dtype=bool))
         self.keep_rows = keep_rows
+        self._none = np.zeros(N, dtype=bool)
         self.started = False  # a `restart` has read the first sample
         self.rows: list[np.ndarray] = []
         self.events: list[Event] = []  # vehicle 0's episode's, with keep_rows
@@ -303,6 +342,10 @@ class Episodes:
             n += self._mid
         else:
             np.minimum(np.maximum(action, self._lo, out=n), self._hi, out=n)
+            # Only the float32 bound itself: a float64 command just inside the range (a
+            # controller's) is held as given, bit for bit.
+            np.copyto(n, self._lo, where=action == self._lo32)
+            np.copyto(n, self._hi, where=action == self._hi32)
         return n
 
     # --- the loop ------------------------------------------------------------------------
@@ -392,7 +435,12 @@ class Episodes:
         in_contact, broken = self._flags
         contact = in_contact if touched is None else in_contact | touched
         diverged = ~loop.active
-        terminated = diverged | contact | broken
+        if self.terminate_on_margin:
+            terminated = diverged | contact | broken
+            margin = broken
+        else:
+            terminated = diverged | contact
+            margin = self._inside_margins()
         cause = None
         if terminated.any():
             cause = [
@@ -420,12 +468,21 @@ class Episodes:
             n=self.n_held,
             n_scale=self.n_scale,
             contact=contact,
-            margin=broken,
+            margin=margin,
             position=position,
         )
         if self.keep_rows and events is not None:
             self.events += events[0]
         return Outcome(reward, terminated, self.steps >= self.samples, cause, events)
+
+    def _inside_margins(self) -> np.ndarray:
+        """(N,) bool: each hull inside a `[checks]` margin now (none where no vehicle's
+        margin weighs: the reward would not change)."""
+        if not self.weights.margin.any():
+            return self._none
+        qpos, _ = self.loop.plant.joint_state()
+        tracker = self.loop.part("clearance").tracker
+        return inside_margins(tracker, self.state[:, 0], qpos) & self.loop.active
 
     def _current_surge(self) -> np.ndarray:
         """(N,) the current's component along each body's x axis at its origin now (m/s)."""

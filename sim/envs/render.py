@@ -1,5 +1,11 @@
 """Pictures of a vehicle in its basin, through MuJoCo's offscreen renderer (`mujoco.Renderer`).
 
+The camera chases the vehicle: it looks at the vehicle's body along its heading, from one hull
+length behind its stern and a little above (`CHASE_HULL_LENGTHS`, `ELEVATION_DEG`), the hull
+length being the vehicle's own size (twice its geoms' farthest reach from its origin: 2.67 m
+for the DUSAUV, hull and shrouds; 1.09 m for the BlueROV2 Heavy, its frame's corners), so
+that every vehicle fills the picture alike (6% of the DUSAUV's pixels, 9% of the Heavy's).
+
 The renderer needs an OpenGL context. MuJoCo picks its backend from the environment variable
 `MUJOCO_GL` when it is first imported: `egl` (a GPU's or Mesa's EGL, headless), `osmesa`
 (software, headless) or `glfw` (a window system, the default). Where none can be made, making
@@ -24,8 +30,12 @@ from sim.world.vehicle_model import vehicle_body
 
 # The picture's size (pixels): MuJoCo's default offscreen buffer.
 WIDTH, HEIGHT = 640, 480
-# The camera follows the hull from behind and above, this far from it (m).
-DISTANCE_M = 4.0
+# Decision: the camera stands one hull length behind the stern (1.5 hull lengths from the
+# body's centre), near enough that the hull covers a fair part of the picture (6-9% of its
+# pixels), far enough to show where it heads and what is near it.
+CHASE_HULL_LENGTHS = 1.0
+# Decision: 20 deg above the body's horizontal plane, so that the hull is seen from above its
+# stern and the floor beneath it shows its depth.
 ELEVATION_DEG = -20.0
 
 
@@ -69,10 +79,13 @@ class VehicleCamera:
         joint = int(body.jntadr[0])
         self._qpos = int(model.jnt_qposadr[joint])
         self._qvel = int(model.jnt_dofadr[joint])
+        self._body = body.id
+        self.hull_length_m = hull_length(model, body.id)
+        # A free camera placed at every frame: its look-at point the body, its distance from
+        # it the chase distance (MuJoCo's tracking camera keeps its own distance and lags).
         self.camera = mujoco.MjvCamera()
-        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self.camera.trackbodyid = body.id
-        self.camera.distance = DISTANCE_M
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.camera.distance = (0.5 + CHASE_HULL_LENGTHS) * self.hull_length_m
         self.camera.elevation = ELEVATION_DEG
 
     def frame(self, i: int = 0) -> np.ndarray:
@@ -88,8 +101,19 @@ class VehicleCamera:
         self.camera.azimuth = float(
             np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
         )
+        self.camera.lookat[:] = d.xpos[self._body]
         self.renderer.update_scene(d, camera=self.camera)
         return self.renderer.render()
 
     def close(self) -> None:
         self.renderer.close()
+
+
+def hull_length(model: mujoco.MjModel, body: int) -> float:
+    """The vehicle's length (m): twice the farthest reach of its body's geoms from the body's
+    origin (each geom's offset plus its bounding radius)."""
+    geoms = np.flatnonzero(model.geom_bodyid == body)
+    if geoms.size == 0:
+        raise InputError(None, "render_mode", "the vehicle's body has no geom to draw")
+    reach = np.linalg.norm(model.geom_pos[geoms], axis=1) + model.geom_rbound[geoms]
+    return float(2.0 * reach.max())

@@ -8,7 +8,8 @@
         - heading  * wrap(psi - psi_cmd)^2          rad^2, wrapped to (-pi, pi]
         - effort   * mean_k (f_k / f_scale_k)^2     f_scale_k = max(|lo_k|, |hi_k|), in [0, 1]
         - contact  * [the hull touched a wall or the floor in the step]
-        - margin   * [a `[checks]` margin broke in the step]
+        - margin   * [the hull is inside a `[checks]` margin after the step]
+                     (with `terminate_on_margin`: [a margin broke in the step], which ends it)
 
 The errors are of the true state after the step against the commands of that sample; the
 speed term counts only where a speed is commanded (u_cmd finite), the position term only where
@@ -106,7 +107,8 @@ def tank_reward(
     """(N,) the reward of a step: the tracking errors (N, 3) [speed (m/s), depth (m), heading
     (rad, wrapped here)], the actuator commands n (N, K) held and their scales n_scale ((N,),
     one for all of a vehicle's thrusters, or (N, K), one each), whether it touched (contact,
-    (N,) bool) or broke a margin (margin, (N,) bool) in the step, and the squared horizontal
+    (N,) bool) in the step and whether the margin's penalty is due (margin, (N,) bool: inside
+    a margin, or a margin broke where a broken one ends the episode), and the squared horizontal
     distance from the commanded position (position, (N,) m^2; None: no vehicle is told one).
     A term that does not apply to a vehicle is given as 0 (the caller's: Episodes)."""
     squared = errors * errors

@@ -14,9 +14,13 @@ says. The action is the K propeller-speed commands (rev/s), one per thruster of 
 (for a `fossen` vehicle such as the BlueROV2 Heavy: K thrusts in N, each in its thruster's
 range), the observation what the instruments report and the commands (x_cmd, y_cmd, z_cmd,
 psi_cmd for a vehicle told a position), the reward the tank task's (sim/envs/reward.py; the
-horizontal distance from the station for a vehicle told a position). An episode is the
-scenario's run: it is truncated at `[run] duration_s` and terminated at a contact, a broken
-`[checks]` margin or divergence. `reset(seed=s)` runs the scenario with `[run] seed = s`; the
+horizontal distance from the station for a vehicle told a position). The spaces are float32,
+as learning libraries expect (observations are cast at the end; the dynamics, the state in
+`info` and the reward stay float64). An episode is the scenario's run: it is truncated at
+`[run] duration_s` and terminated at a contact or divergence only; a `[checks]` margin costs
+the reward's `margin` weight at every sample the hull is inside it, unless
+`terminate_on_margin=True`, where a broken margin ends the episode (`info["termination"] ==
+"margin"`). `reset(seed=s)` runs the scenario with `[run] seed = s`; the
 first `reset()` without a seed runs it with its own seed, so that an episode under
 `sim.envs.scenario_policy` is `auvsim run`'s trajectory.
 """
@@ -51,14 +55,23 @@ from sim.run.result import RunResult
 from sim.run.scenario import Scenario
 from sim.world.clearance import ClearanceReport, rounded
 
-KEYWORDS = ("scenario", "overrides", "reward", "normalized_actions", "render_mode")
+KEYWORDS = (
+    "scenario",
+    "overrides",
+    "reward",
+    "normalized_actions",
+    "render_mode",
+    "terminate_on_margin",
+)
+# The spaces' dtype: what learning libraries expect (stable-baselines3 warns on float64).
+DTYPE = np.float32
 RENDER_MODES = ("rgb_array",)
 # Unseeded resets after the first draw their run seed below this from the env's generator.
 SEED_RANGE = 2**32
 
 
 def observation_space(duration_s: float, names: tuple[str, ...] = OBSERVATION_NAMES) -> spaces.Box:
-    """The observation's Box, (len(names),) float64 (`OBSERVATION_NAMES`, or a vehicle's told
+    """The observation's Box, (len(names),) float32 (`OBSERVATION_NAMES`, or a vehicle's told
     positions: `POSITION_OBSERVATION_NAMES`): unbounded, except the time (>= 0), the speed
     command (>= 0) and the heading command (wrapped to [-pi, pi])."""
     low = np.full(len(names), -np.inf)
@@ -68,17 +81,17 @@ def observation_space(duration_s: float, names: tuple[str, ...] = OBSERVATION_NA
     if "u_cmd" in names:
         low[j("u_cmd")] = 0.0
     low[j("psi_cmd")], high[j("psi_cmd")] = -np.pi, np.pi
-    return spaces.Box(low, high, dtype=np.float64)
+    return spaces.Box(low.astype(DTYPE), high.astype(DTYPE), dtype=DTYPE)
 
 
 def action_space(episodes: Episodes, i: int = 0) -> spaces.Box:
-    """Vehicle i's action Box, (K,) float64 for the K thrusters of its model: each
-    thruster's range ([n_min, n_max] rev/s, or its thrust limits in N), or [-1, 1]
-    normalised."""
+    """Vehicle i's action Box, (K,) float32 for the K thrusters of its model: each
+    thruster's range ([n_min, n_max] rev/s, or its thrust limits in N; an action at a bound
+    rounded to float32 is the limit itself), or [-1, 1] normalised."""
     K = episodes.thrusters
     if episodes.normalized:
-        return spaces.Box(-1.0, 1.0, shape=(K,), dtype=np.float64)
-    return spaces.Box(episodes._lo[i].copy(), episodes._hi[i].copy(), dtype=np.float64)
+        return spaces.Box(-1.0, 1.0, shape=(K,), dtype=DTYPE)
+    return spaces.Box(episodes._lo[i].astype(DTYPE), episodes._hi[i].astype(DTYPE), dtype=DTYPE)
 
 
 def check_options(options: Mapping[str, Any] | None, known: tuple[str, ...] = ()) -> dict:
@@ -98,7 +111,9 @@ class ScenarioEnv(gymnasium.Env):
     `scenario`: a scenario file's path or a `Scenario` (with `[controller]` and
     `[[commands]]`); `overrides`: tables merged into it (`sim.run.scenario.with_overrides`);
     `reward`: weights replacing the scenario's `[reward]`; `normalized_actions`: actions in
-    [-1, 1] mapped onto each thruster's range; `render_mode`: None or "rgb_array"."""
+    [-1, 1] mapped onto each thruster's range; `render_mode`: None or "rgb_array" (a chase
+    camera, sim/envs/render.py); `terminate_on_margin`: a broken `[checks]` margin ends the
+    episode (default False: it is a penalty at every sample inside it)."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 10}
 
@@ -110,6 +125,7 @@ class ScenarioEnv(gymnasium.Env):
         reward: Mapping[str, Any] | None = None,
         normalized_actions: bool = False,
         render_mode: str | None = None,
+        terminate_on_margin: bool = False,
         **unknown: Any,
     ) -> None:
         check_keywords(unknown, KEYWORDS)
@@ -118,7 +134,13 @@ class ScenarioEnv(gymnasium.Env):
                 None, "render_mode", f"must be None or 'rgb_array', got {render_mode!r}"
             )
         sc = scenario_of(scenario, overrides)
-        self.episodes = Episodes([sc], reward=reward, normalized=normalized_actions, keep_rows=True)
+        self.episodes = Episodes(
+            [sc],
+            reward=reward,
+            normalized=normalized_actions,
+            keep_rows=True,
+            terminate_on_margin=terminate_on_margin,
+        )
         self.scenario = sc
         self.loop = self.episodes.loop
         self.observation_names = self.episodes.observation_names
@@ -159,7 +181,7 @@ class ScenarioEnv(gymnasium.Env):
         self.episodes.restart(np.zeros(1, dtype=np.int64), np.array([seed]))
         self._wall0 = time.perf_counter()
         self._status, self._message = "ok", ""
-        return self.episodes.obs[0].copy(), self._info(None)
+        return self.episodes.obs[0].astype(DTYPE), self._info(None)
 
     def _draw_seed(self) -> int:
         return int(self.np_random.integers(SEED_RANGE))
@@ -177,7 +199,7 @@ class ScenarioEnv(gymnasium.Env):
             self._status = "diverged" if out.cause[0] == "diverged" else "ok"
             self._message = self.loop.message[0]
         return (
-            self.episodes.obs[0].copy(),
+            self.episodes.obs[0].astype(DTYPE),
             float(out.reward[0]),
             terminated,
             bool(out.truncated[0]),

@@ -9,7 +9,8 @@ One `sim.run.loop.Loop` of N scenarios (sim/envs/episodes.py): every step advanc
 vehicles by one control sample in one `Batch.rollout`. The vehicles may differ where
 `run_batch` lets a batch differ (starts, coefficients, weights, sensors, seeds, commands):
 `scenario` is one scenario for all or a list of N, `overrides` one table of overrides for all
-or a list of N (`sim.run.scenario.with_overrides`).
+or a list of N (`sim.run.scenario.with_overrides`). Observations and actions are float32, a
+`[checks]` margin a penalty unless `terminate_on_margin=True` (sim/envs/scenario_env.py).
 
 Autoreset is Gymnasium's next-step mode (`AutoresetMode.NEXT_STEP`): a vehicle whose episode
 ended at a step is started again at its next step, whose action for it is ignored; that step
@@ -39,11 +40,19 @@ from sim.envs.episodes import (
     observation_units,
     scenario_of,
 )
-from sim.envs.scenario_env import SEED_RANGE, check_options, observation_space
+from sim.envs.scenario_env import DTYPE, SEED_RANGE, check_options, observation_space
 from sim.errors import InputError
 from sim.run.scenario import Scenario
 
-KEYWORDS = ("num_envs", "scenario", "overrides", "reward", "normalized_actions", "render_mode")
+KEYWORDS = (
+    "num_envs",
+    "scenario",
+    "overrides",
+    "reward",
+    "normalized_actions",
+    "render_mode",
+    "terminate_on_margin",
+)
 
 
 def scenarios_for(num_envs: int, scenario: Any, overrides: Any) -> list[Scenario]:
@@ -94,6 +103,7 @@ class ScenarioVectorEnv(VectorEnv):
         reward: Mapping[str, Any] | None = None,
         normalized_actions: bool = False,
         render_mode: str | None = None,
+        terminate_on_margin: bool = False,
         **unknown: Any,
     ) -> None:
         check_keywords(unknown, KEYWORDS)
@@ -105,7 +115,12 @@ class ScenarioVectorEnv(VectorEnv):
                 "(gymnasium.make) for pictures",
             )
         scenarios = scenarios_for(num_envs, scenario, overrides)
-        self.episodes = ep = Episodes(scenarios, reward=reward, normalized=normalized_actions)
+        self.episodes = ep = Episodes(
+            scenarios,
+            reward=reward,
+            normalized=normalized_actions,
+            terminate_on_margin=terminate_on_margin,
+        )
         self.loop = ep.loop
         self.scenarios = scenarios
         self.num_envs = N = ep.n
@@ -119,18 +134,18 @@ class ScenarioVectorEnv(VectorEnv):
         self.observation_space = spaces.Box(
             np.tile(self.single_observation_space.low, (N, 1)),
             np.tile(self.single_observation_space.high, (N, 1)),
-            dtype=np.float64,
+            dtype=DTYPE,
         )
         K = ep.thrusters  # one action per thruster of the vehicles' model
         if normalized_actions:
-            self.single_action_space = spaces.Box(-1.0, 1.0, shape=(K,), dtype=np.float64)
-            self.action_space = spaces.Box(-1.0, 1.0, shape=(N, K), dtype=np.float64)
+            self.single_action_space = spaces.Box(-1.0, 1.0, shape=(K,), dtype=DTYPE)
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(N, K), dtype=DTYPE)
         else:
             # One vehicle's range is the envelope of the batch's; each row its vehicle's own.
             self.single_action_space = spaces.Box(
-                ep._lo.min(axis=0), ep._hi.max(axis=0), dtype=np.float64
+                ep._lo.min(axis=0).astype(DTYPE), ep._hi.max(axis=0).astype(DTYPE), dtype=DTYPE
             )
-            self.action_space = spaces.Box(ep._lo.copy(), ep._hi.copy(), dtype=np.float64)
+            self.action_space = spaces.Box(ep._lo.astype(DTYPE), ep._hi.astype(DTYPE), dtype=DTYPE)
         self.metadata = {
             **self.metadata,
             "render_fps": round(1.0 / scenarios[0].run.control_dt_s),
@@ -169,7 +184,7 @@ class ScenarioVectorEnv(VectorEnv):
         self._resets += 1
         self.episodes.restart(np.arange(N), seeds)
         self._autoreset[:] = False
-        return self.episodes.obs.copy(), self._info(None, None, None)
+        return self.episodes.obs.astype(DTYPE), self._info(None, None, None)
 
     def _draw_seeds(self, n: int) -> np.ndarray:
         return self.np_random.integers(SEED_RANGE, size=n).astype(np.int64)
@@ -198,7 +213,7 @@ class ScenarioVectorEnv(VectorEnv):
             reward, terminated, truncated = out.reward, out.terminated, out.truncated
         self._autoreset = terminated | truncated
         info = self._info(out.events, out.cause, terminated, again if again.any() else None)
-        return self.episodes.obs.copy(), reward, terminated, truncated, info
+        return self.episodes.obs.astype(DTYPE), reward, terminated, truncated, info
 
     def _info(
         self,

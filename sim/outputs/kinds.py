@@ -35,8 +35,12 @@ FIGURE_STEMS = (
     "trajectory_3d",
     "propeller_speeds",
 )
+# Drawn only for runs that navigate ([navigation]: the error against its 2 sigma).
+NAVIGATION_FIGURE_STEM = "navigation"
 FIGURE_FORMATS = ("png", "pdf", "svg")
-FIGURE_FILES = frozenset(f"{stem}.{fmt}" for stem in FIGURE_STEMS for fmt in FIGURE_FORMATS)
+FIGURE_FILES = frozenset(
+    f"{stem}.{fmt}" for stem in (*FIGURE_STEMS, NAVIGATION_FIGURE_STEM) for fmt in FIGURE_FORMATS
+)
 
 # --- a sweep directory (`auvsim sweep`) --------------------------------------------------------
 STATE_NAME = "sweep.json"

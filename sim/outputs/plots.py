@@ -11,6 +11,10 @@ heading from north in [0, 360).
 | attitude.png | roll, pitch, heading | Fig. 11 |
 | trajectory_3d.png | the path in the basin (3-D and plan view) | Fig. 6 |
 | propeller_speeds.png | n1..nK with the saturation limits, one panel per thruster | Fig. 7, 12 |
+| navigation.png | with [navigation] only: the error against its 2σ | (none) |
+
+With [navigation] (x_hat, y_hat and their sigmas in the trajectory), the plan view also draws
+the estimated trail beside the true one.
 
 A run of thrusters told a thrust (the `fossen` family: the BlueROV2 Heavy) logs T1..TK (N)
 in place of n1..nK: propeller_speeds.png then shows each thruster's thrust with its own limits
@@ -26,7 +30,7 @@ A run directory needs `trajectory.csv` (its thrusters are its columns n1..nK or 
 the vehicle's model (where its thrusters sit, which names their panels) and the thruster
 faults' onsets and detections (its `events`), drawn as vertical lines on every plot against
 time. Runs with the same command
-share one command line. Figures are written atomically, all five or none, into a directory
+share one command line. Figures are written atomically, all or none, into a directory
 that is replaced whole (sim.outputs.atomic).
 """
 
@@ -42,9 +46,10 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
 from pydantic import ValidationError
 
 from sim.dynamics.fossen_data import FAMILY as FOSSEN
@@ -58,6 +63,7 @@ from sim.outputs.files import read_trajectory, write_atomically
 from sim.outputs.kinds import (  # a figure directory's names (re-exported)
     FIGURE_FORMATS,
     FIGURE_STEMS,
+    NAVIGATION_FIGURE_STEM,
     is_figure_directory,
 )
 from sim.outputs.recording.layout import ACTUATOR_SYMBOLS, SHOWN_UNITS, shown_values
@@ -110,9 +116,33 @@ _SURFACE_STYLE: dict[str, Any] = {"color": "#3a75c4", "linestyle": ":", "linewid
 # The 3-D view exaggerates depth until the water column is at least this fraction of the
 # longest horizontal side, or a 3.5 m deep, 50 m long basin would be a flat plate.
 _MIN_VERTICAL_FRACTION = 0.25
-_SURFACE_RGBA = (0.2, 0.45, 0.75, 0.15)
 # mplot3d leaves a wide margin around a flat box; this fills the panel with it.
-_ZOOM_3D = 1.35  # the basin file's water colour, lighter
+_ZOOM_3D = 1.35
+# The 3-D path: thick, its run's colour darkened by up to this fraction at the basin's floor,
+# its shadow on the floor and this many drop lines down to it (decision: enough to read the
+# depth along a three-waypoint run, few enough not to hide the path).
+_PATH_WIDTH = 2.5
+_DEPTH_DARKENING = 0.65
+_DROP_LINES = 12
+_SHADOW_STYLE: dict[str, Any] = {"color": "0.7", "linewidth": 1.0}
+_DROP_STYLE: dict[str, Any] = {"color": "0.75", "linewidth": 0.6, "linestyle": "-"}
+# Seen from higher than mplot3d's default, the depth of the path reads against its shadow.
+_ELEVATION_DEG = 30.0
+_AZIMUTH_DEG = -120.0
+# The estimated trail of a navigating run, beside its true one (the recording's colours differ;
+# on the figure it keeps its run's colour, dashed).
+_ESTIMATE_STYLE: dict[str, Any] = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.9}
+# A waypoint's number stands this far (points) from its mark, away from the nearest start or
+# end marker, each direction at least this fraction of it.
+_LABEL_OFFSET_PT = 9.0
+_LABEL_MIN_COMPONENT = 0.5
+# A marker nearer a waypoint than this fraction of the plan's longer side could cover its
+# number (decision: 5%, 2.5 m of the 50 m basin, a number's size at the figure's scale).
+_LABEL_NEAR_FRACTION = 0.05
+# What a figure's two-decimal number shows as 0.00 is written as zero, never "-0.00".
+_ZERO_BELOW = 5e-3
+# Runs at one depth are shaded over at least this span (m), all in the shallowest shade.
+_MIN_SHADED_SPAN_M = 1e-6
 
 
 @dataclass(frozen=True)
@@ -645,12 +675,13 @@ def control_outputs(runs: Sequence[RunData], ctx: Context) -> Figure:
     # The depth axis spans the runs' depths, whatever the surface's level; it points down.
     lo, hi = _data_limits(depths)
     if ctx.tank is not None:
-        # The free surface, where surface effects begin (Table 1 starts just below it); in
-        # the legend even when it lies above the plotted depths.
+        # The free surface, where surface effects begin (Table 1 starts just below it):
+        # drawn, and in the legend, only where it lies among the plotted depths (a legend
+        # entry for a line outside the axis names what the reader cannot see).
         zs = ctx.tank.surface_z_m
-        where = "" if lo <= zs <= hi else ", above the plot"
-        ax_z.axhline(zs, label=f"water surface (z = {zs:g} m{where})", **_SURFACE_STYLE)
-    ax_z.set_ylim(hi, lo)  # after the surface line, which would stretch it
+        if lo <= zs <= hi:
+            ax_z.axhline(zs, label=f"water surface (z = {zs:g} m)", **_SURFACE_STYLE)
+    ax_z.set_ylim(hi, lo)
     for ax, (_, _, label) in zip(ax_first, first, strict=True):
         ax.set_ylabel(label)
     ax_z.set_ylabel("depth z (m)")
@@ -721,8 +752,51 @@ def _bounds(runs: Sequence[RunData], ctx: Context) -> tuple[np.ndarray, np.ndarr
     return lo - pad * [1, 1, 0], hi + pad * [1, 1, 0]
 
 
+def _signed_zero(x: float) -> float:
+    """`x`, with -0.0 (and what rounds to it) as 0.0: a figure never shows "-0.00"."""
+    return 0.0 if abs(x) < _ZERO_BELOW else x
+
+
+def _shaded(color: str, depth_fraction: np.ndarray) -> np.ndarray:
+    """(n, 4) RGBA: `color` darkened with depth (fraction 0 at the runs' shallowest, 1 at
+    their deepest), by `_DEPTH_DARKENING` at the deepest."""
+    rgb = np.array(to_rgb(color))
+    k = 1.0 - _DEPTH_DARKENING * np.clip(depth_fraction, 0.0, 1.0)
+    return np.column_stack([rgb[None, :] * k[:, None], np.ones_like(k)])
+
+
+def _depth_span(runs: Sequence[RunData]) -> tuple[float, float]:
+    """(shallowest, deepest) z the depth shading spans: the runs' own depths (a 0.4 m dive in
+    a 3.5 m basin would barely change the shade over the water column)."""
+    z = np.concatenate([r.data["z"] for r in runs])
+    lo, hi = float(z.min()), float(z.max())
+    return lo, max(hi, lo + _MIN_SHADED_SPAN_M)
+
+
+def _label_offset(
+    point: np.ndarray, markers: np.ndarray, near: float
+) -> tuple[tuple[float, float], str, str]:
+    """(offset in points, horizontal and vertical alignment) of a waypoint's number: up and
+    right of it, or, with a start or end marker nearer than `near` (plan coordinates, east and
+    north, m), away from the nearest, so that the marker never covers it."""
+    d, n = np.zeros(2), math.inf
+    if markers.size:
+        d = point - markers[np.argmin(np.hypot(*(markers - point).T))]
+        n = float(np.hypot(*d))
+    u = np.array([1.0, 1.0]) / math.sqrt(2.0) if n == 0.0 or n >= near else d / n
+    # Never straight along an axis: the text's box would still reach across the marker.
+    u = np.where(np.abs(u) < _LABEL_MIN_COMPONENT, np.copysign(_LABEL_MIN_COMPONENT, u), u)
+    offset = (float(u[0] * _LABEL_OFFSET_PT), float(u[1] * _LABEL_OFFSET_PT))
+    return offset, "left" if u[0] >= 0 else "right", "bottom" if u[1] >= 0 else "top"
+
+
 def trajectory_3d(runs: Sequence[RunData], ctx: Context) -> Figure:
-    """Fig. 6: the path in the basin, in 3-D (east, north, depth down) and in plan view."""
+    """Fig. 6: the path in the basin, in 3-D (east, north, depth down) and in plan view.
+
+    The 3-D path is shaded by depth (its run's colour, darker deeper), with its shadow on the
+    basin floor and drop lines down to it; the water surface is a frame (dotted blue edges),
+    not a filled plane. A run that navigates ([navigation]: x_hat, y_hat) shows in the plan
+    view its estimated trail (dashed) beside the true one."""
 
     fig = _new_figure()
     gs = fig.add_gridspec(2, 1, height_ratios=(3, 2))
@@ -730,20 +804,25 @@ def trajectory_3d(runs: Sequence[RunData], ctx: Context) -> Figure:
     plan = fig.add_subplot(gs[1, 0])
     lo, hi = _bounds(runs, ctx)
     tank = ctx.tank
+    floor = None
     if is_basin(tank):
         n0, n1, e0, e1 = tank.north_min_m, tank.north_max_m, tank.east_min_m, tank.east_max_m
         zs, zf = tank.surface_z_m, tank.floor_z_m
+        floor = zf
         for a, b in _box_edges((n0, e0, zs), (n1, e1, zf)):
+            if a[2] == b[2] == zs:
+                continue  # the surface's edges are its frame, below
             ax.plot([a[1], b[1]], [a[0], b[0]], [a[2], b[2]], color="0.55", linewidth=0.8)
         plan.add_patch(
             _rectangle((e0, n0), e1 - e0, n1 - n0, fill=False, edgecolor="0.4", label="basin")
         )
     if tank is not None:
         zs = tank.surface_z_m
-        quad = [(lo[1], lo[0], zs), (hi[1], lo[0], zs), (hi[1], hi[0], zs), (lo[1], hi[0], zs)]
+        corners = [(lo[0], lo[1]), (lo[0], hi[1]), (hi[0], hi[1]), (hi[0], lo[1])]
         if is_basin(tank):
-            quad = [(e0, n0, zs), (e1, n0, zs), (e1, n1, zs), (e0, n1, zs)]
-        ax.add_collection3d(Poly3DCollection([quad], facecolor=_SURFACE_RGBA, edgecolor="none"))
+            corners = [(n0, e0), (n0, e1), (n1, e1), (n1, e0)]
+        for (na, ea), (nb, eb) in zip(corners, corners[1:] + corners[:1], strict=True):
+            ax.plot([ea, eb], [na, nb], [zs, zs], gid="surface", **_SURFACE_STYLE)
     waypoints = next((w for w in map(waypoints_of, runs) if w), [])
     if waypoints:
         wx = np.array([p[0] for p in waypoints])
@@ -761,14 +840,51 @@ def trajectory_3d(runs: Sequence[RunData], ctx: Context) -> Figure:
         )
         plan.scatter(wy, wx, label="waypoints", zorder=5, **_WAYPOINT_STYLE)
         ax.scatter(wy, wx, wz, **_WAYPOINT_STYLE)
+        # The start and end markers (east, north) the numbers keep clear of.
+        markers = np.array(
+            [(r.data["y"][k], r.data["x"][k]) for r in runs for k in (0, -1)], dtype=float
+        )
+        near = _LABEL_NEAR_FRACTION * float(max(hi[0] - lo[0], hi[1] - lo[1]))
         for i, (px, py) in enumerate(zip(wx, wy, strict=True)):
-            plan.annotate(f"{i}", (py, px), textcoords="offset points", xytext=(5, 5))
+            offset, ha, va = _label_offset(np.array([py, px]), markers, near)
+            plan.annotate(
+                f"{i}",
+                (py, px),
+                textcoords="offset points",
+                xytext=offset,
+                ha=ha,
+                va=va,
+                zorder=6,
+            )
+    z_top, z_bottom = _depth_span(runs)
+    shadow_z = floor if floor is not None else hi[2]
     for run, c in zip(runs, _colors(len(runs)), strict=True):
         x, y, z = run.data["x"], run.data["y"], run.data["z"]
-        ax.plot(y, x, z, color=c, label=run.label)
+        ax.plot(y, x, z, color=c, label=run.label, linewidth=0.8)
+        # The path again, thick and shaded by depth: each segment at its mean depth.
+        points = np.column_stack([y, x, z])
+        segments = np.stack([points[:-1], points[1:]], axis=1)
+        mid = 0.5 * (z[:-1] + z[1:])
+        shade = _shaded(c, (mid - z_top) / (z_bottom - z_top))
+        ax.add_collection3d(
+            Line3DCollection(segments, colors=shade, linewidths=_PATH_WIDTH, gid="depth_shaded")
+        )
+        ax.plot(y, x, np.full_like(z, shadow_z), gid="shadow", **_SHADOW_STYLE)
+        every = max(1, len(z) // _DROP_LINES)
+        for k in range(0, len(z), every):
+            ax.plot([y[k]] * 2, [x[k]] * 2, [z[k], shadow_z], gid="drop", **_DROP_STYLE)
         ax.scatter([y[0]], [x[0]], [z[0]], color=c, marker="o", s=25)
         ax.scatter([y[-1]], [x[-1]], [z[-1]], color=c, marker="s", s=25)
         plan.plot(y, x, color=c, label=run.label)
+        if "x_hat" in run.data and "y_hat" in run.data:
+            plan.plot(
+                run.data["y_hat"],
+                run.data["x_hat"],
+                color=c,
+                label=f"{run.label} estimate",
+                gid="estimate",
+                **_ESTIMATE_STYLE,
+            )
         plan.plot([y[0]], [x[0]], "o", color=c)
         plan.plot([y[-1]], [x[-1]], "s", color=c)
     ax.set_xlim(lo[1], hi[1])
@@ -781,11 +897,14 @@ def trajectory_3d(runs: Sequence[RunData], ctx: Context) -> Figure:
     ax.set_xlabel("east y (m)")
     ax.set_ylabel("north x (m)")
     ax.set_zlabel("depth z (m)")
-    ax.view_init(elev=25.0, azim=-120.0)
+    ax.view_init(elev=_ELEVATION_DEG, azim=_AZIMUTH_DEG)
     title = "3-D trajectory" + (" in the basin" if is_basin(tank) else "")
     if exaggeration > 1.0:
         title += f" (depth exaggerated x{exaggeration:g})"
-    ax.set_title(title)
+    ax.set_title(
+        f"{title}\ndarker deeper (z {_signed_zero(z_top):.2f} to {_signed_zero(z_bottom):.2f} m), "
+        "shadow on the floor, surface dotted"
+    )
     plan.set_xlim(lo[1], hi[1])
     plan.set_ylim(lo[0], hi[0])
     plan.set_aspect("equal")
@@ -963,6 +1082,92 @@ def actuator_panels(runs: Sequence[RunData], ctx: Context) -> Figure:
     return fig
 
 
+# [navigation]'s columns the navigation figure reads (sim/run/records.py NAV_COLUMNS).
+NAVIGATION_COLUMNS = ("x_hat", "y_hat", "x_hat_sd", "y_hat_sd", "xy_hat_corr")
+_BAND_ALPHA = 0.2
+_REJECTED_STYLE: dict[str, Any] = {"color": "#c0392b", "marker": "|", "s": 80, "linewidths": 1.2}
+
+
+def navigates(run: RunData) -> bool:
+    """Whether the run logged a navigation estimate (`NAVIGATION_COLUMNS`)."""
+    return all(c in run.data for c in NAVIGATION_COLUMNS)
+
+
+def two_sigma_largest_axis(sx: np.ndarray, sy: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """2 sigma of the estimate's horizontal position along the largest axis of its x, y
+    covariance (the recording's navigation plot, sim/outputs/recording/write.py
+    `navigation_series`): twice the square root of the covariance's largest eigenvalue."""
+    a, c, b = sx**2, sy**2, rho * sx * sy
+    largest = 0.5 * (a + c) + np.sqrt((0.5 * (a - c)) ** 2 + b**2)
+    return 2.0 * np.sqrt(np.maximum(largest, 0.0))
+
+
+def navigation_errors(run: RunData) -> dict[str, np.ndarray]:
+    """The run's navigation errors (m) at every sample: north and east (truth less estimate)
+    with their 2 sigma, and the horizontal distance with the 2 sigma of the largest axis."""
+    d = run.data
+    ex, ey = d["x"] - d["x_hat"], d["y"] - d["y_hat"]
+    return {
+        "x": ex,
+        "x_2sd": 2.0 * d["x_hat_sd"],
+        "y": ey,
+        "y_2sd": 2.0 * d["y_hat_sd"],
+        "horizontal": np.hypot(ex, ey),
+        "horizontal_2sd": two_sigma_largest_axis(d["x_hat_sd"], d["y_hat_sd"], d["xy_hat_corr"]),
+    }
+
+
+def _percent(x: float) -> str:
+    return f"{100.0 * x:.0f}%"
+
+
+def navigation(runs: Sequence[RunData], ctx: Context) -> Figure:
+    """The navigation error against its 2 sigma, for the runs that navigate: north and east
+    (truth less estimate) inside their +-2 sigma band, with the fraction of samples inside
+    it, and the horizontal distance beside the 2 sigma of the largest axis, with the fixes
+    rejected marked at their times (fixes_rejected)."""
+    fig = _new_figure()
+    ax_x, ax_y, ax_h = _time_axes(fig, 3, "Navigation error and its 2σ")
+    colors = _colors(len(runs))
+    for run, c in zip(runs, colors, strict=True):
+        if not navigates(run):
+            continue
+        t, e = run.data["t"], navigation_errors(run)
+        for ax, key in ((ax_x, "x"), (ax_y, "y")):
+            inside = float(np.mean(np.abs(e[key]) <= e[f"{key}_2sd"]))
+            ax.fill_between(
+                t,
+                -e[f"{key}_2sd"],
+                e[f"{key}_2sd"],
+                color=c,
+                alpha=_BAND_ALPHA,
+                label=f"{run.label} ±2σ ({_percent(inside)} inside)",
+            )
+            ax.plot(t, e[key], color=c, label=run.label)
+        ax_h.plot(t, e["horizontal"], color=c, label=f"{run.label} |p − p̂|")
+        ax_h.plot(
+            t, e["horizontal_2sd"], color=c, label=f"{run.label} 2σ, largest axis", **_COMMAND_STYLE
+        )
+        if "fixes_rejected" in run.data:
+            rejected = run.data["fixes_rejected"] > 0
+            if rejected.any():
+                ax_h.scatter(
+                    t[rejected],
+                    np.zeros(int(rejected.sum())),
+                    label=f"{run.label} fix rejected",
+                    zorder=5,
+                    **_REJECTED_STYLE,
+                )
+    ax_x.set_ylabel("north error x − x̂ (m)")
+    ax_y.set_ylabel("east error y − ŷ (m)")
+    ax_h.set_ylabel("horizontal error (m)")
+    ax_h.set_ylim(bottom=0.0)
+    _mark_faults(runs, (ax_x, ax_y, ax_h), ax_x)
+    for ax in (ax_x, ax_y, ax_h):
+        _legend(ax)
+    return fig
+
+
 _FIGURES: dict[str, Callable[[Sequence[RunData], Context], Figure]] = {
     "control_outputs": control_outputs,
     "angular_velocities": angular_velocities,
@@ -993,9 +1198,13 @@ def load_runs(run_dirs: Sequence[str | Path], labels: Sequence[str] | None = Non
 
 
 def figures(runs: Sequence[RunData], *, fmt: str = "png") -> dict[str, Figure]:
-    """The five figures, by file name (`<stem>.<fmt>`)."""
+    """The five figures, by file name (`<stem>.<fmt>`), and the sixth, `navigation`, where
+    a run navigates (`navigates`)."""
     ctx = _context(runs)
-    return {f"{stem}.{fmt}": make(runs, ctx) for stem, make in _FIGURES.items()}
+    out = {f"{stem}.{fmt}": make(runs, ctx) for stem, make in _FIGURES.items()}
+    if any(navigates(r) for r in runs):
+        out[f"{NAVIGATION_FIGURE_STEM}.{fmt}"] = navigation(runs, ctx)
+    return out
 
 
 def check_format(fmt: str, dpi: float) -> None:
@@ -1015,7 +1224,7 @@ def plot_runs(
     fmt: str = "png",
     dpi: float = DPI,
 ) -> list[Path]:
-    """Write the five figures for `run_dirs` into `out_dir` (all or none) as `fmt` (png, pdf
+    """Write the figures for `run_dirs` into `out_dir` (all or none: `figures`) as `fmt` (png, pdf
     or svg) at `dpi` (a PNG is 12 x 9 inches: 1200 x 900 px at 100 dpi); their paths."""
     check_format(fmt, dpi)
     out = Path(out_dir)

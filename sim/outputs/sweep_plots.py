@@ -42,6 +42,17 @@ _MIN_TITLE_CHARS = 12
 _PLOTTABLE = 1e300
 # A number in a title: fixed-point below this magnitude, scientific notation above.
 _FIXED_BELOW = 1e6
+# Below this magnitude a three-decimal number shows as zero: "0.000", whatever its sign.
+_ZERO_BELOW = 5e-4
+# A scatter's points coloured by a list input's value (`[navigation.fixes] values = ["lbl",
+# "none"]`), each value its colour, the values in sorted order; passing runs dots,
+# failing ones crosses.
+_CATEGORY_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
+# Inputs that name a run's random draws rather than cause anything (`[run] seed` per run).
+_NOT_DRIVERS = ("input.run.seed",)
+# An input column of these numpy kinds is a list of names or switches (objects and strings
+# from the sweep's table, booleans).
+_CATEGORICAL_KINDS = "OUSb"
 
 # The project's naming convention: a key's suffix is its unit (docs/scenarios.md: `t_s`,
 # `depth_m`, `psi_deg`, `speed_mps`, ...). Longest first: `_mps2` before `_mps` and `_s`.
@@ -243,16 +254,27 @@ def _in_unit(label: str, unit: float) -> str:
 
 
 def _number(x: float) -> str:
+    """A title's number: three decimals (scientific beyond `_FIXED_BELOW`), and what rounds to
+    zero written as zero: never "-0.000"."""
+    if abs(x) < _ZERO_BELOW:
+        x = 0.0
     return f"{x:.3f}" if abs(x) < _FIXED_BELOW else f"{x:.4g}"
 
 
 def clearance_histograms(
     values: dict[str, np.ndarray], margins: dict[str, float | None], path: Path
 ) -> Path:
-    """One panel per boundary: the runs' minimum clearance (m), the margin as a red line. Any
-    finite values draw: the bins are `sim.study.sweep.stats.histogram`'s (values equal to
-    within a few ulps are one bin), and values near the largest float are drawn in a unit of
-    a power of ten (`plot_unit`)."""
+    """The clearances' histograms (`clearance_histograms_figure`), written to `path`."""
+    return _save(clearance_histograms_figure(values, margins), path)
+
+
+def clearance_histograms_figure(
+    values: dict[str, np.ndarray], margins: dict[str, float | None]
+) -> Figure:
+    """One panel per boundary: the runs' minimum clearance (m), the margin as a red line, the
+    least in the title (`_number`: never "-0.000"). Any finite values draw: the bins are
+    `sim.study.sweep.stats.histogram`'s (values equal to within a few ulps are one bin), and
+    values near the largest float are drawn in a unit of a power of ten (`plot_unit`)."""
     names = list(values)
     ncol = min(3, len(names))
     nrow = -(-len(names) // ncol)
@@ -275,7 +297,57 @@ def clearance_histograms(
         ax.set_ylabel("runs")
     for ax in axes[len(names) :]:
         ax.set_visible(False)
-    return _save(fig, path)
+    return fig
+
+
+def scatter_driver(related: Sequence[dict]) -> dict | None:
+    """The input a failing check's scatter is drawn against: the first its statistics rank
+    (`related_inputs`, by |Spearman rho|) that is a cause, not a run's seed (`_NOT_DRIVERS`:
+    a seed only names a run's draws, its rank against a value is chance); the seed where
+    nothing else is ranked; None where nothing is."""
+    causes = [r for r in related if r["input"] not in _NOT_DRIVERS]
+    return (causes or list(related) or [None])[0]
+
+
+def categorical_inputs(cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The sweep's inputs that are lists of names or switches (`input.navigation.fixes`), by
+    column, from the sweep's columns (`sim.study.sweep.stats.columns`); constant ones left
+    out (they colour nothing)."""
+    return {
+        name: values
+        for name, values in cols.items()
+        if name.startswith("input.")
+        and values.dtype.kind in _CATEGORICAL_KINDS
+        and len(set(values.tolist())) > 1
+    }
+
+
+def failure_rates(category: np.ndarray, passed: np.ndarray) -> dict[str, float]:
+    """The fraction of failing runs for each value of a list input, by value in sorted order
+    (a switch's as "false" / "true"): the same order whatever order the runs were drawn in."""
+    shown = np.array([_category_name(v) for v in category.tolist()], dtype=object)
+    return {v: float(np.mean(~passed[shown == v])) for v in sorted(set(shown.tolist()))}
+
+
+def colouring_input(
+    categories: dict[str, np.ndarray], passed: np.ndarray
+) -> tuple[str, np.ndarray] | None:
+    """(column, values) of the list input that tells a check's failures apart best: the one
+    whose values' failure rates (`failure_rates`) differ most, the first by name on a tie;
+    None without one, or where no value's rate differs from another's."""
+    best: tuple[float, str] | None = None
+    for name in sorted(categories):
+        rates = failure_rates(categories[name], passed).values()
+        spread = max(rates) - min(rates)
+        if spread > 0.0 and (best is None or spread > best[0]):
+            best = (spread, name)
+    return None if best is None else (best[1], categories[best[1]])
+
+
+def _category_name(value: object) -> str:
+    if isinstance(value, bool | np.bool_):
+        return "true" if value else "false"
+    return str(value)
 
 
 def check_scatter(
@@ -289,11 +361,21 @@ def check_scatter(
     bounds: Sequence[float],
     path: Path,
     check: PaperCheck | None = None,
+    colour_by: tuple[str, np.ndarray] | None = None,
 ) -> Path:
-    """A check's value against one input, passing runs blue and failing ones red, with the
-    check's bound(s) as dashed lines (`check_scatter_figure`), written to `path`."""
+    """A check's value against one input, passing runs blue and failing ones red (or, with
+    `colour_by`, coloured by a list input's value), with the check's bound(s) as dashed
+    lines (`check_scatter_figure`), written to `path`."""
     fig = check_scatter_figure(
-        x, y, passed, xlabel=xlabel, ylabel=ylabel, title=title, bounds=bounds, check=check
+        x,
+        y,
+        passed,
+        xlabel=xlabel,
+        ylabel=ylabel,
+        title=title,
+        bounds=bounds,
+        check=check,
+        colour_by=colour_by,
     )
     return _save(fig, path)
 
@@ -308,10 +390,14 @@ def check_scatter_figure(
     title: str,
     bounds: Sequence[float],
     check: PaperCheck | None = None,
+    colour_by: tuple[str, np.ndarray] | None = None,
 ) -> Figure:
     """The scatter's figure. Labels that are sweep names (`input.<name>`, a check's id with
     " (measured)") become readable names with units (`axis_label`); with the paper check
-    `check`, the value's label is the check's (`check_label`)."""
+    `check`, the value's label is the check's (`check_label`). With `colour_by` (an input
+    column's name and values: a list of names or switches, `colouring_input`), each value of
+    it has its colour, passing runs dots and failing ones crosses, the legend counting each
+    value's runs that pass and fail."""
     fig = _figure(6.0, 4.5)
     ax = fig.subplots()
     keep = np.isfinite(x) & np.isfinite(y)
@@ -320,8 +406,27 @@ def check_scatter_figure(
     # Values near the largest float are drawn in a unit of a power of ten (`plot_unit`).
     xu, yu = plot_unit(x[keep]), plot_unit(y[keep], np.asarray(bounds, dtype=float))
     x, y = x / xu, y / yu
-    ax.scatter(x[ok], y[ok], s=14, color="tab:blue", label=f"pass ({int(ok.sum())})")
-    ax.scatter(x[bad], y[bad], s=14, color="tab:red", marker="x", label=f"fail ({int(bad.sum())})")
+    if colour_by is None:
+        ax.scatter(x[ok], y[ok], s=14, color="tab:blue", label=f"pass ({int(ok.sum())})")
+        ax.scatter(
+            x[bad], y[bad], s=14, color="tab:red", marker="x", label=f"fail ({int(bad.sum())})"
+        )
+    else:
+        category = colour_by[1]
+        shown = np.array([_category_name(v) for v in category.tolist()], dtype=object)
+        for i, value in enumerate(sorted(set(shown.tolist()))):
+            color = _CATEGORY_COLORS[i % len(_CATEGORY_COLORS)]
+            sel = shown == value
+            n_ok, n_bad = int((ok & sel).sum()), int((bad & sel).sum())
+            ax.scatter(x[ok & sel], y[ok & sel], s=14, color=color, label=f"{value}: pass ({n_ok})")
+            ax.scatter(
+                x[bad & sel],
+                y[bad & sel],
+                s=18,
+                color=color,
+                marker="x",
+                label=f"{value}: fail ({n_bad})",
+            )
     for b in bounds:
         ax.axhline(b / yu, color="k", linestyle="--", linewidth=0.8)
     ax.set_xlabel(_in_unit(axis_label(xlabel), xu))
@@ -329,7 +434,8 @@ def check_scatter_figure(
         ax.set_ylabel(_in_unit(check_label(check.id, check), yu))
     else:
         ax.set_ylabel(_in_unit(axis_label(ylabel), yu))
-    ax.legend(fontsize=8)
+    legend_title = None if colour_by is None else axis_label(colour_by[0])
+    ax.legend(fontsize=8, title=legend_title, title_fontsize=8)
     fit_title(fig, ax, title, fontsize=9)
     return fig
 

@@ -69,7 +69,6 @@ class Record(JsonRecord):
         """summary.json's form of the record (JSON values, keys with their units' suffixes)."""
         raise NotImplementedError
 
-
     def warnings(self) -> list[dict[str, Any]]:
         """What the record has to warn of (`warning(...)` dicts), after the run's own kinds
         up to `paper_check` (sim/run/warnings.py)."""

@@ -511,3 +511,18 @@ def test_set_values_are_toml_and_a_bare_word_is_a_string(tmp_path):
         "run": {"seed": 7, "duration_s": 1.5},
     }
     assert read_trajectory(out / "trajectory.csv")["t"][-1] == 1.5
+
+
+def test_a_navigating_run_prints_its_navigation_line(tmp_path, capsys):
+    """Issue 28: the printout has the navigation's largest error with its time, its RMS and
+    the fixes used and rejected (sim/outputs/printout.py), as summary.json records them."""
+    out = tmp_path / "nav"
+    assert main(["run", str(SCENARIOS / "tank_nav.toml"), "--out", str(out), "--no-rrd",
+                 "--duration", "5"]) == 0  # fmt: skip
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if "navigation (" in ln]
+    assert len(lines) == 1
+    nav = json.loads((out / "summary.json").read_text())["navigation"]
+    assert (
+        f"largest error {nav['error']['max_m']:.3f} m at t = {nav['error']['t_s']:g} s" in lines[0]
+    )
+    assert "fixes used" in lines[0] and "rejected" in lines[0]

@@ -23,8 +23,10 @@ def limits() -> np.ndarray:
 def test_actions_are_the_fins_and_the_propeller_in_their_ranges(limits):
     env = ScenarioEnv(SCENARIO)
     assert env.action_space.shape == (3,)
-    np.testing.assert_array_equal(env.action_space.low, limits[:, 0])
-    np.testing.assert_array_equal(env.action_space.high, limits[:, 1])
+    # float32 spaces: each limit to float32's rounding (the env maps that bound onto it).
+    assert env.action_space.dtype == np.float32
+    np.testing.assert_array_equal(env.action_space.low, limits[:, 0].astype(np.float32))
+    np.testing.assert_array_equal(env.action_space.high, limits[:, 1].astype(np.float32))
     assert limits[0, 1] == pytest.approx(np.radians(15.0))
     assert limits[2, 1] == pytest.approx(1525.0 / 60.0)
     check_env(env, skip_render_check=True)

@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 
 SCRIPT = """
@@ -72,6 +74,68 @@ def test_with_egl_it_draws_the_vehicle_or_says_why_not():
     assert out["shape"] == [480, 640, 3] and out["dtype"] == "uint8"
     assert out["std"] > 5.0  # a picture, not a blank
     assert out["changed"] > 0.001  # the vehicle moved (and rolled under full thrust)
+
+
+# The chase camera: each vehicle drawn, then drawn again with its geoms transparent; the
+# pixels that differ are the vehicle's.
+CHASE = """
+import json, sys
+import gymnasium, numpy as np
+import sim.envs
+from sim.errors import InputError
+from sim.run.scenario import load_scenario, with_overrides
+from sim.world.vehicle_model import vehicle_body
+
+out = {}
+for name, path in [("dusauv", "scenarios/tasks/depth_hold.toml"),
+                   ("heavy", "scenarios/bluerov2_station_keeping_rl.toml")]:
+    sc = with_overrides(load_scenario(path), {"run": {"duration_s": 1.0}})
+    try:
+        env = gymnasium.make("auvsim/Scenario-v0", scenario=sc, render_mode="rgb_array")
+    except InputError as exc:
+        print(json.dumps({"key": exc.key, "error": str(exc)}))
+        sys.exit(0)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    camera = env.unwrapped.camera
+    model = camera.model
+    picture = env.render()
+    mine = np.flatnonzero(model.geom_bodyid == vehicle_body(model))
+    rgba = model.geom_rgba[mine].copy()
+    model.geom_rgba[mine, 3] = 0.0  # the same scene without the vehicle
+    background = env.render()
+    model.geom_rgba[mine] = rgba
+    hull = np.abs(picture.astype(int) - background.astype(int)).sum(axis=2) > 0
+    rows, cols = np.nonzero(hull)
+    out[name] = {
+        "fraction": float(hull.mean()),
+        "centre": [float(cols.mean() / hull.shape[1]), float(rows.mean() / hull.shape[0])],
+        "length_m": camera.hull_length_m,
+        "distance_m": float(camera.camera.distance),
+    }
+    env.close()
+print(json.dumps(out))
+"""
+
+
+def test_the_chase_camera_fills_the_picture_with_the_hull():
+    """The camera stands a hull length behind the stern (1.5 of the vehicle's lengths from
+    its centre) looking at it: the hull covers a fair fraction of the pixels (6.2% for the
+    DUSAUV, 9.0% for the BlueROV2 Heavy; the old 4 m camera left the Heavy a blob), centred
+    across the picture."""
+    done = _python(CHASE, MUJOCO_GL="egl")
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    if "error" in out:  # no EGL on this machine: the clear refusal
+        _refused(out, "egl")
+        return
+    for name, low in (("dusauv", 0.05), ("heavy", 0.07)):
+        seen = out[name]
+        assert seen["fraction"] > low, (name, seen)
+        assert abs(seen["centre"][0] - 0.5) < 0.05 and abs(seen["centre"][1] - 0.5) < 0.15
+        assert seen["distance_m"] == 1.5 * seen["length_m"]
+    assert out["dusauv"]["length_m"] == pytest.approx(2.67, abs=0.01)
 
 
 TWICE = """

@@ -74,16 +74,24 @@ def test_import_registers_the_env_and_its_spaces_are_exact():
         == ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
     )
     space = env.observation_space
-    assert space.shape == (22,) and space.dtype == np.float64
+    # float32, as learning libraries expect (stable-baselines3 warns on float64).
+    assert space.shape == (22,) and space.dtype == np.float32
     bounded = {"t": (0.0, np.inf), "u_cmd": (0.0, np.inf), "psi_cmd": (-np.pi, np.pi)}
     for j, name in enumerate(OBSERVATION_NAMES):
-        assert (space.low[j], space.high[j]) == bounded.get(name, (-np.inf, np.inf)), name
+        low, high = bounded.get(name, (-np.inf, np.inf))
+        assert (space.low[j], space.high[j]) == (np.float32(low), np.float32(high)), name
     thrust = load_vehicle_for(sc).params.thrust
     assert (thrust.n_min, thrust.n_max) == (-2.6, 5.2)
-    assert env.action_space == gymnasium.spaces.Box(-2.6, 5.2, shape=(4,), dtype=np.float64)
+    assert env.action_space == gymnasium.spaces.Box(-2.6, 5.2, shape=(4,), dtype=np.float32)
     unit = gymnasium.make(ENV_ID, scenario=sc, normalized_actions=True)
-    assert unit.action_space == gymnasium.spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float64)
+    assert unit.action_space == gymnasium.spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
     assert inner.metadata["render_fps"] == 10 and inner.metadata["render_modes"] == ["rgb_array"]
+    # The float32 bounds (5.1999998, -2.5999999) are the limits themselves, bit for bit.
+    env.reset(seed=0)
+    for bound, limit in ((env.action_space.high, 5.2), (env.action_space.low, -2.6)):
+        assert float(bound[0]) != limit
+        env.step(bound)
+        assert inner.episodes.n_held.tolist() == [[limit] * 4]
     assert inner.observation_units["az"] == "m/s^2" and inner.observation_units["psi"] == "rad"
 
 
@@ -121,10 +129,16 @@ def test_the_observation_is_the_instruments_and_the_commands_and_info_the_truth(
     loop = env.loop
     obs, info = env.reset(seed=3)
     for k in range(5):
-        np.testing.assert_array_equal(obs[: len(MEASURED)], loop.meas.values[:, 0])
-        np.testing.assert_array_equal(obs[len(MEASURED) :], loop.cmd.values[:, 0])
+        # float32 observations of the float64 readings and commands, rounded once.
+        assert obs.dtype == np.float32
+        np.testing.assert_array_equal(
+            obs[: len(MEASURED)], loop.meas.values[:, 0].astype(np.float32)
+        )
+        np.testing.assert_array_equal(
+            obs[len(MEASURED) :], loop.cmd.values[:, 0].astype(np.float32)
+        )
         assert list(info["state"]) == list(STATE_NAMES)
-        assert info["state"]["t"] == obs[0] == k * 0.1
+        assert info["state"]["t"] == k * 0.1 and obs[0] == np.float32(k * 0.1)
         np.testing.assert_array_equal(list(info["state"].values())[1:], loop.state()[0])
         # Noisy instruments: the depth reading is not the true depth.
         assert obs[OBSERVATION_NAMES.index("z")] != info["state"]["z"]
@@ -217,18 +231,39 @@ def test_the_episode_is_truncated_at_the_duration():
     assert all("termination" not in i for i in infos)
 
 
-def test_the_wall_strike_ends_at_the_step_that_breaks_the_margin():
-    """The wall strike with its 1 m wall margin: terminated at the sample whose physics
-    first brings the hull within 1 m of the east wall (`auvsim check`'s date)."""
+def test_the_wall_strike_ends_at_the_step_that_breaks_the_margin_when_told_to():
+    """The wall strike with its 1 m wall margin and `terminate_on_margin=True` (the
+    behaviour before issue 28): terminated at the sample whose physics first brings the hull
+    within 1 m of the east wall (`auvsim check`'s date)."""
     sc = scenario_with(WALL_STRIKE)
     east = run_scenario(sc).clearance.clearance("basin_wall_east")
     assert east.first_below_s == pytest.approx(14.75, abs=0.011)
-    env = gymnasium.make(ENV_ID, scenario=sc)
+    env = gymnasium.make(ENV_ID, scenario=sc, terminate_on_margin=True)
     _, rewards, infos, terminated, truncated = _episode(env)
     steps = len(rewards)
     assert terminated and not truncated and infos[-1]["termination"] == "margin"
     assert (steps - 1) * 0.1 < east.first_below_s <= steps * 0.1 + 1e-9
     assert rewards[-1] < -9.0  # the margin's 10
+
+
+def test_by_default_the_wall_strikes_margin_is_a_penalty_until_the_contact():
+    """The same run by default: the margin does not end the episode; every sample whose
+    hull is within 1 m of the east wall costs the margin's 10 (the sample of 14.8 s on),
+    and the episode ends at the contact (15.75 s: 158 steps), not at the margin."""
+    sc = scenario_with(WALL_STRIKE)
+    env = gymnasium.make(ENV_ID, scenario=sc)
+    _, rewards, infos, terminated, truncated = _episode(env)
+    assert terminated and not truncated and infos[-1]["termination"] == "contact"
+    assert len(rewards) == 158
+    free = gymnasium.make(ENV_ID, scenario=sc, reward={"margin": 0.0})
+    _, unpenalised, _, _, _ = _episode(free)
+    assert len(unpenalised) == 158
+    penalty = np.array(unpenalised) - np.array(rewards)
+    inside = np.flatnonzero(penalty > 0.0)
+    # From the first sample past 14.75 s to the last before the contact's: 10 each.
+    assert inside[0] == 147 and (inside[0] + 1) * 0.1 == pytest.approx(14.8)
+    np.testing.assert_allclose(penalty[inside[0] : -1], 10.0, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(penalty[: inside[0]], 0.0)
 
 
 def test_the_wall_strike_without_margins_ends_at_the_contact_with_its_event():
@@ -275,7 +310,8 @@ def test_each_reward_is_the_tank_reward_of_its_step():
     w = env.unwrapped.weights
     for k, r in enumerate(rewards):
         n = np.clip(actions[k], -2.6, 5.2)
-        assert r == pytest.approx(_reward(w, infos[k + 1]["state"], obs[k + 1], n), abs=1e-12)
+        # The commands read back from the float32 observation: to its rounding (~1e-7).
+        assert r == pytest.approx(_reward(w, infos[k + 1]["state"], obs[k + 1], n), abs=1e-6)
     assert np.ptp(rewards) > 0.01
 
 

@@ -45,9 +45,9 @@ def _limits(env) -> np.ndarray:
 def test_the_heavys_action_is_eight_thrusts_and_it_observes_its_station():
     env = ScenarioEnv(_heavy())
     lim = _limits(env)
-    assert env.action_space.shape == (8,) and env.action_space.dtype == np.float64
-    np.testing.assert_array_equal(env.action_space.low, lim[:, 0])
-    np.testing.assert_array_equal(env.action_space.high, lim[:, 1])
+    assert env.action_space.shape == (8,) and env.action_space.dtype == np.float32
+    np.testing.assert_array_equal(env.action_space.low, lim[:, 0].astype(np.float32))
+    np.testing.assert_array_equal(env.action_space.high, lim[:, 1].astype(np.float32))
     assert (lim[:, 0] < 0.0).all() and (lim[:, 1] > 0.0).all()
     names = env.observation_names
     assert names == POSITION_OBSERVATION_NAMES == (*MEASURED, "x_cmd", "y_cmd", "z_cmd", "psi_cmd")
@@ -58,7 +58,7 @@ def test_the_heavys_action_is_eight_thrusts_and_it_observes_its_station():
     assert obs in env.observation_space
     np.testing.assert_array_equal(obs[-4:], STATION)
     # Ideal instruments: the fix is the true position, the compass the true heading.
-    assert obs[names.index("x")] == info["state"]["x"] == 4.4
+    assert obs[names.index("x")] == np.float32(info["state"]["x"]) and info["state"]["x"] == 4.4
     assert obs[names.index("psi")] == pytest.approx(math.radians(12.0), abs=1e-12)
     with pytest.raises(ValueError, match="T3 is nan"):
         env.step(np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0, 0.0, 0.0]))
@@ -71,7 +71,7 @@ def test_the_heavys_action_is_eight_thrusts_and_it_observes_its_station():
 def test_normalised_actions_map_onto_each_thrusters_own_range():
     env = ScenarioEnv(_heavy(), normalized_actions=True)
     lim = _limits(env)
-    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (8,), np.float64)
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (8,), np.float32)
     env.reset(seed=0)
     a = np.array([-1.0, 1.0, 0.0, 0.5, -0.25, 3.0, -7.0, 0.1])
     env.step(a)
@@ -124,7 +124,8 @@ def test_the_station_keeping_reward_is_its_formula():
             - 0.7 * e_psi**2
             - 0.4 * np.mean((held / scale) ** 2)
         )
-        assert reward == pytest.approx(expected, abs=1e-12)
+        # The commands read back from the float32 observation: to its rounding (~1e-6 here).
+        assert reward == pytest.approx(expected, abs=1e-5)
         seen.append((s["x"] - x_cmd) ** 2 + (s["y"] - y_cmd) ** 2)
     assert min(seen) > 0.1  # the position term is not vanishing: 0.6 m and 0.7 m off
 

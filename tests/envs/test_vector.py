@@ -50,12 +50,12 @@ def test_make_vec_builds_one_batch_with_batched_spaces():
     assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert envs.observation_space.shape == (4, 22) and envs.action_space.shape == (4, 4)
     assert envs.single_observation_space == ScenarioEnv(_short(TANK_TEST, 1.0)).observation_space
-    assert envs.single_action_space == gymnasium.spaces.Box(-2.6, 5.2, (4,), np.float64)
+    assert envs.single_action_space == gymnasium.spaces.Box(-2.6, 5.2, (4,), np.float32)
     assert inner.observation_names == OBSERVATION_NAMES
     unit = _make(2, scenario=_short(TANK_TEST, 1.0), normalized_actions=True)
-    assert unit.action_space == gymnasium.spaces.Box(-1.0, 1.0, (2, 4), np.float64)
+    assert unit.action_space == gymnasium.spaces.Box(-1.0, 1.0, (2, 4), np.float32)
     obs, info = envs.reset(seed=0)
-    assert obs.shape == (4, 22) and obs.dtype == np.float64 and obs in envs.observation_space
+    assert obs.shape == (4, 22) and obs.dtype == np.float32 and obs in envs.observation_space
     assert info["_state"].all() and _states(info).shape == (4, 13)
 
 
@@ -84,7 +84,7 @@ def test_autoreset_is_the_next_step_mode():
 def test_a_vehicle_that_ends_starts_again_and_the_others_go_on():
     wall = scenario_with(TEST_SCENARIOS / "wall_strike.toml")
     clear = scenario_with(TEST_SCENARIOS / "wall_strike.toml", initial={"y_m": 10.0})
-    envs = _make(2, scenario=[wall, clear])
+    envs = _make(2, scenario=[wall, clear], terminate_on_margin=True)
     policy = scenario_policy(envs)
     obs, info = envs.reset()
     rows = [_states(info)]
@@ -209,3 +209,34 @@ def test_one_bad_action_among_256_vehicles_is_named_with_its_value():
             envs.step(bad)
     _, reward, _, _, _ = envs.step(np.zeros((256, 4), dtype=np.int64))
     assert reward.shape == (256,) and np.isfinite(reward).all()
+
+
+def test_by_default_a_margin_is_a_penalty_for_each_vehicle_not_the_end():
+    """Two tank tests of 12 s under a fixed action: the surface margin (counting from 10 s)
+    ends neither episode; each vehicle pays the margin's 10 at the samples it is inside it,
+    and with `terminate_on_margin=True` both end at 10.0 s with termination "margin"."""
+    scenario = _short(TANK_TEST, 12.0)
+    action = np.full((2, 4), 2.6, dtype=np.float32)
+    paid = {}
+    for margin in (10.0, 0.0):
+        envs = _make(2, scenario=scenario, reward={"margin": margin})
+        envs.reset(seed=0)
+        rewards = []
+        for _ in range(120):
+            _, reward, terminated, truncated, info = envs.step(action)
+            assert not terminated.any() and "termination" not in info
+            rewards.append(reward)
+        assert truncated.all()
+        paid[margin] = np.array(rewards)
+    penalty = paid[0.0] - paid[10.0]  # (120, 2)
+    assert set(np.round(penalty, 9).ravel()) <= {0.0, 10.0}
+    assert (penalty[:99] == 0.0).all() and (penalty[99:] == 10.0).all()
+    envs = _make(2, scenario=scenario, terminate_on_margin=True)
+    envs.reset(seed=0)
+    steps = 0
+    while steps < 120:
+        _, _, terminated, _, info = envs.step(action)
+        steps += 1
+        if terminated.any():
+            break
+    assert steps == 100 and terminated.all() and info["termination"].tolist() == ["margin"] * 2

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
 from matplotlib.image import imread
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from sim.cli import main
 from sim.errors import InputError
@@ -99,12 +100,11 @@ def test_figures_hold_the_data_in_the_papers_units(runs):
     lo, hi = ax_z.get_ylim()
     assert lo > hi  # depth grows downwards
     surface_z = make_tank({}, source="default").surface_z_m
-    [surface] = [ln for ln in ax_z.lines if ln.get_label().startswith("water surface")]
-    assert set(surface.get_ydata()) == {surface_z}
-    # In the legend, without stretching the depth axis: the axis spans the runs' depths and
-    # commands (5% margin), and the surface (z = -0.7 m) lies above them.
-    assert surface.get_label() in [t.get_text() for t in ax_z.get_legend().get_texts()]
-    assert surface.get_label() == "water surface (z = -0.7 m, above the plot)"
+    # The axis spans the runs' depths and commands (5% margin); the surface (z = -0.7 m)
+    # lies above them, so it is neither drawn nor in the legend (the old figure listed
+    # "water surface (z = -0.7 m, above the plot)", a line never drawn).
+    assert not [ln for ln in ax_z.lines if ln.get_label().startswith("water surface")]
+    assert not [t for t in ax_z.get_legend().get_texts() if "surface" in t.get_text()]
     cruise = loaded[1].data
     depths = np.concatenate([tank["z"], tank["z_cmd"], cruise["z"]])
     span = depths.max() - depths.min()
@@ -142,7 +142,7 @@ def test_trajectory_figure_draws_the_basin(runs):
     figs = figures(load_runs(runs))
     ax3d, plan = figs["trajectory_3d.png"].axes
     grey = [line for line in ax3d.lines if line.get_color() == "0.55"]
-    assert len(grey) == 12  # the basin's edges
+    assert len(grey) == 8  # the basin's edges but the surface's, which are its frame
     zlo, zhi = ax3d.get_zlim()
     assert zlo > zhi  # depth down
     [basin] = plan.patches
@@ -490,3 +490,135 @@ def test_legend_entries_are_unique_one_per_drawn_series(fault_run, runs):
     assert [ln.get_label() for ln in ax_h.lines if ln.get_linestyle() == "--"] == [
         "command (fault, tank_test)"
     ]
+
+
+# --- navigation shown, and the 3-D panel (issue 28) --------------------------------------------
+@pytest.fixture(scope="module")
+def nav_run(tmp_path_factory):
+    """scenarios/tank_nav.toml's run: the waypoints on dead reckoning plus LBL fixes."""
+    out = tmp_path_factory.mktemp("nav") / "tank_nav"
+    assert main(["run", str(SCENARIOS / "tank_nav.toml"), "--out", str(out), "--no-rrd"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def nav_figs(nav_run):
+    return figures(load_runs([nav_run]))
+
+
+def test_a_navigating_run_gets_the_navigation_figure_and_its_plan_shows_the_estimate(
+    nav_run, nav_figs, tmp_path
+):
+    d = read_trajectory(nav_run / "trajectory.csv")
+    assert sorted(nav_figs) == sorted((*FIGURE_NAMES, "navigation.png"))
+    ax_x, ax_y, ax_h = nav_figs["navigation.png"].axes
+    np.testing.assert_allclose(_of(ax_x, "tank_nav").get_ydata(), d["x"] - d["x_hat"])
+    np.testing.assert_allclose(_of(ax_y, "tank_nav").get_ydata(), d["y"] - d["y_hat"])
+    err = np.hypot(d["x"] - d["x_hat"], d["y"] - d["y_hat"])
+    np.testing.assert_allclose(_of(ax_h, "tank_nav |p − p̂|").get_ydata(), err)
+    # The largest error (summary.json's navigation.error.max_m): 0.061 m at t = 2.9 s.
+    assert err.max() == pytest.approx(0.0614, abs=5e-4)
+    # 2 sigma along the covariance's largest axis, as the recording's navigation plot has it.
+    sx, sy, rho = d["x_hat_sd"], d["y_hat_sd"], d["xy_hat_corr"]
+    P = np.stack([np.stack([sx**2, rho * sx * sy], -1), np.stack([rho * sx * sy, sy**2], -1)], -2)
+    two_sigma = 2.0 * np.sqrt(np.linalg.eigvalsh(P)[:, -1])
+    np.testing.assert_allclose(
+        _of(ax_h, "tank_nav 2σ, largest axis").get_ydata(), two_sigma, rtol=1e-9
+    )
+    # The bands' fractions inside 2 sigma: summary.json's within_2sd_x_frac 0.967, _y 0.842.
+    summary = json.loads((nav_run / "summary.json").read_text())["navigation"]["error"]
+    assert summary["within_2sd_x_frac"] == pytest.approx(0.967, abs=1e-3)
+    assert summary["within_2sd_y_frac"] == pytest.approx(0.842, abs=1e-3)
+    texts = [t.get_text() for t in ax_x.get_legend().get_texts()]
+    assert "tank_nav ±2σ (97% inside)" in texts
+    assert "tank_nav ±2σ (84% inside)" in [t.get_text() for t in ax_y.get_legend().get_texts()]
+    # The fixes rejected (summary.json's fixes_count.rejected: 6), marked at their samples.
+    [rejected] = [c for c in ax_h.collections if c.get_label() == "tank_nav fix rejected"]
+    np.testing.assert_allclose(rejected.get_offsets()[:, 0], d["t"][d["fixes_rejected"] > 0])
+    assert d["fixes_rejected"].sum() == 6
+    # The plan view: the estimated trail beside the true one.
+    _, plan = nav_figs["trajectory_3d.png"].axes
+    estimate = _of(plan, "tank_nav estimate")
+    np.testing.assert_allclose(estimate.get_xdata(), d["y_hat"])
+    np.testing.assert_allclose(estimate.get_ydata(), d["x_hat"])
+    assert "tank_nav estimate" in [t.get_text() for t in plan.get_legend().get_texts()]
+    # `auvsim plot` writes it, and may replace its own directory.
+    out = tmp_path / "figs"
+    for _ in range(2):
+        assert main(["plot", str(nav_run), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted((*FIGURE_NAMES, "navigation.png"))
+
+
+def test_runs_that_do_not_navigate_get_no_navigation_figure(runs):
+    assert "navigation.png" not in figures(load_runs(runs))
+
+
+def test_the_3d_path_is_shaded_by_depth_with_its_shadow_and_the_surface_a_frame(nav_run, nav_figs):
+    """The old panel: a thin line in a box under a shaded surface plane (a wall seen edge on).
+    Now the path is thick and darker deeper, its shadow lies on the floor, and the surface is
+    four dotted edges."""
+    d = read_trajectory(nav_run / "trajectory.csv")
+    tank = make_tank({}, source="default")
+    ax3d, _ = nav_figs["trajectory_3d.png"].axes
+    assert not [c for c in ax3d.collections if isinstance(c, Poly3DCollection)]
+    surface = [ln for ln in ax3d.lines if ln.get_gid() == "surface"]
+    assert len(surface) == 4
+    for line in surface:
+        assert set(line.get_data_3d()[2]) == {tank.surface_z_m}  # -0.7 m
+    [shaded] = [c for c in ax3d.collections if c.get_gid() == "depth_shaded"]
+    assert isinstance(shaded, Line3DCollection)
+    mid = 0.5 * (d["z"][:-1] + d["z"][1:])
+    frac = (mid - d["z"].min()) / (d["z"].max() - d["z"].min())  # the run's own depths
+    expected = np.array(to_rgb("C0"))[None, :] * (1.0 - 0.65 * frac)[:, None]
+    np.testing.assert_allclose(shaded.get_colors()[:, :3], expected, atol=1e-12)
+    # The run dives from 1.0 m to 1.4 m (waypoint 1's depth): its shade changes along it.
+    assert mid.max() - mid.min() == pytest.approx(0.4, abs=0.05)
+    deep, shallow = shaded.get_colors()[np.argmax(mid)], shaded.get_colors()[np.argmin(mid)]
+    assert deep[:3].sum() / shallow[:3].sum() == pytest.approx(1.0 - 0.65, abs=0.03)
+    [shadow] = [ln for ln in ax3d.lines if ln.get_gid() == "shadow"]
+    east, north, z = shadow.get_data_3d()
+    np.testing.assert_allclose(east, d["y"])
+    np.testing.assert_allclose(north, d["x"])
+    assert set(z) == {tank.floor_z_m}
+    assert len([ln for ln in ax3d.lines if ln.get_gid() == "drop"]) >= 12
+
+
+def test_no_start_or_end_marker_covers_a_waypoints_number(nav_run, nav_figs):
+    """Waypoint 2's number stood where the run ends: its end marker hid it. The numbers now
+    stand away from the nearest marker: none overlaps a marker's square."""
+    fig = nav_figs["trajectory_3d.png"]
+    _, plan = fig.axes
+    fig.canvas.draw()
+    d = read_trajectory(nav_run / "trajectory.csv")
+    end = plan.transData.transform([d["y"][-1], d["x"][-1]])
+    start = plan.transData.transform([d["y"][0], d["x"][0]])
+    half = 6.0 / 72.0 * fig.dpi / 2.0 + 1.0  # the markers' half size (6 pt), px, and a pixel
+
+    def covers(box, at) -> bool:
+        return box.x0 - half < at[0] < box.x1 + half and box.y0 - half < at[1] < box.y1 + half
+
+    renderer = fig.canvas.get_renderer()
+    labels = {t.get_text(): t for t in plan.texts}
+    assert sorted(labels) == ["0", "1", "2"]
+    for text in labels.values():
+        box = text.get_window_extent(renderer)
+        assert not covers(box, end) and not covers(box, start), text.get_text()
+    # Where the old figure put waypoint 2's number (5 points up and right of it), the end
+    # marker covers it: this test fails on the old figure.
+    old = plan.annotate("2", labels["2"].xy, textcoords="offset points", xytext=(5, 5))
+    fig.canvas.draw()
+    assert covers(old.get_window_extent(renderer), end)
+    old.remove()
+
+
+def test_the_water_surface_is_in_the_legend_only_where_it_is_drawn(runs, tmp_path):
+    """A run that breaks the surface (one sample at z = -1 m, above the surface at -0.7 m):
+    the depth axis reaches it, the dotted line is drawn there and named in the legend."""
+    run = _edited_run(runs, tmp_path, csv=("z", 10, "-1.0"))
+    _, ax_z, _ = figures(load_runs([run]))["control_outputs.png"].axes
+    [surface] = [ln for ln in ax_z.lines if ln.get_label().startswith("water surface")]
+    assert surface.get_label() == "water surface (z = -0.7 m)"
+    assert set(surface.get_ydata()) == {-0.7}
+    lo, hi = ax_z.get_ylim()
+    assert hi < -0.7 < lo  # within the axis (depth down: the top is the least z)
+    assert "water surface (z = -0.7 m)" in [t.get_text() for t in ax_z.get_legend().get_texts()]

@@ -6,17 +6,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_rgb
 from matplotlib.image import imread
 
 from sim.outputs.sweep_plots import (
     axis_label,
+    categorical_inputs,
     check_label,
     check_scatter,
     check_scatter_figure,
     clearance_histograms,
+    clearance_histograms_figure,
+    colouring_input,
     convergence,
     convergence_figure,
+    failure_rates,
     plot_unit,
+    scatter_driver,
 )
 from sim.run.sections.paper_checks import PaperCheck
 from tests.conftest import SCENARIOS
@@ -216,3 +222,87 @@ def test_values_beyond_what_matplotlib_draws_are_drawn_in_a_named_unit():
     assert ax.get_ylabel() == "y"
     lo, hi = ax.get_xlim()
     assert lo < -1.5 and 1.5 < hi < 2.0
+
+
+# --- issue 28: -0.000, and the scatter coloured by a list input ---------------------------------
+@pytest.mark.parametrize(
+    ("least", "shown"),
+    [(-1e-4, "0.000"), (-0.0, "0.000"), (-4.9e-4, "0.000"), (-6e-4, "-0.001"), (0.25, "0.250")],
+)
+def test_a_histogram_title_never_reads_minus_zero(least, shown):
+    """The old title of a run touching its boundary read "min -0.000 m"."""
+    fig = clearance_histograms_figure({"basin_floor": np.array([least, 0.5, 1.0])}, {})
+    assert fig.axes[0].get_title() == f"basin_floor (min {shown} m)"
+
+
+def _nav_sweep(n: int = 40):
+    """A navigation sweep's columns: half the runs on LBL fixes, half on dead reckoning, a DVL
+    scale error in +-3%; the dead-reckoning runs fail where the scale error is large."""
+    rng = np.random.default_rng(3)
+    fixes = np.array(["lbl", "none"] * (n // 2), dtype=object)
+    scale = rng.uniform(-0.03, 0.03, n)
+    clearance = np.where(fixes == "none", 1.2 - 20.0 * np.abs(scale), 1.5 + scale)
+    passed = clearance >= 1.0
+    cols = {
+        "input.navigation.fixes": fixes,
+        "input.sensors.dvl.scale_error": scale,
+        "input.surface.waves": np.array([True, True, False, False] * (n // 4)),
+        "input.run.label": np.array(["same"] * n, dtype=object),
+        "status": np.array(["ok"] * n, dtype=object),
+    }
+    return cols, clearance, passed
+
+
+def test_the_list_input_that_tells_the_failures_apart_colours_the_scatter():
+    cols, clearance, passed = _nav_sweep()
+    categories = categorical_inputs(cols)
+    # Names and switches, not numbers, and not a constant list input.
+    assert sorted(categories) == ["input.navigation.fixes", "input.surface.waves"]
+    rates = failure_rates(cols["input.navigation.fixes"], passed)
+    assert list(rates) == ["lbl", "none"]
+    assert rates["lbl"] == 0.0
+    assert rates["none"] == pytest.approx(float(np.mean(~passed[1::2])))
+    assert rates["none"] > 0.3
+    waves = failure_rates(cols["input.surface.waves"], passed)
+    assert list(waves) == ["false", "true"]
+    assert max(waves.values()) - min(waves.values()) < rates["none"]
+    name, values = colouring_input(categories, passed)
+    assert name == "input.navigation.fixes" and values is cols["input.navigation.fixes"]
+    assert colouring_input(categories, np.ones_like(passed)) is None  # nothing to tell apart
+    fig = check_scatter_figure(
+        cols["input.sensors.dvl.scale_error"],
+        clearance,
+        passed,
+        xlabel="input.sensors.dvl.scale_error",
+        ylabel="clearance.basin_wall (measured)",
+        title="t",
+        bounds=[1.0],
+        colour_by=(name, values),
+    )
+    ax = fig.axes[0]
+    drawn = {c.get_label(): c for c in ax.collections}
+    n_fail = int((~passed).sum())
+    assert sorted(drawn) == sorted(
+        ["lbl: pass (20)", "lbl: fail (0)", f"none: pass ({20 - n_fail})", f"none: fail ({n_fail})"]
+    )
+    # Each value its colour (LBL blue, dead reckoning orange), whether it passes or fails.
+    for label, colour in (("lbl: pass", "tab:blue"), ("none: fail", "tab:orange")):
+        [c] = [c for k, c in drawn.items() if k.startswith(label)]
+        np.testing.assert_allclose(c.get_facecolor()[0][:3], to_rgb(colour))
+    [fails] = [c for k, c in drawn.items() if k.startswith("none: fail")]
+    np.testing.assert_allclose(
+        np.sort(fails.get_offsets()[:, 0]), np.sort(cols["input.sensors.dvl.scale_error"][~passed])
+    )
+    assert ax.get_legend().get_title().get_text() == "navigation fixes"
+    assert ax.get_xlabel() == "dvl scale error (dimensionless)"
+
+
+def test_the_scatter_is_drawn_against_the_first_ranked_cause_not_the_run_seed():
+    """In a 24-run navigation sweep the run seed ranked first (rho +0.22) and the scatter was
+    drawn against it; a seed only names a run's draws."""
+    seed = {"input": "input.run.seed", "spearman_rho": 0.22, "p_value": 0.3}
+    dvl = {"input": "input.sensors.dvl.scale_error", "spearman_rho": -0.18, "p_value": 0.4}
+    assert scatter_driver([seed, dvl]) is dvl
+    assert scatter_driver([dvl, seed]) is dvl
+    assert scatter_driver([seed]) is seed  # nothing else ranked: the seed, as before
+    assert scatter_driver([]) is None

@@ -17,7 +17,9 @@ max_diff of R. The autopilot is a sampled controller whose sample time h_c is pa
 closed loop in both simulators (forward-Euler integrators and reference model, a held
 command): our run at h_c carries its first-order error c_c h_c. The same Richardson step over
 h_c (runs at h_c and h_c / 2) cancels it, and the two extrapolations must agree within
-max_diff, the size of the first-order error both removed.
+max_diff, the size of the first-order error both removed. (A single run at PVS's own step,
+dt = control_dt = 0.0005 s, is within 1.7 max_diff of PVS(0.0005): docs/vehicles.md; 400 000
+samples are too many for CI.)
 """
 
 from __future__ import annotations

@@ -53,6 +53,11 @@ FRAME_ELLIPSOIDS = "/world/vehicle/frame/ellipsoids"
 # about the fin's rotation axis through its site by its logged deflection at every sample.
 FINS = "/world/vehicle/fins"
 THRUSTERS = "/world/vehicle/thrusters"
+# The follow view's own, smaller entities (a few hull lengths away, the overview's arrows and
+# event spheres cover the hull): the thrusters' arrows shorter and thinner, the events'
+# markers smaller. Each 3-D view shows its own (`default_blueprint`'s contents).
+FOLLOW_THRUSTERS = "/world/vehicle/near/thrusters"
+FOLLOW_EVENTS = "/world/near/events"
 TRAIL = "/world/trail"
 # Where the vehicle thought it was (with [navigation]): the estimate's trail, and its position
 # uncertainty as the 2-sigma ellipse of the filter's x, y covariance.
@@ -369,6 +374,12 @@ OPEN_WATER_MARGIN_HULL_LENGTHS = 3.0
 ARROW_DIAMETERS_AT_BOLLARD = 1.0
 # Thrusters told a thrust: the arrow is one hull diameter long at the largest thrust limit.
 ARROW_DIAMETERS_AT_LIMIT = 1.0
+# The follow view's sizes, fractions of the overview's (decision: its eye is some two hull
+# lengths away, where an arrow a hull diameter long and a marker of the hull's radius cover
+# the hull; at these the hull, its shrouds and the arrows' directions stay readable).
+FOLLOW_ARROW_LENGTH_FRACTION = 0.35
+FOLLOW_ARROW_RADIUS_FRACTION = 0.5
+FOLLOW_MARKER_RADIUS_FRACTION = 0.2
 # The current's arrow: one hull length per m/s (a 0.3 m/s current is 0.75 m long for DUSAUV),
 # its tail one hull diameter above the body origin (NED up), where the hull cannot hide it.
 CURRENT_HULL_LENGTHS_PER_MPS = 1.0
@@ -518,6 +529,17 @@ def axis_range(
     return middle - half, middle + half
 
 
+# What each 3-D view shows: the overview all of /world but the follow view's own entities,
+# the follow view all of it but the overview's large arrows and markers (rerun's entity
+# queries: "+ path" includes, "- path" excludes, "/**" a subtree).
+OVERVIEW_CONTENTS = (
+    "+ /world/**",
+    f"- {FOLLOW_THRUSTERS.rsplit('/', 1)[0]}/**",
+    f"- {FOLLOW_EVENTS.rsplit('/', 1)[0]}/**",
+)
+FOLLOW_CONTENTS = ("+ /world/**", f"- {THRUSTERS}", f"- {WORLD_EVENTS}/**")
+
+
 def default_blueprint(
     result: RunResult,
     *,
@@ -546,8 +568,10 @@ def default_blueprint(
     overrides: dict[str, Any] = {TRAIL: history}
     if "x_hat" in result.columns:
         overrides[ESTIMATE_TRAIL] = history
+    follow_overrides = dict(overrides)
     for kind in sorted(set(event_kinds)):
         overrides[f"{WORLD_EVENTS}/{kind}"] = history
+        follow_overrides[f"{FOLLOW_EVENTS}/{kind}"] = history
     position, target = default_eye(result, (geometry or result.geometry).hull)
     tank = result.tank
     grid: Any = None
@@ -559,6 +583,7 @@ def default_blueprint(
     view3d = rrb.Spatial3DView(
         origin=WORLD,
         name="vehicle in the basin (NED)",
+        contents=list(OVERVIEW_CONTENTS),
         overrides=overrides,
         line_grid=grid,
         eye_controls=rrb.EyeControls3D(
@@ -573,7 +598,8 @@ def default_blueprint(
     follow = rrb.Spatial3DView(
         origin=WORLD,
         name=FOLLOW_VIEW_NAME,
-        overrides=overrides,
+        contents=list(FOLLOW_CONTENTS),
+        overrides=follow_overrides,
         line_grid=grid,
         eye_controls=rrb.EyeControls3D(
             position=tuple(follow_eye),

@@ -60,6 +60,11 @@ from sim.outputs.recording.layout import (
     EVENT_RGBA,
     EVENTS,
     FINS,
+    FOLLOW_ARROW_LENGTH_FRACTION,
+    FOLLOW_ARROW_RADIUS_FRACTION,
+    FOLLOW_EVENTS,
+    FOLLOW_MARKER_RADIUS_FRACTION,
+    FOLLOW_THRUSTERS,
     FRAME_BOXES,
     FRAME_CYLINDERS,
     FRAME_ELLIPSOIDS,
@@ -874,7 +879,6 @@ def _log_thrusters(
     K = geometry.thruster_positions.shape[0]
     vectors = thruster_forces(result, geometry) * arrow_metres_per_newton(result, geometry)
     forward = np.einsum("kij,ij->ki", vectors, geometry.thruster_axes) > 0.0
-    origins = geometry.thruster_positions[None, :, :] - np.where(forward[:, :, None], vectors, 0.0)
     colors = np.where(
         saturation_mask(result)[:, :, None],
         np.array(SATURATED_RGBA)[None, None, :],
@@ -889,20 +893,29 @@ def _log_thrusters(
         if result.named_actuators
         else [f"T{i}" for i in range(1, K + 1)]
     )
-    rec.log(
-        THRUSTERS,
-        rr.Arrows3D.from_fields(labels=labels, show_labels=False, radii=[radius] * K),
-        static=True,
-    )
-    rec.send_columns(
-        THRUSTERS,
-        indexes=times,
-        columns=rr.Arrows3D.columns(
-            vectors=vectors.reshape(-1, 3),
-            origins=origins.reshape(-1, 3),
-            colors=colors.reshape(-1, 4),
-        ).partition([K] * rows),
-    )
+    sites = geometry.thruster_positions[None, :, :]
+    # The overview's arrows, and the follow view's shorter, thinner ones: each still ends (or
+    # starts) at its site.
+    for entity, length, width in (
+        (THRUSTERS, 1.0, 1.0),
+        (FOLLOW_THRUSTERS, FOLLOW_ARROW_LENGTH_FRACTION, FOLLOW_ARROW_RADIUS_FRACTION),
+    ):
+        shown = vectors * length
+        origins = sites - np.where(forward[:, :, None], shown, 0.0)
+        rec.log(
+            entity,
+            rr.Arrows3D.from_fields(labels=labels, show_labels=False, radii=[radius * width] * K),
+            static=True,
+        )
+        rec.send_columns(
+            entity,
+            indexes=times,
+            columns=rr.Arrows3D.columns(
+                vectors=shown.reshape(-1, 3),
+                origins=origins.reshape(-1, 3),
+                colors=colors.reshape(-1, 4),
+            ).partition([K] * rows),
+        )
     _log_shroud_colours(rec, result, geometry)
 
 
@@ -1247,15 +1260,17 @@ def _log_events(
     radius = MARKER_RADIUS_FRACTION * geometry.hull.radius
     for kind in sorted({e.kind for e in events}):
         sel = [e for e in events if e.kind == kind]
-        rec.send_columns(
-            f"{WORLD_EVENTS}/{kind}",
-            indexes=[rr.TimeColumn(TIMELINE, duration=[e.t_s for e in sel])],
-            columns=rr.Points3D.columns(
-                positions=np.array([e.position for e in sel]),
-                colors=[_event_rgba(kind)] * len(sel),
-                radii=[radius] * len(sel),
-            ),
-        )
+        # The overview's marker, and the follow view's smaller one at the same place.
+        for root, size in ((WORLD_EVENTS, 1.0), (FOLLOW_EVENTS, FOLLOW_MARKER_RADIUS_FRACTION)):
+            rec.send_columns(
+                f"{root}/{kind}",
+                indexes=[rr.TimeColumn(TIMELINE, duration=[e.t_s for e in sel])],
+                columns=rr.Points3D.columns(
+                    positions=np.array([e.position for e in sel]),
+                    colors=[_event_rgba(kind)] * len(sel),
+                    radii=[radius * size] * len(sel),
+                ),
+            )
     # Each label its own entity, shown as of the cursor (no history): one text per place,
     # counting the events there so far.
     for k, label in enumerate(event_labels(events, spacing)):

@@ -20,7 +20,8 @@ class RewardSection(Table):
     """The weights of the reward of the step-by-step environment (sim/envs/reward.py,
     docs/controllers.md): per step, `alive` minus each weight times its term (the squared
     speed, depth and wrapped heading errors in SI units, the mean squared propeller speed as
-    a fraction of the largest, 1 for a contact and 1 for a broken `[checks]` margin), each in
+    a fraction of the largest, 1 for a contact and 1 for each sample inside a `[checks]` margin:
+    a penalty, which ends the episode only with the environment's `terminate_on_margin`), each in
     [0, MAX_REWARD_WEIGHT]. `speed` weighs where a speed is commanded, `position` (the
     squared horizontal distance from (x_cmd, y_cmd), m^2) where a position is (a vehicle that
     holds station). A run (`auvsim run`, `check`, `sweep`) does not read it."""

@@ -63,6 +63,8 @@ def test_entity_paths(tank_run):
         | set(LIMIT_SERIES)
         | set(SATURATION_SERIES)
         | {"/events", "/world/events/saturation"}
+        # The follow view's own, smaller arrows and markers.
+        | {"/world/vehicle/near/thrusters", "/world/near/events/saturation"}
         | labels
     )
     assert data == expected
@@ -157,9 +159,26 @@ def test_default_blueprint(tank_run):
     corner = int(rrb.components.Corner2D.RightBottom.value)
     assert [lg["PlotLegend:corner"].as_py() for lg in legends] == [[corner]] * 6
     assert [lg["PlotLegend:visible"].as_py()[0] for lg in legends] == [True] * 6
+    # Each 3-D view shows its own arrows and event markers: the follow view the smaller ones
+    # (the overview's covered the hull seen from two hull lengths), the overview the large.
+    queries = {
+        ref: bp[f"/{ref}/ViewContents"]["ViewContents:query"].as_py()
+        for ref in (view3d_ref, follow_ref)
+    }
+    assert queries[view3d_ref] == ["+ /world/**", "- /world/vehicle/near/**", "- /world/near/**"]
+    assert queries[follow_ref] == [
+        "+ /world/**",
+        "- /world/vehicle/thrusters",
+        "- /world/events/**",
+    ]
     # The trail and the event markers keep their history: sim_time from -inf to the cursor.
-    for path in ("world/trail", "world/events/saturation"):
-        key = f"/{view3d_ref}/ViewContents/overrides/{path}/visualizers"
+    for ref, path in (
+        (view3d_ref, "world/trail"),
+        (view3d_ref, "world/events/saturation"),
+        (follow_ref, "world/trail"),
+        (follow_ref, "world/near/events/saturation"),
+    ):
+        key = f"/{ref}/ViewContents/overrides/{path}/visualizers"
         ranges = bp[key]["VisibleTimeRanges:ranges"].values
         assert ranges.field("timeline").to_pylist() == ["sim_time"]
         bounds = ranges.field("range")

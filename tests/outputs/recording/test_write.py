@@ -686,3 +686,41 @@ def test_a_run_of_six_thrusters_records_six_arrows_series_and_colours(tmp_path, 
     assert len(rec["/series/propellers/saturated_n6"].rows("Scalars:scalars")) == n6.size
     saturated_6 = [s for s in collect_events(six) if "thruster 6 " in s.text]
     assert len(saturated_6) == 1 and "n_max" in saturated_6[0].text
+
+
+def test_the_follow_view_has_its_own_shorter_arrows_and_smaller_markers(tank_run, tank_result):
+    """In the view that follows the hull (some two hull lengths away) the overview's arrows,
+    a hull diameter long at the bollard pull, and its event spheres, of the hull's radius,
+    covered the hull: its own are 0.35 as long, half as thick, and a fifth the size."""
+    _, _, rec = tank_run
+    geometry = tank_result.geometry
+    big, near = rec["/world/vehicle/thrusters"], rec["/world/vehicle/near/thrusters"]
+    np.testing.assert_array_equal(near.times, big.times)
+    for k in (50, 220, 400):
+        vb = np.array(big.rows("Arrows3D:vectors")[k])
+        vn = np.array(near.rows("Arrows3D:vectors")[k])
+        np.testing.assert_allclose(vn, 0.35 * vb, rtol=1e-6, atol=1e-7)
+        # Each near arrow still touches its site, aft of it.
+        on = np.array(near.rows("Arrows3D:origins")[k])
+        np.testing.assert_allclose(
+            np.maximum(on[:, 0], on[:, 0] + vn[:, 0]), geometry.thruster_positions[:, 0], atol=1e-5
+        )
+        assert near.rows("Arrows3D:colors")[k] == big.rows("Arrows3D:colors")[k]
+    # DUSAUV's hull radius (its MJCF capsule, 0.3 m): arrows 24 and 12 mm thick.
+    radius = geometry.hull.radius
+    assert radius == pytest.approx(0.3)
+    assert big.static["Arrows3D:radii"][0] == [pytest.approx(0.08 * radius)] * 4
+    assert near.static["Arrows3D:radii"][0] == [pytest.approx(0.04 * radius)] * 4
+    # The longest overview arrow of the tank test (reverse thrust at speed) is 3.08 m, five
+    # hull diameters; the follow view's 1.08 m.
+    norms = [np.linalg.norm(np.array(v), axis=1).max() for v in big.rows("Arrows3D:vectors")]
+    near_norms = [np.linalg.norm(np.array(v), axis=1).max() for v in near.rows("Arrows3D:vectors")]
+    assert max(norms) == pytest.approx(3.08, abs=0.01)
+    assert max(near_norms) == pytest.approx(0.35 * 3.08, abs=0.01)
+    markers, small = rec["/world/events/saturation"], rec["/world/near/events/saturation"]
+    assert small.times.tolist() == markers.times.tolist()
+    assert small.rows("Points3D:positions") == markers.rows("Points3D:positions")
+    big_r = np.array([r for row in markers.rows("Points3D:radii") for r in row])
+    small_r = np.array([r for row in small.rows("Points3D:radii") for r in row])
+    np.testing.assert_allclose(big_r, 0.5 * radius, rtol=1e-6)  # 0.15 m spheres
+    np.testing.assert_allclose(small_r, 0.1 * radius, rtol=1e-6)  # 0.03 m
