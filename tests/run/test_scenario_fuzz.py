@@ -33,7 +33,7 @@ from sim.run.control import load_controller_config
 from sim.run.scenario import Scenario, parse_scenario
 from sim.run.sections.checks import ChecksSection
 from sim.run.sections.commands import CommandEntry
-from sim.run.sections.controller import ControllerEntry, ControllerSection
+from sim.run.sections.controller import ControllerEntry
 from sim.run.sections.guidance import GuidanceSection, Waypoint
 from sim.run.sections.initial import InitialSection
 from sim.run.sections.open_loop import OpenLoopSection, OpenLoopStep
@@ -42,6 +42,7 @@ from sim.run.sections.run import RunSection
 from sim.run.sections.sensors import SensorsSection
 from sim.run.sections.surface import SurfaceSection
 from sim.run.sections.tank import TankSection
+from sim.run.sections.tune import ControllerSection, TuneBound
 from sim.run.sections.vehicle import VehicleSection
 from sim.run.setup import load_surface_for, load_vehicle_for, prepare
 from sim.tomlfile import dotted, read_toml
@@ -186,7 +187,9 @@ def _parsed(sc: Scenario, path: tuple) -> Any:
         aliases = {alias: key for key, alias in sc.given_as.items()}
         path = (aliases.get(path[0], path[0]), *path[1:]) if path else path
     for part in path:
-        if isinstance(node, BaseModel):
+        if isinstance(node, TuneBound) and isinstance(part, int):  # [low, high], short form
+            node = (node.low, node.high)[part]
+        elif isinstance(node, BaseModel):
             node = getattr(node, "schema_" if part == "schema" else part)
         else:
             node = node[part]
@@ -196,6 +199,8 @@ def _parsed(sc: Scenario, path: tuple) -> Any:
 def _same(parsed: Any, written: Any) -> bool:
     if isinstance(parsed, ControllerEntry):  # a string parsed into its parts: its text
         parsed = str(parsed)
+    if isinstance(parsed, TuneBound) and isinstance(written, list):  # [low, high], short form
+        parsed = [parsed.low, parsed.high]
     if isinstance(written, list):
         return (
             isinstance(parsed, list | tuple)
@@ -314,7 +319,15 @@ def test_mistyped_values_are_named(seed, data):
     path, value = data.draw(st.sampled_from(typed), label="leaf")
     wrong = data.draw(st.sampled_from(_wrong_types(value)), label="wrong")
     err = _error(_set(SEEDS[seed], path, wrong), path)
-    assert err.key == dotted(path), (str(err), wrong)
+    assert err.key == _named(path), (str(err), wrong)
+
+
+def _named(path: tuple) -> str:
+    """The key an error names for a value at `path`: its dotted path, except that the short
+    form `[low, high]` of `[tune.params]` names its two numbers `low` and `high`."""
+    if path[:2] == ("tune", "params") and len(path) == 4 and isinstance(path[3], int):
+        return dotted((*path[:3], ("low", "high")[path[3]]))
+    return dotted(path)
 
 
 @pytest.mark.parametrize(

@@ -189,7 +189,8 @@ def rebase(value: ControllerSection | None, table: dict[str, Any], folder: Path)
     entry = value.entry if value is not None else None
     if entry is None or not entry.is_file or Path(entry.where).is_absolute():
         return table
-    return {**table, "entry": f"{folder / entry.where}:{entry.name}"}
+    # absolute, so that a scenario parsed again (`with_overrides`) does not rebase it twice
+    return {**table, "entry": f"{folder.absolute() / entry.where}:{entry.name}"}
 
 
 SECTION = Section(

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from sim.errors import InputError
-from sim.run.scenario import parse_scenario, standalone_content
+from sim.run.scenario import load_scenario, parse_scenario, standalone_content, with_overrides
 from sim.run.sections.controller import ControllerEntry
 from sim.tomlfile import read_toml
 from tests.conftest import SCENARIOS
@@ -105,3 +105,15 @@ def test_bad_pid_keys_are_errors_naming_them(controller, key):
     with pytest.raises(InputError) as err:
         parse_scenario(data, path)
     assert err.value.key == key
+
+
+def test_an_entry_is_rebased_once_however_often_the_scenario_is_parsed(monkeypatch):
+    """A scenario read by a path relative to the working directory, then varied by
+    `with_overrides` (as tune's and sweep's runs are), names the same controller file: the
+    entry is made absolute against the scenario's folder once, not joined to it again."""
+    monkeypatch.chdir(SCENARIOS.parent)
+    sc = load_scenario(Path("scenarios") / "tank_test_autopilot.toml")
+    again = with_overrides(with_overrides(sc, {"run": {"duration_s": 5.0}}), {"run": {"seed": 1}})
+    where = Path(again.controller.entry.where)
+    assert where.is_absolute() and where == SCENARIOS / "autopilot.py"
+    assert where.is_file()
