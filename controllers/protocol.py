@@ -254,7 +254,10 @@ class ControllerSpec:
     """What a controller is built for: `n_vehicles` vehicles sampled every `control_dt_s`,
     each with its propeller range [n_min_rps[i], n_max_rps[i]] (rev/s) and its run seed, the
     scenario's `[controller.params]` table, and `thrusters`, the names of the vehicle model's
-    thrusters in the order of n_cmd's K columns."""
+    thrusters in the order of n_cmd's K columns. For a vehicle whose actuators differ in kind
+    (fins in rad and a propeller in rev/s: the REMUS 100), `actuator_limits` (N, K, 2) gives
+    each column's range and `actuator_units` its unit (empty: every column is a propeller
+    speed, or a thrust, within [n_min_rps, n_max_rps])."""
 
     n_vehicles: int
     control_dt_s: float
@@ -263,6 +266,8 @@ class ControllerSpec:
     seeds: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     params: Mapping[str, Any] = field(default_factory=dict)
     thrusters: tuple[str, ...] = ()
+    actuator_limits: np.ndarray | None = None
+    actuator_units: tuple[str, ...] = ()
 
     @property
     def n_thrusters(self) -> int:

@@ -507,6 +507,7 @@ def controller_spec(
     if any(p != params[0] for p in params[1:]):
         raise ValueError("a batch's vehicles must share [controller.params]")
     limits = np.array([command_limits(v) for v in vehicles])
+    named = isinstance(vehicles[0], FossenVehicle) and not vehicles[0].told_thrust
     return ControllerSpec(
         n_vehicles=len(scenarios),
         control_dt_s=scenarios[0].run.control_dt_s,
@@ -515,6 +516,8 @@ def controller_spec(
         seeds=np.array([sc.run.seed for sc in scenarios], dtype=np.int64),
         params=params[0],
         thrusters=tuple(model_thrusters(scenarios) if thrusters is None else thrusters),
+        actuator_limits=np.array([v.actuator_limits for v in vehicles]) if named else None,
+        actuator_units=vehicles[0].actuator_units if named else (),
     )
 
 

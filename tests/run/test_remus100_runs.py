@@ -31,6 +31,7 @@ from sim.api import run_scenario
 from sim.dynamics.fossen_data import load_fossen_vehicle
 from sim.errors import InputError
 from sim.paths import REPO_ROOT
+from sim.run.control import controller_spec
 from sim.run.scenario import load_scenario, with_overrides
 
 SCENARIOS = REPO_ROOT / "scenarios"
@@ -167,3 +168,16 @@ def test_bad_fin_and_propeller_data_names_the_key(tmp_path, edit, key):
     expected = key or "propellers[0].wake_fraction"
     assert err.value.key == expected
     assert "\n" not in str(err.value)
+
+
+def test_a_users_controller_is_told_each_actuators_range_and_unit():
+    """controllers/protocol.py::ControllerSpec for a vehicle with fins and a propeller: each
+    column's range and unit, in the model's order."""
+    sc = load_scenario(SCENARIOS / "remus100_autopilot.toml")
+    vehicle = load_fossen_vehicle(REPO_ROOT / "models" / "remus100")
+    spec = controller_spec([sc, sc], [vehicle, vehicle])
+    assert spec.thrusters == ("rudder", "stern_planes", "propeller")
+    assert spec.actuator_units == ("rad", "rad", "rev/s")
+    assert spec.actuator_limits.shape == (2, 3, 2)
+    np.testing.assert_array_equal(spec.actuator_limits[1], vehicle.actuator_limits)
+    assert spec.actuator_limits[0, 2, 1] == pytest.approx(1525.0 / 60.0)

@@ -85,7 +85,8 @@ class FossenSetup:
 
     def command_limits(self) -> tuple[float, float]:
         """The range of the thrust commands (N): the widest any thruster takes (each still
-        saturates at its own curve's)."""
+        saturates at its own curve's). For fins and propellers, the widest of their ranges in
+        their units (`vehicle.actuator_limits` has each one's)."""
         return self.vehicle.thrust_range_N
 
     def surface_model(self, model: mujoco.MjModel) -> None:
