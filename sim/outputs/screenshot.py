@@ -189,7 +189,12 @@ class DevTools:
         msg: dict = {"id": self._next_id, "method": method, "params": params or {}}
         if self.session is not None and not method.startswith(("Target.", "Browser.")):
             msg["sessionId"] = self.session
-        os.write(self._to_chrome, json.dumps(msg).encode() + b"\0")
+        try:
+            os.write(self._to_chrome, json.dumps(msg).encode() + b"\0")
+        except BrokenPipeError:
+            # A browser that has already exited: the same failure as its pipe closing while
+            # we wait for an answer (which of the two we see is a race).
+            raise RuntimeError("Chromium closed the DevTools pipe") from None
         deadline = time.monotonic() + timeout_s
         while True:
             while b"\0" in self._buffer:
