@@ -64,6 +64,9 @@ GRID_S = 0.1
 BATCH = 64
 # scenarios/remus100_steps.toml's control sample (s): its steps fall on it.
 OPEN_LOOP_SAMPLE_S = 0.1
+# Our steps tried by default (s): the autopilot's sample is its step; the open loop's step
+# divides its 0.1 s sample or is a whole multiple of it.
+OUR_STEPS = {"autopilot": "0.05,0.04,0.025,0.02", "steps": "0.2,0.1,0.05,0.02"}
 
 
 def find_pvs() -> Path | None:
@@ -152,7 +155,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--manoeuvre", choices=sorted(SCENARIOS), default="autopilot")
     parser.add_argument("--pvs-steps", default="0.02,0.01,0.005")
-    parser.add_argument("--our-steps", default="0.05,0.04,0.025,0.02")
+    parser.add_argument(
+        "--our-steps",
+        default=None,
+        help="our physics steps (s), comma-separated; default: "
+        + "; ".join(f"{m}: {v}" for m, v in OUR_STEPS.items()),
+    )
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-batch", action="store_true")
     args = parser.parse_args()
@@ -163,7 +171,7 @@ def main() -> int:
     pvs = import_pvs(src)
     grid, ref = reference(args.manoeuvre)
     pvs_steps = [float(x) for x in args.pvs_steps.split(",")]
-    our_steps = [float(x) for x in args.our_steps.split(",")]
+    our_steps = [float(x) for x in (args.our_steps or OUR_STEPS[args.manoeuvre]).split(",")]
     walls: dict[tuple[str, float], list[float]] = {}
     errors: dict[tuple[str, float], float] = {}
     for _ in range(args.repeats):

@@ -151,7 +151,9 @@ def check_scenario(
     clearances against `[checks]`, with every event of the run: what `auvsim check` does."""
     if overrides:
         scenario = with_overrides(scenario, overrides)
-    return _checks.check_scenario(scenario)
+    report = _checks.check_scenario(scenario)
+    report.overrides = dict(overrides or {})
+    return report
 
 
 def static_check(
@@ -162,7 +164,9 @@ def static_check(
     what `auvsim check --static` does."""
     if overrides:
         scenario = with_overrides(scenario, overrides)
-    return _checks.static_check(scenario)
+    report = _checks.static_check(scenario)
+    report.overrides = dict(overrides or {})
+    return report
 
 
 def run_file(

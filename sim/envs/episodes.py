@@ -74,10 +74,6 @@ STATE_NAMES = ("t", *STATE_COLUMNS)
 # Why an episode was terminated, in the order they are looked at ("margin" only where the
 # environment is told `terminate_on_margin=True`).
 CAUSES = ("diverged", "contact", "margin")
-# The slack of a margin's window start, as the clearance tracker compares it (s).
-_WINDOW_SLACK_S = 1e-9
-# The decimals a clearance is compared with its margin at, as the tracker's reports keep it.
-_CLEARANCE_DIGITS = 6
 
 _MEAS = len(MEASURED)
 # The tracking errors' columns: of the state (u, z, psi) and of the commands.
@@ -173,16 +169,9 @@ def check_flag(value: Any, key: str) -> bool:
 def inside_margins(tracker: ClearanceTracker, run_time: np.ndarray, qpos: np.ndarray) -> np.ndarray:
     """(N,) bool: whether each vehicle's hull, at the free-joint poses qpos (N, 7) (MuJoCo's)
     and the times run_time (N,) in its run, is nearer than its `[checks]` margin to a face
-    whose margin window has begun: the comparison the tracker makes at every step
-    (sim/world/clearance.py, `ClearanceTracker.update`), of this pose alone."""
-    pos = frames.FLIP * qpos[:, :3]
-    R = frames.rotation_ned_from_mj(frames.rotation_mj_from_quat(qpos[:, 3:7]))
-    ends = pos[:, None, :] + np.einsum("nij,ej->nei", R, tracker._ends)  # (N, 2, 3)
-    d = (ends @ tracker._normals.T + tracker._offsets).min(axis=1) - tracker._radius  # (N, G)
-    inwin = run_time[:, None] >= tracker._from0 - _WINDOW_SLACK_S
-    with np.errstate(invalid="ignore"):  # an unchecked face's margin is NaN: never below it
-        below = np.round(d, _CLEARANCE_DIGITS) < tracker._margin
-    return (inwin & below).any(axis=1)
+    whose margin window has begun: the tracker's own comparison, of this pose alone
+    (sim/world/clearance.py, `ClearanceTracker.below_margin_at`)."""
+    return tracker.below_margin_at(run_time, qpos)
 
 
 def check_seed(seed: Any, key: str = "seed") -> int:

@@ -15,6 +15,7 @@ from sim.run.loop import Loop
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario
 from sim.run.setup import margins_of
+from sim.run.warnings import scenario_vehicle_sanity
 from sim.world.clearance import ClearanceReport, StaticItem, distances_at, rounded
 from sim.world.tank import SURFACE, WALLS, WORLD_GEOMS
 
@@ -25,6 +26,7 @@ def check_scenario(scenario: Scenario) -> ClearanceReport:
     result = run_batch([scenario])[0]
     report = result.clearance
     report.events = list(result.events)
+    report.warnings = scenario_vehicle_sanity(scenario)
     return report
 
 
@@ -100,4 +102,5 @@ def static_check(scenario: Scenario) -> ClearanceReport:
         static=items,
         sample="the hull placed at each pose the scenario implies (level for depths and "
         "waypoints, heading along the leg), clearances by mj_geomDistance",
+        warnings=scenario_vehicle_sanity(scenario),
     )

@@ -301,11 +301,14 @@ def _drop_inherited_after_end(
     where = Path(base).name
     out, dropped = dict(merged), []
     for section in SECTIONS:
-        if section.past_end is None or section.key not in merged:
+        # A file may name the section by its alias ([[statements]] for paper_checks).
+        names = [n for n in (section.key, section.alias) if n is not None and n in merged]
+        if section.past_end is None or not names:
             continue
-        kept, said = section.past_end(data.get(section.key), merged[section.key], duration, where)
-        out[section.key] = kept
-        dropped += said
+        for name in names:
+            kept, said = section.past_end(data.get(name), merged[name], duration, where)
+            out[name] = kept
+            dropped += said
     return out, dropped
 
 

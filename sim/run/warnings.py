@@ -41,6 +41,7 @@ from sim.run.paper_checks import describe, longest_run, saturation_mask
 from sim.run.records import rounded as _r
 from sim.run.records import warning as _warning
 from sim.run.result import RunResult
+from sim.run.scenario import Scenario
 from sim.run.vehicle_files import vehicle_files
 from sim.world.tank import BASIN_GEOMS
 from sim.world.vehicle_description import vehicle_warnings
@@ -393,7 +394,12 @@ def vehicle_sanity(result: RunResult) -> list[dict[str, Any]]:
     """The vehicle's sanity warnings (a hull whose volume misses m / rho, an actuator site the
     force law does not use: sim/world/vehicle_sanity.py), kind `vehicle_<what>`: none for the
     shipped vehicles, so their runs' summaries carry none."""
-    data = vehicle_files(result.scenario).data
+    return scenario_vehicle_sanity(result.scenario)
+
+
+def scenario_vehicle_sanity(scenario: Scenario) -> list[dict[str, Any]]:
+    """`vehicle_sanity` of a scenario's vehicle, run or not (`auvsim check`, static too)."""
+    data = vehicle_files(scenario).data
     try:
         stamp = data.stat().st_mtime_ns
     except OSError:

@@ -228,6 +228,20 @@ class ClearanceTracker:
         self.first_below[which] = np.where(below, t0, np.nan)
         self._prev[0, which], self._prev[1, which] = np.nan, d
 
+    def below_margin_at(self, run_time: np.ndarray, qpos: np.ndarray) -> np.ndarray:
+        """(N,) bool: whether each vehicle's hull, at the free-joint poses qpos (N, 7)
+        (MuJoCo's) and the times run_time (N,) in its run, is nearer than its margin to a
+        face whose margin window has begun: the comparison `update` makes at every step, of
+        this pose alone and without its bookkeeping (an environment's per-sample penalty)."""
+        pos = frames.FLIP * qpos[:, :3]
+        R = frames.rotation_ned_from_mj(frames.rotation_mj_from_quat(qpos[:, 3:7]))
+        ends = pos[:, None, :] + np.einsum("nij,ej->nei", R, self._ends)  # (N, 2, 3)
+        d = (ends @ self._normals.T + self._offsets).min(axis=1) - self._radius  # (N, G)
+        inwin = run_time[:, None] >= self._from0 - 1e-9
+        with np.errstate(invalid="ignore"):  # an unchecked face's margin is NaN: never below
+            below = np.round(d, _DIGITS) < self._margin
+        return (inwin & below).any(axis=1)
+
     def may_matter(self, t: np.ndarray, qpos: np.ndarray, valid: np.ndarray) -> bool:
         """Whether steps at times t (S,) with free-joint poses qpos (N, S, 7) (MuJoCo's;
         `valid` (N, S): the steps taken) may start a contact or break a margin within its
@@ -504,6 +518,12 @@ class ClearanceReport:
     # The per-step distances behind a run's report (None for a static check or a batch run).
     log: ClearanceTracker | None = field(default=None, repr=False, compare=False)
     sim: int = 0
+    # What `auvsim check` adds to a report (sim.api.check_scenario, static_check): the
+    # overrides the scenario was given (`--set`, `--duration`: a table as a variant file holds
+    # it) and the vehicle's sanity warnings (sim/world/vehicle_sanity.py), as a run's summary
+    # has them. A run's own report leaves both empty.
+    overrides: dict[str, Any] = field(default_factory=dict)
+    warnings: list[dict[str, Any]] = field(default_factory=list)
 
     def series(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(t, clearance) of one geom over the run's recorded steps."""
@@ -536,6 +556,8 @@ class ClearanceReport:
             "clearances": [c.as_dict() for c in self.clearances],
             "static": [s.as_dict() for s in self.static],
             "contacts": [e.as_json() for e in self.events if isinstance(e, Contact | ContactEnd)],
+            **({"overrides": self.overrides} if self.overrides else {}),
+            **({"warnings": self.warnings} if self.warnings else {}),
         }
 
     def lines(self) -> list[str]:
@@ -573,6 +595,8 @@ class ClearanceReport:
             out.append("  " + _violation_text(v))
         if self.status != "ok":
             out.append(f"  run {self.status}: {self.message}")
+        for w in self.warnings:
+            out.append(f"  warning: {w['message']}")
         out.append("PASS" if self.passed else "FAIL")
         return out
 

@@ -4,11 +4,13 @@ margin, PASS/FAIL), `--static`, `--json` and its target checked before the run."
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
 from sim import api
 from sim.cli import main
+from sim.paths import MODELS_DIR
 from sim.run.checks import check_scenario
 from sim.run.scenario import load_scenario
 from tests.conftest import SCENARIOS, TEST_SCENARIOS
@@ -144,7 +146,10 @@ def test_a_shorter_run_ends_before_the_wall_and_passes(capsys, tmp_path):
     assert "contact:" not in out and out.strip().endswith("PASS")
     assert out.splitlines()[0] == "overrides: --duration 10"
     # At 10 s the bow is 47 - 1.25 - (30 + 10) = 5.75 m from the east wall.
-    east = {c["geom"]: c for c in json.loads(report_file.read_text())["clearances"]}
+    saved = json.loads(report_file.read_text())
+    # The report says what the scenario was given beyond its file, as a run's summary does.
+    assert saved["overrides"] == {"run": {"duration_s": 10}}
+    east = {c["geom"]: c for c in saved["clearances"]}
     assert east["basin_wall_east"]["min_m"] == pytest.approx(5.75, abs=0.01)
     assert east["basin_wall_east"]["t_s"] == pytest.approx(10.0)
     # The same from Python, as the API's keyword.
@@ -180,3 +185,38 @@ def test_bad_overrides_exit_2_naming_the_option_and_write_no_report(
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and needle in err, err
     assert not report_file.exists()
+
+
+@pytest.mark.parametrize("static", [False, True])
+def test_a_hand_edited_vehicle_warns_in_its_check(capsys, tmp_path, static):
+    """Issue 28: `auvsim check` (a run's and a static one) prints the vehicle's sanity
+    warnings as `auvsim run` does, and its --json report carries them; a shipped vehicle has
+    none (its report has no `warnings` key)."""
+    folder = tmp_path / "heavy"
+    shutil.copytree(MODELS_DIR / "bluerov2_heavy", folder)
+    toml = folder / "vehicle.toml"
+    text = toml.read_text()
+    old = "volume = { value = 0.0134,"
+    assert old in text
+    toml.write_text(text.replace(old, "volume = { value = 0.0120,", 1))
+    scenario = tmp_path / "edited.toml"
+    scenario.write_text(
+        'schema = "auvsim.scenario/1"\nname = "edited"\n'
+        f'[vehicle]\nmodel = "{folder.as_posix()}"\n'
+        "[initial]\nx_m = 5.0\ny_m = 5.0\nz_m = 1.0\n"
+        "[open_loop]\nsteps = [{ t_s = 0.0, n_rps = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] }]\n"
+        '[run]\nduration_s = 0.2\nphysics = "python"\n'
+    )
+    report_file = tmp_path / "report.json"
+    args = ["check", str(scenario), "--json", str(report_file), *(["--static"] if static else [])]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    warned = [line for line in out.splitlines() if line.strip().startswith("warning:")]
+    assert len(warned) == 1 and "rigid_body.volume" in warned[0] and "vehicle.toml" in warned[0]
+    (saved,) = json.loads(report_file.read_text())["warnings"]
+    assert saved["kind"].startswith("vehicle_") and saved["key"] == "rigid_body.volume"
+    shipped = tmp_path / "shipped.toml"
+    shipped.write_text(scenario.read_text().replace(f'"{folder.as_posix()}"', '"bluerov2_heavy"'))
+    assert main(["check", str(shipped), "--json", str(report_file)]) == 0
+    assert "warning:" not in capsys.readouterr().out
+    assert "warnings" not in json.loads(report_file.read_text())

@@ -448,6 +448,25 @@ def test_duration_leaves_out_what_falls_after_the_end_as_extends_does(tmp_path, 
     assert "paper_checks" not in summary
 
 
+def test_duration_leaves_out_statements_past_the_end_under_their_own_name(tmp_path, capsys):
+    """A scenario's [[statements]] (the paper checks' other name) past a shortened run's end
+    are left out as its paper checks are: by --duration and by a variant that extends it
+    (both were an error, "statements[0]: refers to a time after the run ends")."""
+    scenario = SCENARIOS / "remus100_autopilot.toml"
+    out = tmp_path / "o"
+    assert run_cli("run", str(scenario), "--out", str(out), "--no-rrd", "--duration", "4") == 0
+    left = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("  left out: ")]
+    assert [ln.split("'")[1] for ln in left] == ["heading_held", "depth_reached"]
+    assert read_trajectory(out / "trajectory.csv")["t"][-1] == 4.0
+    variant = tmp_path / "short.toml"
+    variant.write_text(
+        f'extends = "{scenario.as_posix()}"\nname = "short"\n[run]\nduration_s = 4.0\n'
+    )
+    by_file = tmp_path / "f"
+    assert run_cli("run", str(variant), "--out", str(by_file), "--no-rrd") == 0
+    assert (by_file / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+
+
 def test_set_changes_the_run_exactly_as_a_file_with_that_value(tmp_path):
     variant = tmp_path / "variant.toml"
     variant.write_text(
