@@ -181,3 +181,25 @@ def test_a_users_controller_is_told_each_actuators_range_and_unit():
     assert spec.actuator_limits.shape == (2, 3, 2)
     np.testing.assert_array_equal(spec.actuator_limits[1], vehicle.actuator_limits)
     assert spec.actuator_limits[0, 2, 1] == pytest.approx(1525.0 / 60.0)
+
+
+def test_a_stuck_rudder_holds_its_angle_and_the_heading_runs_past_its_command():
+    """A fault on a fin acts on its angle (docs/scenarios.md, "On a vehicle with fins"):
+    the rudder stuck at 0.1 rad from 20 s holds there through its servo, and the heading runs
+    on past the commanded 50 deg, which the autopilot alone approaches from below."""
+    base = with_overrides(
+        load_scenario(SCENARIOS / "remus100_autopilot.toml"), {"run": {"duration_s": 40.0}}
+    )
+    stuck = with_overrides(
+        base, {"faults": [{"thruster": 1, "kind": "stuck", "t_s": 20.0, "n_rps": 0.1}]}
+    )
+    nominal, faulty = run_scenario(base), run_scenario(stuck)
+    t = faulty.column("t")
+    rudder = faulty.column("delta_rudder")
+    # The servo's time constant (models/remus100) brings it there within a second.
+    assert np.allclose(rudder[t >= 21.5], 0.1, atol=1e-6)
+    assert np.array_equal(nominal.column("delta_rudder")[t < 20.0], rudder[t < 20.0])
+    # At 40 s the autopilot's own turn, behind its reference model, is at 38 deg of 50; the
+    # stuck rudder has taken the vehicle past 90.
+    assert 30.0 < np.degrees(nominal.column("psi")[-1]) < 50.0
+    assert np.degrees(faulty.column("psi")[-1]) > 90.0
