@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import subprocess
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from sim.api import sweep
 from sim.cli import main
@@ -24,6 +26,13 @@ from sim.world.python_physics import AUVPhysics
 
 # models/scene.xml carries the native force law: plain MuJoCo needs its library to load it.
 plugin.load_library()
+
+# The property tests draw the same examples on every run (a red CI is then a change of ours,
+# not a lucky draw); `HYPOTHESIS_PROFILE=explore` draws new ones, to look for what the fixed
+# set misses (it found the [tune.params] table with neither bound).
+settings.register_profile("deterministic", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"

@@ -27,7 +27,11 @@ def _as_table(value: Any) -> Any:
     """`[low, high]` is short for `{ low = low, high = high }` (the log scale)."""
     if isinstance(value, list) and len(value) == 2:
         return {"low": value[0], "high": value[1]}
-    if not isinstance(value, dict | TuneBound):
+    # A table with neither bound is not the long form misspelt by one key but something else
+    # (hypothesis found { value = [1.0] }): named as the param, with both forms.
+    if not isinstance(value, dict | TuneBound) or (
+        isinstance(value, dict) and not {"low", "high"} & set(value)
+    ):
         raise ValueError("must be [low, high] or { low = ..., high = ..., scale = ... }")
     return value
 
