@@ -306,7 +306,7 @@ def _drop_inherited_after_end(
         if section.past_end is None or not names:
             continue
         for name in names:
-            kept, said = section.past_end(data.get(name), merged[name], duration, where)
+            kept, said = section.past_end(data.get(name), merged[name], duration, where, name)
             out[name] = kept
             dropped += said
     return out, dropped

@@ -457,6 +457,7 @@ def test_duration_leaves_out_statements_past_the_end_under_their_own_name(tmp_pa
     assert run_cli("run", str(scenario), "--out", str(out), "--no-rrd", "--duration", "4") == 0
     left = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("  left out: ")]
     assert [ln.split("'")[1] for ln in left] == ["heading_held", "depth_reached"]
+    assert all(ln.startswith("  left out: statement '") for ln in left), left
     assert read_trajectory(out / "trajectory.csv")["t"][-1] == 4.0
     variant = tmp_path / "short.toml"
     variant.write_text(

@@ -83,9 +83,10 @@ class Section:
     (a scenario gives exactly one). Two hooks, where a section has more to say:
     `rebase(value, table, folder)` is its table with the relative paths that `paths` cannot
     name made absolute (a Python controller's entry, "FILE.py:NAME"), from its parsed `value`;
-    `past_end(own, merged, duration_s, where)` is what a variant that shortens its base's run
-    to `duration_s` keeps of its merged table `merged` (its own file's is `own`, None if it
-    gives none), with what it left out, each said (`where`: the base file's name). `alias`:
+    `past_end(own, merged, duration_s, where, name)` is what a variant that shortens its base's
+    run to `duration_s` keeps of its merged table `merged` (its own file's is `own`, None if it
+    gives none), with what it left out, each said (`where`: the base file's name; `name`: the
+    section's name in the file, its key or its alias). `alias`:
     another name of the section in the file."""
 
     key: str
@@ -95,7 +96,7 @@ class Section:
     paths: tuple[str, ...] = ()
     driver: bool = False
     rebase: Callable[[Any, dict[str, Any], Path], dict[str, Any]] | None = None
-    past_end: Callable[[Any, Any, float, str], tuple[Any, list[str]]] | None = None
+    past_end: Callable[[Any, Any, float, str, str], tuple[Any, list[str]]] | None = None
     # Another name the file may give the section under (never both): the scenario records
     # which it was (`Scenario.given_as`), and what reports the section names it so.
     alias: str | None = None

@@ -37,7 +37,9 @@ def check(sc: Reads, path: Path, tank: Tank) -> None:
         raise InputError(path, "checks.surface_from_s", "is after the run ends")
 
 
-def past_end(own: Any, merged: Any, duration_s: float, where: str) -> tuple[Any, list[str]]:
+def past_end(
+    own: Any, merged: Any, duration_s: float, where: str, name: str = "checks"
+) -> tuple[Any, list[str]]:
     """An inherited surface margin (the variant's own file does not set `surface_from_s`)
     that would apply only after a shortened run's end is left out, and said."""
     own = own if isinstance(own, dict) else {}

@@ -125,7 +125,9 @@ def check(sc: Reads, path: Path, tank: Tank) -> None:
                     )
 
 
-def past_end(own: Any, merged: Any, duration_s: float, where: str) -> tuple[Any, list[str]]:
+def past_end(
+    own: Any, merged: Any, duration_s: float, where: str, name: str = "commands"
+) -> tuple[Any, list[str]]:
     """The inherited commands (the variant gives none of its own) after a shortened run's end
     are left out, each said; the first, at 0, always stays."""
     if own is not None or not isinstance(merged, list):

@@ -63,9 +63,13 @@ def check(sc: Reads, path: Path, tank: Tank) -> None:
             raise InputError(path, f"paper_checks[{i}]", "refers to a time after the run ends")
 
 
-def past_end(own: Any, merged: Any, duration_s: float, where: str) -> tuple[Any, list[str]]:
+def past_end(
+    own: Any, merged: Any, duration_s: float, where: str, name: str = "paper_checks"
+) -> tuple[Any, list[str]]:
     """The inherited statements (the variant gives none of its own) that look past a
-    shortened run's end are left out, each said."""
+    shortened run's end are left out, each said by the name its file gives it (a paper
+    check, or a statement where the file says [[statements]])."""
+    what = "statement" if name == "statements" else "paper check"
     if own is not None or not isinstance(merged, list):
         return merged, []
     end = duration_s + TIME_SLACK_S
@@ -76,7 +80,7 @@ def past_end(own: Any, merged: Any, duration_s: float, where: str) -> tuple[Any,
             times = [t for t in (*(chk.get("window_s") or ()), chk.get("t_s")) if t is not None]
         if any(isinstance(t, int | float) and t > end for t in times):
             dropped.append(
-                f"paper check {chk.get('id')!r} (from {where}): it looks past the run's "
+                f"{what} {chk.get('id')!r} (from {where}): it looks past the run's "
                 f"end at {duration_s:g} s"
             )
         else:
