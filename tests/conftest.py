@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import shutil
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -132,6 +133,20 @@ def tune_scenario(folder: Path, *, checks: bool = True) -> Path:
     path = folder / ("tune.toml" if checks else "no_checks.toml")
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def heavy_with_wrong_volume(folder: Path) -> Path:
+    """A copy of models/bluerov2_heavy under `folder` whose hull volume (0.0120 m^3 against the
+    file's 0.0134) misses m / rho by more than the sanity check's tolerance: a hand-edited
+    vehicle that warns (sim/world/vehicle_sanity.py)."""
+    heavy = folder / "heavy"
+    shutil.copytree(MODELS / "bluerov2_heavy", heavy)
+    toml = heavy / "vehicle.toml"
+    text = toml.read_text()
+    old = "volume = { value = 0.0134,"
+    assert old in text
+    toml.write_text(text.replace(old, "volume = { value = 0.0120,", 1))
+    return heavy
 
 
 def run_refused(tmp_path: Path, text: str, capsys: Any, *options: str) -> tuple[int, str]:

@@ -4,16 +4,14 @@ margin, PASS/FAIL), `--static`, `--json` and its target checked before the run."
 from __future__ import annotations
 
 import json
-import shutil
 
 import pytest
 
 from sim import api
 from sim.cli import main
-from sim.paths import MODELS_DIR
 from sim.run.checks import check_scenario
 from sim.run.scenario import load_scenario
-from tests.conftest import SCENARIOS, TEST_SCENARIOS
+from tests.conftest import SCENARIOS, TEST_SCENARIOS, heavy_with_wrong_volume
 
 HULL_RADIUS_M, HULL_REACH_M = 0.3, 0.95 + 0.3  # capsule radius; bow tip ahead of the origin
 
@@ -192,13 +190,7 @@ def test_a_hand_edited_vehicle_warns_in_its_check(capsys, tmp_path, static):
     """Issue 28: `auvsim check` (a run's and a static one) prints the vehicle's sanity
     warnings as `auvsim run` does, and its --json report carries them; a shipped vehicle has
     none (its report has no `warnings` key)."""
-    folder = tmp_path / "heavy"
-    shutil.copytree(MODELS_DIR / "bluerov2_heavy", folder)
-    toml = folder / "vehicle.toml"
-    text = toml.read_text()
-    old = "volume = { value = 0.0134,"
-    assert old in text
-    toml.write_text(text.replace(old, "volume = { value = 0.0120,", 1))
+    folder = heavy_with_wrong_volume(tmp_path)
     scenario = tmp_path / "edited.toml"
     scenario.write_text(
         'schema = "auvsim.scenario/1"\nname = "edited"\n'

@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import shutil
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,7 +14,6 @@ import pytest
 
 from sim.cli import main
 from sim.events import Contact, ContactEnd
-from sim.paths import MODELS_DIR
 from sim.run.paper_checks import saturation_mask
 from sim.run.runner import run_scenario
 from sim.run.scenario import load_scenario, parse_scenario
@@ -27,7 +25,7 @@ from sim.run.warnings import (
     run_warnings,
     vehicle_sanity,
 )
-from tests.conftest import SCENARIOS, TEST_SCENARIOS, scenario_with
+from tests.conftest import SCENARIOS, TEST_SCENARIOS, heavy_with_wrong_volume, scenario_with
 from tests.outputs.remus_runs import CONTROL_DT_S, DURATION_S, RUDDER_STEP_S, remus_run
 
 CORNER = TEST_SCENARIOS / "corner_chatter.toml"
@@ -330,13 +328,7 @@ def test_a_named_actuators_limits_in_words():
 def test_a_hand_edited_vehicle_warns_in_its_runs(tmp_path):
     """Issue 28: a vehicle whose volume misses m / rho by more than the tolerance warns in
     every run of it (kind vehicle_*), naming the file and the key; a shipped one does not."""
-    folder = tmp_path / "heavy"
-    shutil.copytree(MODELS_DIR / "bluerov2_heavy", folder)
-    toml = folder / "vehicle.toml"
-    text = toml.read_text()
-    old = "volume = { value = 0.0134,"
-    assert old in text
-    toml.write_text(text.replace(old, "volume = { value = 0.0120,", 1))
+    folder = heavy_with_wrong_volume(tmp_path)
     raw = {
         "schema": "auvsim.scenario/1",
         "name": "edited",
