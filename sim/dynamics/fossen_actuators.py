@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.dynamics import libm
+
 EX = np.array([1.0, 0.0, 0.0])
 
 
@@ -158,6 +160,6 @@ def servo_positions(
     lo, hi = limits[:, 0], limits[:, 1]
     p0 = np.clip(start, lo, hi)
     lagged = tau_s > 0.0
-    decay = np.exp(-elapsed_s / np.where(lagged, tau_s, 1.0))
+    decay = libm.exp(-elapsed_s / np.where(lagged, tau_s, 1.0))
     p = np.where(lagged, command + (p0 - command) * decay, command)
     return np.clip(p, lo, hi)

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.dynamics import libm
+
 
 @dataclass(frozen=True)
 class LiftDrag:
@@ -152,7 +154,7 @@ def low_speed_damping_force(p: LowSpeedDamping, nu_r: np.ndarray) -> np.ndarray:
     speed through the water |nu_r[:3]|."""
     nu_r = np.asarray(nu_r, dtype=float)
     U_r = np.sqrt(nu_r[..., 0] ** 2 + nu_r[..., 1] ** 2 + nu_r[..., 2] ** 2)
-    fade = np.exp(-p.fade_rate_s_per_m * U_r)[..., None]
+    fade = libm.exp(-p.fade_rate_s_per_m * U_r)[..., None]
     d = np.where(p.faded, p.diagonal * fade, p.diagonal)
     return -d * nu_r
 

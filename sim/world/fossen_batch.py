@@ -39,6 +39,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
+from sim.dynamics import libm
 from sim.dynamics.fossen import ALL_TERMS, FossenModel, FossenTerms
 from sim.dynamics.fossen_data import FossenVehicle
 from sim.world import fossen_plugin as fp
@@ -124,7 +125,7 @@ def actuator_positions(
     servo_positions_mixed over the batch, as the plugin evaluates it."""
     elapsed = np.asarray(elapsed_s, dtype=float)[:, None]
     lagged = tau_s > 0.0
-    decay = np.exp(-elapsed / np.where(lagged, tau_s, 1.0))
+    decay = libm.exp(-elapsed / np.where(lagged, tau_s, 1.0))
     thrust = np.where(lagged, command + (start - command) * decay, command)
     if not servo.any():
         return thrust

@@ -24,6 +24,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from sim.dynamics import libm
 from sim.dynamics.fossen import ALL_TERMS, FossenTerms, accelerations, water_of
 from sim.dynamics.fossen_actuators import servo_positions
 from sim.dynamics.fossen_data import FossenVehicle
@@ -74,7 +75,7 @@ def servo_positions_mixed(
     out = servo_positions(start, command, limits, tau_s, elapsed_s)
     lagged = (tau_s > 0.0) & ~servo
     if lagged.any():
-        decay = np.exp(-elapsed_s / np.where(lagged, tau_s, 1.0))
+        decay = libm.exp(-elapsed_s / np.where(lagged, tau_s, 1.0))
         out = np.where(servo, out, np.where(lagged, command + (start - command) * decay, command))
     else:
         out = np.where(servo, out, command)
@@ -273,7 +274,7 @@ class FossenPhysics:
         lagged = self._tau > 0.0
         if not lagged.any():
             return f_cmd.copy()
-        decay = np.exp(-(t - self._t0) / np.where(lagged, self._tau, 1.0))
+        decay = libm.exp(-(t - self._t0) / np.where(lagged, self._tau, 1.0))
         return np.where(lagged, f_cmd + (self._f0 - f_cmd) * decay, f_cmd)
 
     def _inject(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:

@@ -38,6 +38,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from sim.dynamics import libm
 from sim.dynamics.current import INPUT_SIZE
 from sim.dynamics.fossen import ALL_TERMS, FossenTerms
 from sim.dynamics.fossen_data import FossenVehicle
@@ -284,7 +285,7 @@ def thrust(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     lagged = tau > 0.0
     if servo.any():
         return servo_positions_mixed(f0, cmd, limits, tau, data.time - t0, servo)
-    decay = np.exp(-(data.time - t0) / np.where(lagged, tau, 1.0))
+    decay = libm.exp(-(data.time - t0) / np.where(lagged, tau, 1.0))
     return np.where(lagged, cmd + (f0 - cmd) * decay, cmd)
 
 
