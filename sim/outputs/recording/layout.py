@@ -58,6 +58,9 @@ THRUSTERS = "/world/vehicle/thrusters"
 # markers smaller. Each 3-D view shows its own (`default_blueprint`'s contents).
 FOLLOW_THRUSTERS = "/world/vehicle/near/thrusters"
 FOLLOW_EVENTS = "/world/near/events"
+# What the follow view's eye tracks (`follow_anchor_points`): drawn nowhere, it only sizes and
+# centres the eye.
+FOLLOW_ANCHOR = "/world/vehicle/near/anchor"
 TRAIL = "/world/trail"
 # Where the vehicle thought it was (with [navigation]): the estimate's trail, and its position
 # uncertainty as the 2-sigma ellipse of the filter's x, y covariance.
@@ -444,6 +447,28 @@ def follow_eye_of(result: RunResult, hull: Shape) -> tuple[np.ndarray, np.ndarra
     return start + offset, start
 
 
+# Rerun's eye, told an entity to track, orbits the centre of that entity's own bounding box
+# and starts at this many times the radius of the box's bounding sphere, whatever distance
+# the blueprint gave it (rerun 0.41, re_view_spatial/src/eye.rs, `handle_tracking_entity`).
+# Tracking /world/vehicle put the eye at 0.8 hull lengths from the middle of its body axes'
+# box, off the hull, which then filled the view. Where the tracked box is empty as the view
+# first tracks it, rerun starts at 1.5 radii of the whole scene's box instead: seen on some
+# headless screenshots of REMUS runs with a late event (the eye follows, tens of metres off);
+# why the box is empty then is not known.
+RERUN_TRACKING_RADIUS_FACTOR = 1.5
+
+
+def follow_anchor_points(hull: Shape) -> np.ndarray:
+    """The follow view's tracked entity, in the body frame (2 x 3, m): two points on the body x
+    axis at +-r about the origin. Their box's bounding sphere has radius r whatever the
+    attitude (a segment's box has the segment as its diagonal), so rerun's eye starts
+    `_FOLLOW_EYE_HULL_LENGTHS` away and orbits the vehicle's origin, as `follow_eye_of` says."""
+    hull_length = 2.0 * (hull.half_length + hull.radius)
+    distance = hull_length * float(np.linalg.norm(_FOLLOW_EYE_HULL_LENGTHS))
+    r = distance / RERUN_TRACKING_RADIUS_FACTOR
+    return np.array([[-r, 0.0, 0.0], [r, 0.0, 0.0]])
+
+
 def series_values(result: RunResult, column: str) -> np.ndarray:
     """A trajectory column as its time series shows it: angles in degrees, heading from north
     in [0, 360); depth as -z (deeper is lower); a named actuator as its plot shows it
@@ -593,7 +618,7 @@ def default_blueprint(
         ),
     )
     # Beside the overview, a view whose eye follows the hull: from behind, to port and above
-    # the start, a few hull lengths away, tracking /world/vehicle as it moves.
+    # the start, a few hull lengths away, tracking the vehicle (its anchor) as it moves.
     follow_eye, follow_target = follow_eye_of(result, (geometry or result.geometry).hull)
     follow = rrb.Spatial3DView(
         origin=WORLD,
@@ -605,7 +630,7 @@ def default_blueprint(
             position=tuple(follow_eye),
             look_target=tuple(follow_target),
             eye_up=(0.0, 0.0, -1.0),
-            tracking_entity=VEHICLE,
+            tracking_entity=FOLLOW_ANCHOR,
         ),
     )
     names = {

@@ -60,6 +60,7 @@ from sim.outputs.recording.layout import (
     EVENT_RGBA,
     EVENTS,
     FINS,
+    FOLLOW_ANCHOR,
     FOLLOW_ARROW_LENGTH_FRACTION,
     FOLLOW_ARROW_RADIUS_FRACTION,
     FOLLOW_EVENTS,
@@ -97,6 +98,7 @@ from sim.outputs.recording.layout import (
     actuator_plots,
     default_blueprint,
     default_eye,
+    follow_anchor_points,
     limit_series,
     panel_values,
     recording_ids,
@@ -575,6 +577,8 @@ def _log_scene(
         rr.TransformAxes3D(AXES_HULL_LENGTHS * 2.0 * (h.half_length + h.radius)),
         static=True,
     )
+    # Points of no radius: seen nowhere, they give the follow view's eye its distance.
+    rec.log(FOLLOW_ANCHOR, rr.Points3D(follow_anchor_points(h), radii=0.0), static=True)
 
 
 def holds_a_thruster(shape: Shape, sites: np.ndarray) -> bool:

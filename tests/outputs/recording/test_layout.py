@@ -10,9 +10,11 @@ from sim.outputs.kinds import RRD_NAME
 from sim.outputs.recording import read_recording, record_run, recording_ids
 from sim.outputs.recording.layout import (
     EVENT_LABELS,
+    FOLLOW_ANCHOR,
     FOLLOW_VIEW_NAME,
     LIMIT_SERIES,
     MIN_SPAN,
+    RERUN_TRACKING_RADIUS_FACTOR,
     SHROUDS,
     axis_range,
     saturation_series,
@@ -64,7 +66,7 @@ def test_entity_paths(tank_run):
         | set(SATURATION_SERIES)
         | {"/events", "/world/events/saturation"}
         # The follow view's own, smaller arrows and markers.
-        | {"/world/vehicle/near/thrusters", "/world/near/events/saturation"}
+        | {"/world/vehicle/near/thrusters", "/world/near/events/saturation", FOLLOW_ANCHOR}
         | labels
     )
     assert data == expected
@@ -138,7 +140,7 @@ def test_default_blueprint(tank_run):
         assert entity(ref)["ViewBlueprint:space_origin"].as_py() == ["/world"]
     assert entity(follow_ref)["ViewBlueprint:display_name"].as_py() == [FOLLOW_VIEW_NAME]
     follow_eye = bp[f"/{follow_ref}/EyeControls3D"]
-    assert follow_eye["EyeControls3D:tracking_entity"].as_py() == ["/world/vehicle"]
+    assert follow_eye["EyeControls3D:tracking_entity"].as_py() == [FOLLOW_ANCHOR]
     overview_eye = bp[f"/{view3d_ref}/EyeControls3D"]
     assert "EyeControls3D:tracking_entity" not in overview_eye
     # The follow view's eye starts a few hull lengths from the start, looking at it.
@@ -146,6 +148,20 @@ def test_default_blueprint(tank_run):
     np.testing.assert_allclose(follow_eye["EyeControls3D:look_target"].as_py()[0], start, atol=1e-5)
     distance = np.linalg.norm(np.array(follow_eye["EyeControls3D:position"].as_py()[0]) - start)
     assert 5.0 < distance < 10.0  # 2.5 m hull: (2, 1.5, 1) hull lengths away
+    # rerun puts a tracking eye 1.5 bounding-sphere radii of the tracked entity's box from its
+    # middle, whatever the blueprint says: the anchor's box must give the blueprint's
+    # distance about the vehicle's origin in every attitude.
+    [anchor] = rec[FOLLOW_ANCHOR].static["Points3D:positions"]
+    anchor = np.array(anchor, dtype=float)
+    assert rec[FOLLOW_ANCHOR].static["Points3D:radii"] == [[0.0]]
+    from scipy.spatial.transform import Rotation
+
+    for rotation in Rotation.random(50, random_state=3):
+        turned = rotation.apply(anchor)
+        lo, hi = turned.min(axis=0), turned.max(axis=0)
+        np.testing.assert_allclose(0.5 * (lo + hi), 0.0, atol=1e-6)
+        sphere = 0.5 * np.linalg.norm(hi - lo)
+        assert RERUN_TRACKING_RADIUS_FACTOR * sphere == pytest.approx(distance, rel=1e-6)
     assert entity(log_ref)["ViewBlueprint:space_origin"].as_py() == ["/events"]
     plots = [entity(r) for r in right["ContainerBlueprint:contents"].as_py()]
     assert [p["ViewBlueprint:class_identifier"].as_py() for p in plots] == [["TimeSeries"]] * 6
