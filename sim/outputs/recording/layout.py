@@ -453,8 +453,9 @@ def follow_eye_of(result: RunResult, hull: Shape) -> tuple[np.ndarray, np.ndarra
 # Tracking /world/vehicle put the eye at 0.8 hull lengths from the middle of its body axes'
 # box, off the hull, which then filled the view. Where the tracked box is empty as the view
 # first tracks it, rerun starts at 1.5 radii of the whole scene's box instead: seen on some
-# headless screenshots of REMUS runs with a late event (the eye follows, tens of metres off);
-# why the box is empty then is not known.
+# headless screenshots of REMUS runs with a late event (the eye follows, tens of metres off),
+# and as often with /world/vehicle tracked (an empty view): a race in the viewer's loading,
+# whatever entity is tracked.
 RERUN_TRACKING_RADIUS_FACTOR = 1.5
 
 
