@@ -39,7 +39,6 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from sim.dynamics import libm
 from sim.dynamics.fossen import ALL_TERMS, FossenModel, FossenTerms
 from sim.dynamics.fossen_data import FossenVehicle
 from sim.world import fossen_plugin as fp
@@ -53,6 +52,7 @@ from sim.world.fossen_native import (
     offset,
     pack,
 )
+from sim.world.fossen_physics import servo_positions_mixed
 from sim.world.fossen_plant import checked_current, checked_factors
 from sim.world.plant import Steps, advance_batch, batch_threads, per_simulation_inertia
 from sim.world.vehicle_model import vehicle_body
@@ -108,31 +108,6 @@ def body_fields(law: FossenModel) -> tuple[float, np.ndarray, np.ndarray, np.nda
 def _simple_allows(ipos: np.ndarray, iquat: np.ndarray) -> bool:
     """Whether a `simple` body (MuJoCo: inertial frame = body frame) can take these."""
     return not np.any(ipos) and np.array_equal(iquat, _IDENTITY_QUAT)
-
-
-def actuator_positions(
-    start: np.ndarray,
-    command: np.ndarray,
-    limits: np.ndarray,
-    tau_s: np.ndarray,
-    elapsed_s: np.ndarray,
-    servo: np.ndarray,
-) -> np.ndarray:
-    """(N, K) what each actuator of N vehicles acts with `elapsed_s` (N,) into a step from
-    `start` under `command` (N, K), with limits (N, K, 2) and time constants (N, K): a servo's
-    (`servo` (K,)) the clamped exact response (fossen_actuators.py::servo_positions), a
-    thruster's the exact lag of its command: sim/world/fossen_physics.py::
-    servo_positions_mixed over the batch, as the plugin evaluates it."""
-    elapsed = np.asarray(elapsed_s, dtype=float)[:, None]
-    lagged = tau_s > 0.0
-    decay = libm.exp(-elapsed / np.where(lagged, tau_s, 1.0))
-    thrust = np.where(lagged, command + (start - command) * decay, command)
-    if not servo.any():
-        return thrust
-    lo, hi = limits[..., 0], limits[..., 1]
-    p0 = np.clip(start, lo, hi)
-    servos = np.clip(np.where(lagged, command + (p0 - command) * decay, command), lo, hi)
-    return np.where(servo, servos, thrust)
 
 
 class FossenBatchPlant:
@@ -317,7 +292,8 @@ class FossenBatchPlant:
         f0 = self._plugin_state[:, self._f0]
         t0 = self._plugin_state[:, self._t0]
         cmd = np.minimum(np.maximum(self._ctrl[:, self._act_ids], self._lo), self._hi)
-        return actuator_positions(f0, cmd, self._limits, self._tau, self._time - t0, self._servo)
+        elapsed = (self._time - t0)[:, None]
+        return servo_positions_mixed(f0, cmd, self._limits, self._tau, elapsed, self._servo)
 
     def propeller_speeds(self) -> np.ndarray:
         """`thrusts()`: what the loop logs of the actuators (each in its unit: N for a

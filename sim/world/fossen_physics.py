@@ -26,7 +26,6 @@ import numpy as np
 
 from sim.dynamics import libm
 from sim.dynamics.fossen import ALL_TERMS, FossenTerms, accelerations, water_of
-from sim.dynamics.fossen_actuators import servo_positions
 from sim.dynamics.fossen_data import FossenVehicle
 from sim.errors import InputError, one_line
 from sim.world import frames
@@ -66,20 +65,23 @@ def servo_positions_mixed(
     command: np.ndarray,
     limits: np.ndarray,
     tau_s: np.ndarray,
-    elapsed_s: float,
+    elapsed_s: float | np.ndarray,
     servo: np.ndarray,
 ) -> np.ndarray:
-    """The actuators' states `elapsed_s` into a step: a servo's (fins, propellers: `servo`)
-    the clamped exact response (sim/dynamics/fossen_actuators.py::servo_positions), a
-    thruster's the exact lag of its (saturated) command."""
-    out = servo_positions(start, command, limits, tau_s, elapsed_s)
-    lagged = (tau_s > 0.0) & ~servo
-    if lagged.any():
-        decay = libm.exp(-elapsed_s / np.where(lagged, tau_s, 1.0))
-        out = np.where(servo, out, np.where(lagged, command + (start - command) * decay, command))
-    else:
-        out = np.where(servo, out, command)
-    return out
+    """The actuators' states `elapsed_s` into a step (..., K): a servo's (fins, propellers:
+    `servo` (K,)) the clamped exact response (sim/dynamics/fossen_actuators.py::
+    servo_positions), a thruster's the exact lag of its (saturated) command; limits (..., K,
+    2). One vehicle's (K,) at a number `elapsed_s`, or a batch's (N, K) at (N, 1). Each
+    decay is evaluated once, as the plugin does (fossen.c, auvsim_fossen_servo_positions_mixed)."""
+    lagged = tau_s > 0.0
+    decay = libm.exp(-elapsed_s / np.where(lagged, tau_s, 1.0))
+    thrust = np.where(lagged, command + (start - command) * decay, command)
+    if not servo.any():
+        return thrust
+    lo, hi = limits[..., 0], limits[..., 1]
+    p0 = np.clip(start, lo, hi)
+    servos = np.clip(np.where(lagged, command + (p0 - command) * decay, command), lo, hi)
+    return np.where(servo, servos, thrust)
 
 
 class FossenPhysics:
@@ -267,15 +269,9 @@ class FossenPhysics:
         """The thrust acting at time t within the step from `_t0`: the lag's exact response to
         the command held over it (the command itself where tau = 0)."""
         f_cmd = self.data.ctrl[self.actuator_ids]
-        if self._servo.any():
-            return servo_positions_mixed(
-                self._f0, f_cmd, self._limits, self._tau, t - self._t0, self._servo
-            )
-        lagged = self._tau > 0.0
-        if not lagged.any():
-            return f_cmd.copy()
-        decay = libm.exp(-(t - self._t0) / np.where(lagged, self._tau, 1.0))
-        return np.where(lagged, f_cmd + (self._f0 - f_cmd) * decay, f_cmd)
+        return servo_positions_mixed(
+            self._f0, f_cmd, self._limits, self._tau, t - self._t0, self._servo
+        )
 
     def _inject(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         a = self.dof_adr

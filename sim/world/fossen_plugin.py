@@ -38,7 +38,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from sim.dynamics import libm
 from sim.dynamics.current import INPUT_SIZE
 from sim.dynamics.fossen import ALL_TERMS, FossenTerms
 from sim.dynamics.fossen_data import FossenVehicle
@@ -282,11 +281,7 @@ def thrust(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     tau = model.numeric(TIME_CONSTANTS).data
     limits = actuator_limits(model.numeric(BLOCK).data)
     servo = np.isfinite(limits[:, 0])
-    lagged = tau > 0.0
-    if servo.any():
-        return servo_positions_mixed(f0, cmd, limits, tau, data.time - t0, servo)
-    decay = libm.exp(-(data.time - t0) / np.where(lagged, tau, 1.0))
-    return np.where(lagged, cmd + (f0 - cmd) * decay, cmd)
+    return servo_positions_mixed(f0, cmd, limits, tau, data.time - t0, servo)
 
 
 # --- the generated header -----------------------------------------------------------------
