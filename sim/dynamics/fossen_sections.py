@@ -129,14 +129,21 @@ def _validated(model: type[BaseModel], values: dict[str, Any], path: Path, where
 
 
 def _read(
-    table: Any, path: Path, where: str, plain: tuple[str, ...], provenance: dict[str, str]
-) -> dict[str, Any]:
-    """A table's numbers unwrapped from their `{ value, unit, source }` and its plain keys."""
+    model: type[BaseModel],
+    table: Any,
+    path: Path,
+    where: str,
+    plain: tuple[str, ...],
+    provenance: dict[str, str],
+) -> Any:
+    """A table as `model`: its numbers unwrapped from their `{ value, unit, source }` (their
+    provenance kept), its plain keys as they are."""
     if not isinstance(table, dict):
         raise InputError(path, where, "expected a table")
     kept = {k: v for k, v in table.items() if k in plain}
     numbers = {k: v for k, v in table.items() if k not in plain}
-    return {**kept, **unwrap_section(numbers, path, where, provenance)}
+    values = {**kept, **unwrap_section(numbers, path, where, provenance)}
+    return _validated(model, values, path, where)
 
 
 def _unit(axis: tuple[float, float, float], path: Path, key: str) -> np.ndarray:
@@ -191,21 +198,11 @@ def read_hull(
             raise InputError(path, f"hull.{key}", f"unknown hull term ({', '.join(HULL_TERMS)})")
     lift = cross = low = None
     if "lift_drag" in hull:
-        t = _validated(
-            LiftDragTable,
-            _read(hull["lift_drag"], path, "hull.lift_drag", (), provenance),
-            path,
-            "hull.lift_drag",
-        )
+        t = _read(LiftDragTable, hull["lift_drag"], path, "hull.lift_drag", (), provenance)
         lift = LiftDrag(t.span, t.area, t.CD_0, t.oswald, rho)
     if "cross_flow" in hull:
         where = "hull.cross_flow"
-        t = _validated(
-            CrossFlowTable,
-            _read(hull["cross_flow"], path, where, _PLAIN["cross_flow"], provenance),
-            path,
-            where,
-        )
+        t = _read(CrossFlowTable, hull["cross_flow"], path, where, _PLAIN["cross_flow"], provenance)
         ratio = np.array(t.hoerner_ratio)
         if len(t.hoerner_cd) != ratio.size:
             raise InputError(path, f"{where}.hoerner_cd", "needs one entry per hoerner_ratio")
@@ -216,11 +213,13 @@ def read_hull(
         cross = CrossFlow(t.draft, cd, stations, dx, rho)
     if "low_speed_damping" in hull:
         where = "hull.low_speed_damping"
-        t = _validated(
+        t = _read(
             LowSpeedDampingTable,
-            _read(hull[where.split(".")[1]], path, where, _PLAIN["low_speed_damping"], provenance),
+            hull["low_speed_damping"],
             path,
             where,
+            _PLAIN["low_speed_damping"],
+            provenance,
         )
         if metacentric_m <= 0.0 and (t.zeta_roll > 0.0 or t.zeta_pitch > 0.0):
             raise InputError(
@@ -243,7 +242,7 @@ def read_fins(raw: dict[str, Any], path: Path, provenance: dict[str, str]) -> tu
     out: list[Fin] = []
     for i, table in enumerate(_entries(raw, "fins", path)):
         where = f"fins[{i}]"
-        t = _validated(FinTable, _read(table, path, where, _PLAIN["fins"], provenance), path, where)
+        t = _read(FinTable, table, path, where, _PLAIN["fins"], provenance)
         if t.angle_limit > FIN_LIMIT_MAX_RAD:
             raise InputError(
                 path,
@@ -273,12 +272,7 @@ def read_propellers(
     out: list[Propeller] = []
     for i, table in enumerate(_entries(raw, "propellers", path)):
         where = f"propellers[{i}]"
-        t = _validated(
-            PropellerTable,
-            _read(table, path, where, _PLAIN["propellers"], provenance),
-            path,
-            where,
-        )
+        t = _read(PropellerTable, table, path, where, _PLAIN["propellers"], provenance)
         if not t.speed_min < t.speed_max:
             raise InputError(path, f"{where}.speed_max", "must exceed speed_min")
         out.append(
