@@ -35,7 +35,6 @@ Prints a table; asserts nothing (not a test).
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import statistics
 import sys
@@ -49,6 +48,11 @@ import numpy as np
 from sim.api import run_scenario
 from sim.run.runner import run_batch
 from sim.run.scenario import Scenario, load_scenario, with_overrides
+
+# PVS found and imported as its fixtures' generator does (a script beside the fixtures, not a
+# package): one copy of both.
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "fixtures" / "pvs"))
+from generate_remus100 import find_pvs, import_pvs
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = ROOT / "tests" / "fixtures" / "pvs"
@@ -67,30 +71,6 @@ OPEN_LOOP_SAMPLE_S = 0.1
 # Our steps tried by default (s): the autopilot's sample is its step; the open loop's step
 # divides its 0.1 s sample or is a whole multiple of it.
 OUR_STEPS = {"autopilot": "0.05,0.04,0.025,0.02", "steps": "0.2,0.1,0.05,0.02"}
-
-
-def find_pvs() -> Path | None:
-    given = os.environ.get("PVS_PATH")
-    if not given:
-        return None
-    root = Path(given).expanduser().resolve()
-    for folder in (root / "src", root):
-        if (folder / "python_vehicle_simulator" / "vehicles" / "remus100.py").is_file():
-            return folder
-    return None
-
-
-def import_pvs(src: Path) -> dict[str, ModuleType]:
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    sys.path.insert(0, str(src))
-    return {
-        name: importlib.import_module(f"python_vehicle_simulator.{path}")
-        for name, path in (
-            ("remus100", "vehicles.remus100"),
-            ("gnc", "lib.gnc"),
-            ("mainLoop", "lib.mainLoop"),
-        )
-    }
 
 
 def reference(manoeuvre: str) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +144,7 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-batch", action="store_true")
     args = parser.parse_args()
-    src = find_pvs()
+    src = find_pvs(os.environ.get("PVS_PATH"))
     if src is None:
         print(GET_PVS)
         return 0
