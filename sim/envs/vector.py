@@ -41,18 +41,12 @@ from sim.envs.episodes import (
     scenario_of,
 )
 from sim.envs.scenario_env import DTYPE, SEED_RANGE, check_options, observation_space
+from sim.envs.scenario_env import KEYWORDS as ENV_KEYWORDS
 from sim.errors import InputError
 from sim.run.scenario import Scenario
 
-KEYWORDS = (
-    "num_envs",
-    "scenario",
-    "overrides",
-    "reward",
-    "normalized_actions",
-    "render_mode",
-    "terminate_on_margin",
-)
+# The single environment's keywords and how many of it.
+KEYWORDS = ("num_envs", *ENV_KEYWORDS)
 
 
 def scenarios_for(num_envs: int, scenario: Any, overrides: Any) -> list[Scenario]:
