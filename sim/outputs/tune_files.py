@@ -128,12 +128,7 @@ def tuning_file_text(result: TuneResult) -> str:
     path, _ = depth_heading_tuning(sc)
     raw = read_toml(path, what="controller tuning file")
     shown = shown_path(sc.path)
-    command = (
-        f"auvsim tune {shown} --budget {result.budget} --population {result.population} "
-        f"--decades {result.decades:g} --seed {result.seed}"
-    )
-    if result.names != default_names(result):
-        command += f" --weights {','.join(result.names)}"
+    command = _tune_command(result, shown, f"--decades {result.decades:g} ")
     how = (
         f"tuned by `{command}`: differential evolution over log10 of the gains searched, "
         f"{result.evaluations} simulations; smallest normalised margin "
@@ -176,12 +171,7 @@ def params_scenario_text(result: TuneResult) -> str:
     scenario has them (a table of `extends` merges key by key)."""
     sc = result.scenario
     shown = shown_path(sc.path)
-    command = (
-        f"auvsim tune {shown} --budget {result.budget} --population {result.population} "
-        f"--seed {result.seed}"
-    )
-    if result.names != default_names(result):
-        command += f" --weights {','.join(result.names)}"
+    command = _tune_command(result, shown)
     values = result.weights()[PARAMS]
     lines = [
         f"# [controller.params] of {sc.name} ({shown}) tuned by\n",
@@ -222,6 +212,18 @@ FILE_KEYS = {
     "depth_heading": "tuning_file",
     "python": "scenario_file",
 }
+
+
+def _tune_command(result: TuneResult, shown: str, decades: str = "") -> str:
+    """The `auvsim tune` command that makes `result` again (`decades`: its `--decades D `, for
+    a search in decades about the scenario's gains)."""
+    command = (
+        f"auvsim tune {shown} --budget {result.budget} --population {result.population} "
+        f"{decades}--seed {result.seed}"
+    )
+    if result.names != default_names(result):
+        command += f" --weights {','.join(result.names)}"
+    return command
 
 
 def check_tune_target(out: str | Path) -> Path:
