@@ -178,6 +178,17 @@ def has_key(data: Any, key: str) -> bool:
     return any(dotted(p) == key for p, _ in tree_nodes(data))
 
 
+@pytest.fixture
+def strict_rerun():
+    """Rerun logging mistakes raise instead of warning (the recording tests use it)."""
+    import rerun as rr
+
+    previous = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(previous)
+
+
 @pytest.fixture(scope="session")
 def vehicle() -> Vehicle:
     return load_vehicle(VEHICLE_TOML)

@@ -12,7 +12,6 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-import rerun as rr
 
 from sim.dynamics.fossen_data import load_fossen_vehicle
 from sim.outputs.recording import read_recording
@@ -45,13 +44,8 @@ from tests.outputs.remus_runs import (
 F32 = 1e-6
 
 
-@pytest.fixture(autouse=True)
-def _strict_rerun():
-    """Logging mistakes raise instead of warning."""
-    previous = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(previous)
+# Logging mistakes raise instead of warning.
+pytestmark = pytest.mark.usefixtures("strict_rerun")
 
 
 @pytest.fixture(scope="module")

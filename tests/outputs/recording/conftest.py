@@ -4,7 +4,6 @@ the CLI with its default recording (and once from Python)."""
 from __future__ import annotations
 
 import pytest
-import rerun as rr
 
 from sim.cli import main
 from sim.outputs.files import read_trajectory
@@ -16,12 +15,8 @@ from tests.conftest import SCENARIOS
 
 
 @pytest.fixture(autouse=True)
-def _strict_rerun():
-    """Logging mistakes raise instead of warning."""
-    previous = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(previous)
+def _strict_rerun(strict_rerun):
+    """Logging mistakes raise instead of warning (tests/conftest.py::strict_rerun)."""
 
 
 @pytest.fixture(scope="session")
